@@ -1,0 +1,536 @@
+//! Typed experiment configuration: TOML in, validated values out.
+//!
+//! Every field has a documented default equal to the paper's setting for 4rooms
+//! (`risc_4r.yaml`, spec §4.2, §5.1, §6.1), and keys keep the original YAML's names where
+//! one exists, so presets diff line by line against `risc/configs/risc_4r.yaml`.
+//! Unknown keys are rejected; [`ExperimentConfig::validate`] names the offending key, the
+//! value and what is allowed.
+
+use crate::agent::DqnConfig;
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// Tasks known to the CLI.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EnvName {
+    /// The 4rooms gridworld (spec §6.1).
+    FourRooms,
+}
+
+impl EnvName {
+    /// Every task.
+    pub const ALL: [EnvName; 1] = [EnvName::FourRooms];
+
+    /// The CLI name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EnvName::FourRooms => "four-rooms",
+        }
+    }
+}
+
+/// Training methods (one `--method` each).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// RISC: forward/backward controllers with the success-probability switcher.
+    Risc,
+    /// Forward-backward RL: phases end only on success or at `phase_step_limit`.
+    Fbrl,
+    /// Forward controller only; a phase that ends starts a new forward phase in place.
+    Naive,
+    /// Reverse curriculum (spec §4.3): leave a backward phase as soon as the forward
+    /// agent's success probability drops below `success_threshold`.
+    Rc,
+    /// The episodic oracle: forward only, the env is reset at the start after every phase
+    /// (success or `phase_step_limit` steps).
+    Episodic,
+}
+
+impl Method {
+    /// Every method.
+    pub const ALL: [Method; 5] = [
+        Method::Risc,
+        Method::Fbrl,
+        Method::Naive,
+        Method::Rc,
+        Method::Episodic,
+    ];
+
+    /// The CLI name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::Risc => "risc",
+            Method::Fbrl => "fbrl",
+            Method::Naive => "naive",
+            Method::Rc => "rc",
+            Method::Episodic => "episodic",
+        }
+    }
+
+    /// Whether a backward controller exists.
+    pub fn has_backward(self) -> bool {
+        matches!(self, Method::Risc | Method::Fbrl | Method::Rc)
+    }
+}
+
+/// How the Q target treats truncations (switches, phase limits, env horizons).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Bootstrap {
+    /// Timeout-nonterminal: bootstrap through every truncation (RISC).
+    Nonterminal,
+    /// Timeout-terminal: truncations are terminal in the Q target (the ablation; the
+    /// success critic still bootstraps through them).
+    Terminal,
+}
+
+/// When the ζ gate (`trajectory_proportion`) is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ZetaGate {
+    /// One draw per phase decides whether that phase may switch at all (the paper's
+    /// intent: a proportion ζ of phases may switch).
+    PerPhase,
+    /// A fresh draw at every eligible step (what the original code does, spec §4.1).
+    PerStep,
+}
+
+/// Switcher settings (`goal_switcher` kwargs and `phase_step_limit` in the YAML).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SwitcherConfig {
+    /// Maximum phase length `M` (default 100 for 4rooms).
+    pub phase_step_limit: u32,
+    /// Conservative factor β of the hazard `p·(1 − βᵗ)` (default 0.95).
+    pub conservative_factor: f64,
+    /// Minimum phase length `m` before switching is allowed (default 0).
+    pub minimum_steps: u32,
+    /// Proportion ζ of phases allowed to switch (default 1.0).
+    pub trajectory_proportion: f64,
+    /// ζ-gate semantics (default `per_phase`; `per_step` reproduces the original code).
+    pub zeta_gate: ZetaGate,
+    /// Whether forward phases may switch early (default true).
+    pub switch_on_forward: bool,
+    /// Whether backward phases may switch early (default true).
+    pub switch_on_backward: bool,
+    /// Reverse curriculum: switch back to forward when the forward agent's success
+    /// probability is below this (default 0.2).
+    pub success_threshold: f32,
+}
+
+impl Default for SwitcherConfig {
+    fn default() -> Self {
+        Self {
+            phase_step_limit: 100,
+            conservative_factor: 0.95,
+            minimum_steps: 0,
+            trajectory_proportion: 1.0,
+            zeta_gate: ZetaGate::PerPhase,
+            switch_on_forward: true,
+            switch_on_backward: true,
+            success_threshold: 0.2,
+        }
+    }
+}
+
+/// Everything a run needs. Defaults are the paper's 4rooms RISC settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExperimentConfig {
+    /// The task (default `four-rooms`).
+    pub env: EnvName,
+    /// The method (default `risc`).
+    pub method: Method,
+    /// Master seed; every component's stream derives from it (default 0).
+    pub seed: u64,
+    /// Training env steps (default 100 000, `risc_4r.yaml`; Figure 3 covers 50 000).
+    pub train_steps: u64,
+    /// Evaluate every this many train steps (default 1 000).
+    pub test_frequency: u64,
+    /// Evaluation episodes (default 10).
+    pub test_episodes: usize,
+    /// Steps of every evaluation episode; episodes are never cut at success (default 100).
+    pub test_max_steps: usize,
+    /// Also evaluate one episode from every free cell (`four_rooms_rf_every`; default false).
+    pub eval_every_state: bool,
+    /// Figure 3 maps every this many train steps (`local_visitation_vis_frequency`,
+    /// default 2 000).
+    pub vis_frequency: u64,
+    /// Forward-phase transitions kept for the local visitation map and the optimal-Q gap
+    /// (default 2 000).
+    pub visitation_window: usize,
+    /// Checkpoint every this many train steps; 0 = only on Ctrl-C (default 10 000).
+    pub checkpoint_frequency: u64,
+    /// Separate forward and backward agents, each with its own replay (default true for
+    /// 4rooms, `separate_agents` in `risc_4r.yaml`).
+    pub separate_agents: bool,
+    /// The goal-conditioned DQN of both controllers.
+    pub agent: DqnConfig,
+    /// The switcher.
+    pub switcher: SwitcherConfig,
+}
+
+impl Default for ExperimentConfig {
+    fn default() -> Self {
+        Self {
+            env: EnvName::FourRooms,
+            method: Method::Risc,
+            seed: 0,
+            train_steps: 100_000,
+            test_frequency: 1_000,
+            test_episodes: 10,
+            test_max_steps: 100,
+            eval_every_state: false,
+            vis_frequency: 2_000,
+            visitation_window: 2_000,
+            checkpoint_frequency: 10_000,
+            separate_agents: true,
+            agent: DqnConfig::default(),
+            switcher: SwitcherConfig::default(),
+        }
+    }
+}
+
+/// A named preset shipped in `assets/configs` (embedded, so the browser build has them).
+#[derive(Clone, Copy, Debug)]
+pub struct Preset {
+    /// Task.
+    pub env: EnvName,
+    /// Preset name (`paper`, `tuned`).
+    pub name: &'static str,
+    /// What it is for.
+    pub description: &'static str,
+    /// TOML text (a partial config applied over the defaults).
+    pub toml: &'static str,
+}
+
+/// Every shipped preset.
+pub const PRESETS: &[Preset] = &[
+    Preset {
+        env: EnvName::FourRooms,
+        name: "paper",
+        description: "the paper's / risc_4r.yaml settings (default)",
+        toml: include_str!("../assets/configs/four-rooms.paper.toml"),
+    },
+    Preset {
+        env: EnvName::FourRooms,
+        name: "tuned",
+        description: "a documented variant that solves 4rooms reliably (see README)",
+        toml: include_str!("../assets/configs/four-rooms.tuned.toml"),
+    },
+];
+
+/// Finds a preset.
+///
+/// # Errors
+/// [`Error::Config`] listing the available presets.
+pub fn preset(env: EnvName, name: &str) -> Result<&'static Preset> {
+    PRESETS
+        .iter()
+        .find(|p| p.env == env && p.name == name)
+        .ok_or_else(|| {
+            let names: Vec<&str> = PRESETS
+                .iter()
+                .filter(|p| p.env == env)
+                .map(|p| p.name)
+                .collect();
+            Error::config("preset", name, &format!("one of {}", names.join(", ")))
+        })
+}
+
+fn parse_table(text: &str, source_name: &str) -> Result<toml::Table> {
+    text.parse::<toml::Table>().map_err(|e| Error::ConfigParse {
+        source_name: source_name.to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// Recursively merges `over` into `base` (tables merge, other values replace).
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+/// Applies one `key.path=value` override; the value is read as a TOML value (numbers,
+/// booleans, arrays, quoted strings) and otherwise taken as a bare string.
+///
+/// # Errors
+/// [`Error::ConfigParse`] if the text has no `=` or the key path is empty.
+pub fn apply_set(table: &mut toml::Table, assignment: &str) -> Result<()> {
+    let bad = |m: &str| Error::ConfigParse {
+        source_name: format!("--set {assignment}"),
+        message: m.to_string(),
+    };
+    let (key, raw) = assignment
+        .split_once('=')
+        .ok_or_else(|| bad("expected key=value"))?;
+    let key = key.trim();
+    if key.is_empty() || key.split('.').any(str::is_empty) {
+        return Err(bad("empty key"));
+    }
+    let raw = raw.trim();
+    let value = format!("v = {raw}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut t = table;
+    for p in &parts[..parts.len() - 1] {
+        let entry = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = match entry {
+            toml::Value::Table(inner) => inner,
+            _ => return Err(bad(&format!("`{p}` is not a table"))),
+        };
+    }
+    t.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
+/// Where the pieces of a configuration come from, in increasing priority.
+#[derive(Clone, Debug, Default)]
+pub struct ConfigSources {
+    /// Task (CLI `--env`).
+    pub env: Option<EnvName>,
+    /// Preset name (CLI `--preset`, default `paper`).
+    pub preset: Option<String>,
+    /// A TOML file's text and name (CLI `--config`).
+    pub file: Option<(String, String)>,
+    /// `key=value` overrides (CLI `--set`).
+    pub sets: Vec<String>,
+    /// Method (CLI `--method`).
+    pub method: Option<Method>,
+    /// Seed (CLI `--seed`).
+    pub seed: Option<u64>,
+    /// Train steps (CLI `--steps`).
+    pub train_steps: Option<u64>,
+}
+
+impl ExperimentConfig {
+    /// Resolves defaults ← preset ← file ← `--set` ← explicit flags, then validates.
+    ///
+    /// # Errors
+    /// Parse errors name the source and the key; validation errors name the key, value and
+    /// allowed range.
+    pub fn resolve(src: &ConfigSources) -> Result<Self> {
+        let file_table = match &src.file {
+            Some((text, name)) => Some(parse_table(text, name)?),
+            None => None,
+        };
+        let env = match (src.env, file_table.as_ref().and_then(|t| t.get("env"))) {
+            (Some(e), _) => e,
+            (None, Some(v)) => toml::Value::try_into::<EnvName>(v.clone()).map_err(|e| {
+                Error::ConfigParse {
+                    source_name: "env".into(),
+                    message: e.to_string(),
+                }
+            })?,
+            (None, None) => EnvName::FourRooms,
+        };
+        let name = src.preset.as_deref().unwrap_or("paper");
+        let p = preset(env, name)?;
+        let mut table = parse_table(p.toml, &format!("preset {}/{}", env.as_str(), p.name))?;
+        if let Some(t) = file_table {
+            merge(&mut table, t);
+        }
+        for s in &src.sets {
+            apply_set(&mut table, s)?;
+        }
+        table.insert("env".into(), toml::Value::String(env.as_str().into()));
+        if let Some(m) = src.method {
+            table.insert("method".into(), toml::Value::String(m.as_str().into()));
+        }
+        if let Some(s) = src.seed {
+            let v = i64::try_from(s).map_err(|_| Error::config("seed", s, "at most 2^63 − 1"))?;
+            table.insert("seed".into(), toml::Value::Integer(v));
+        }
+        if let Some(n) = src.train_steps {
+            let v = i64::try_from(n)
+                .map_err(|_| Error::config("train_steps", n, "at most 2^63 − 1"))?;
+            table.insert("train_steps".into(), toml::Value::Integer(v));
+        }
+        let cfg: ExperimentConfig =
+            toml::Value::Table(table)
+                .try_into()
+                .map_err(|e: toml::de::Error| Error::ConfigParse {
+                    source_name: "resolved config".into(),
+                    message: e.to_string(),
+                })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Parses a complete config (e.g. a run directory's `config.toml`) and validates it.
+    ///
+    /// # Errors
+    /// As [`ExperimentConfig::resolve`].
+    pub fn from_toml(text: &str, source_name: &str) -> Result<Self> {
+        let cfg: ExperimentConfig = toml::from_str(text).map_err(|e| Error::ConfigParse {
+            source_name: source_name.to_string(),
+            message: e.to_string(),
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// The config as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# could not serialise: {e}\n"))
+    }
+
+    /// Checks every value against its allowed range.
+    ///
+    /// # Errors
+    /// [`Error::Config`] for the first offending key.
+    pub fn validate(&self) -> Result<()> {
+        let s = &self.switcher;
+        let a = &self.agent;
+        let unit = |key: &str, v: f64| -> Result<()> {
+            if (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err(Error::config(key, v, "a number in [0, 1]"))
+            }
+        };
+        let positive = |key: &str, v: u64| -> Result<()> {
+            if v > 0 {
+                Ok(())
+            } else {
+                Err(Error::config(key, v, "a positive integer"))
+            }
+        };
+        unit("switcher.conservative_factor", s.conservative_factor)?;
+        unit("switcher.trajectory_proportion", s.trajectory_proportion)?;
+        unit("switcher.success_threshold", f64::from(s.success_threshold))?;
+        positive("switcher.phase_step_limit", u64::from(s.phase_step_limit))?;
+        if s.minimum_steps > s.phase_step_limit {
+            return Err(Error::config(
+                "switcher.minimum_steps",
+                s.minimum_steps,
+                &format!("at most phase_step_limit ({})", s.phase_step_limit),
+            ));
+        }
+        positive("train_steps", self.train_steps)?;
+        positive("test_frequency", self.test_frequency)?;
+        positive("test_episodes", self.test_episodes as u64)?;
+        positive("test_max_steps", self.test_max_steps as u64)?;
+        positive("vis_frequency", self.vis_frequency)?;
+        positive("visitation_window", self.visitation_window as u64)?;
+        unit("agent.discount_rate", f64::from(a.discount_rate))?;
+        positive("agent.batch_size", a.batch_size as u64)?;
+        positive("agent.replay_capacity", a.replay_capacity as u64)?;
+        positive("agent.target_net_update_period", a.target_net_update_period)?;
+        if !(a.lr.is_finite() && a.lr > 0.0) {
+            return Err(Error::config("agent.lr", a.lr, "a positive number"));
+        }
+        unit("agent.test_epsilon", a.test_epsilon)?;
+        unit("agent.epsilon_schedule.init_value", a.epsilon_schedule.init_value)?;
+        unit("agent.epsilon_schedule.end_value", a.epsilon_schedule.end_value)?;
+        positive("agent.epsilon_schedule.steps", a.epsilon_schedule.steps)?;
+        if !a.success_correction.is_finite() {
+            return Err(Error::config(
+                "agent.success_correction",
+                a.success_correction,
+                "a finite number",
+            ));
+        }
+        let rn = &a.representation_net;
+        if rn.channels.is_empty() || rn.channels.len() > 8 {
+            return Err(Error::config(
+                "agent.representation_net.channels",
+                format!("{:?}", rn.channels),
+                "1 to 8 conv layers (a 19×19 input shrinks by 2 per layer)",
+            ));
+        }
+        if rn.channels.iter().chain(&rn.mlp_layers).any(|&c| c == 0 || c > 4096) {
+            return Err(Error::config(
+                "agent.representation_net",
+                format!("channels {:?}, mlp_layers {:?}", rn.channels, rn.mlp_layers),
+                "widths between 1 and 4096",
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_preset_is_the_default() {
+        let cfg = ExperimentConfig::resolve(&ConfigSources::default()).expect("resolves");
+        assert_eq!(cfg, ExperimentConfig::default());
+    }
+
+    #[test]
+    fn sets_override_nested_keys() {
+        let src = ConfigSources {
+            sets: vec![
+                "switcher.conservative_factor=0.5".into(),
+                "agent.representation_net.mlp_layers=[64]".into(),
+                "method=fbrl".into(),
+            ],
+            ..Default::default()
+        };
+        let cfg = ExperimentConfig::resolve(&src).expect("resolves");
+        assert_eq!(cfg.switcher.conservative_factor, 0.5);
+        assert_eq!(cfg.agent.representation_net.mlp_layers, vec![64]);
+        assert_eq!(cfg.method, Method::Fbrl);
+    }
+
+    #[test]
+    fn bad_values_name_the_key() {
+        let src = ConfigSources {
+            sets: vec!["switcher.conservative_factor=1.5".into()],
+            ..Default::default()
+        };
+        let e = ExperimentConfig::resolve(&src).expect_err("rejected").to_string();
+        assert!(e.contains("switcher.conservative_factor") && e.contains("[0, 1]"), "{e}");
+        let src = ConfigSources {
+            sets: vec!["switcher.minimum_steps=200".into()],
+            ..Default::default()
+        };
+        let e = ExperimentConfig::resolve(&src).expect_err("rejected").to_string();
+        assert!(e.contains("minimum_steps") && e.contains("phase_step_limit"), "{e}");
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected() {
+        let src = ConfigSources {
+            sets: vec!["switcher.beta=0.9".into()],
+            ..Default::default()
+        };
+        let e = ExperimentConfig::resolve(&src).expect_err("rejected").to_string();
+        assert!(e.contains("beta"), "{e}");
+        let src = ConfigSources {
+            sets: vec!["method=magic".into()],
+            ..Default::default()
+        };
+        assert!(ExperimentConfig::resolve(&src).is_err());
+    }
+
+    #[test]
+    fn every_preset_parses_and_round_trips() {
+        for p in PRESETS {
+            let src = ConfigSources {
+                env: Some(p.env),
+                preset: Some(p.name.to_string()),
+                ..Default::default()
+            };
+            let cfg = ExperimentConfig::resolve(&src).expect("preset resolves");
+            let back = ExperimentConfig::from_toml(&cfg.to_toml(), "round trip").expect("parses");
+            assert_eq!(cfg, back, "{}", p.name);
+        }
+    }
+}

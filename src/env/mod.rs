@@ -1,0 +1,77 @@
+//! Environments: goal-conditioned tasks and the typed vocabulary of episode ends.
+//!
+//! Every task keeps its observation and its desired goal apart, and exposes
+//! `success(s', g)` and `reward(s', g)` as pure functions, so that any transition can be
+//! relabelled with the goal of the phase it belongs to (the reset-free controller gives
+//! the forward and the backward agent different goals in the same world).
+
+mod four_rooms;
+
+pub use four_rooms::{Action, Cell, FourRooms, FourRoomsLayout};
+
+use serde::{Deserialize, Serialize};
+
+/// The two controllers of reset-free training.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    /// Doing the task: goals are the task's goal states.
+    Forward,
+    /// Undoing it: goals are the task's initial states.
+    Backward,
+}
+
+impl Direction {
+    /// The other direction.
+    pub fn flip(self) -> Self {
+        match self {
+            Direction::Forward => Direction::Backward,
+            Direction::Backward => Direction::Forward,
+        }
+    }
+
+    /// `"forward"` or `"backward"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Direction::Forward => "forward",
+            Direction::Backward => "backward",
+        }
+    }
+}
+
+/// Why a phase or an episode was cut without reaching a terminal state.
+///
+/// Every truncation is *non-terminal*: the TD target bootstraps through it unless the
+/// `bootstrap = "terminal"` ablation is selected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Truncation {
+    /// The switcher decided to hand control to the other controller.
+    Switch,
+    /// The phase reached its step limit `M` (`phase_step_limit`).
+    PhaseLimit,
+    /// The environment's own horizon (an intervention follows: the env is reset).
+    EnvHorizon,
+}
+
+/// How a phase or an episode ended (Gymnasium's terminated / truncated, with the reason).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EpisodeEnd {
+    /// The goal was reached: a true terminal state, no bootstrapping.
+    Terminated,
+    /// Cut short for the given reason.
+    Truncated(Truncation),
+}
+
+impl EpisodeEnd {
+    /// The label written to `phases.csv`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EpisodeEnd::Terminated => "success",
+            EpisodeEnd::Truncated(Truncation::Switch) => "switch",
+            EpisodeEnd::Truncated(Truncation::PhaseLimit) => "phase_limit",
+            EpisodeEnd::Truncated(Truncation::EnvHorizon) => "env_horizon",
+        }
+    }
+}

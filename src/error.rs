@@ -1,0 +1,76 @@
+//! The crate-wide error type. Library code returns [`Result`]; binaries wrap it in `anyhow`.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in the library, grouped by subsystem.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    // === Configuration ===
+    /// A configuration value is out of its allowed range.
+    #[error("invalid config value `{key}` = {value}: expected {expected}")]
+    Config {
+        /// Dotted key path, e.g. `switcher.conservative_factor`.
+        key: String,
+        /// The offending value, as written.
+        value: String,
+        /// What would have been accepted.
+        expected: String,
+    },
+    /// A configuration file or override could not be parsed.
+    #[error("could not parse config {source_name}: {message}")]
+    ConfigParse {
+        /// Where the text came from (a file path, a preset name, `--set`).
+        source_name: String,
+        /// The parser's message (names the key and the expected type).
+        message: String,
+    },
+
+    // === Checkpoints and run directories ===
+    /// A checkpoint file is missing, truncated or corrupt.
+    #[error("checkpoint {path}: {reason}")]
+    Checkpoint {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A run directory does not hold what is expected.
+    #[error("run directory {path}: {reason}")]
+    RunDir {
+        /// The directory.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// An I/O error, with the path it happened on.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// `Result` with the crate's [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    /// Shorthand for a [`Error::Config`] error.
+    pub fn config(key: &str, value: impl std::fmt::Display, expected: &str) -> Self {
+        Error::Config {
+            key: key.to_string(),
+            value: value.to_string(),
+            expected: expected.to_string(),
+        }
+    }
+
+    /// Wraps an I/O error with the path it happened on.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}

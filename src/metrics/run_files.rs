@@ -1,0 +1,148 @@
+//! Append-only metric files of a run directory, with checkpointable offsets.
+
+use super::records::{EvalRecord, Fig3Record, PhaseRecord};
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Byte lengths of the metric files at a checkpoint.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FileOffsets {
+    /// `eval.csv`.
+    pub eval: u64,
+    /// `phases.csv`.
+    pub phases: u64,
+    /// `fig3.jsonl`.
+    pub fig3: u64,
+}
+
+/// The open metric files of one run.
+#[derive(Debug)]
+pub struct RunFiles {
+    dir: PathBuf,
+    eval: File,
+    phases: File,
+    fig3: File,
+    offsets: FileOffsets,
+}
+
+fn open_append(path: &Path, truncate_to: Option<u64>) -> Result<File> {
+    let f = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(|e| Error::io(path, e))?;
+    if let Some(len) = truncate_to {
+        let actual = f.metadata().map_err(|e| Error::io(path, e))?.len();
+        if actual < len {
+            return Err(Error::RunDir {
+                path: path.to_path_buf(),
+                reason: format!("is {actual} bytes, shorter than the checkpoint's {len}"),
+            });
+        }
+        f.set_len(len).map_err(|e| Error::io(path, e))?;
+    }
+    Ok(f)
+}
+
+impl RunFiles {
+    /// Creates the files of a new run (with headers).
+    ///
+    /// # Errors
+    /// I/O errors with the path.
+    pub fn create(dir: &Path) -> Result<Self> {
+        let mut files = Self {
+            dir: dir.to_path_buf(),
+            eval: open_append(&dir.join("eval.csv"), Some(0))?,
+            phases: open_append(&dir.join("phases.csv"), Some(0))?,
+            fig3: open_append(&dir.join("fig3.jsonl"), Some(0))?,
+            offsets: FileOffsets::default(),
+        };
+        files.write_eval_raw(EvalRecord::HEADER)?;
+        files.write_phase_raw(PhaseRecord::HEADER)?;
+        Ok(files)
+    }
+
+    /// Re-opens the files of a run being resumed, truncated to the checkpoint's offsets.
+    ///
+    /// # Errors
+    /// If a file is shorter than its offset (it was damaged) or on I/O errors.
+    pub fn resume(dir: &Path, offsets: FileOffsets) -> Result<Self> {
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            eval: open_append(&dir.join("eval.csv"), Some(offsets.eval))?,
+            phases: open_append(&dir.join("phases.csv"), Some(offsets.phases))?,
+            fig3: open_append(&dir.join("fig3.jsonl"), Some(offsets.fig3))?,
+            offsets,
+        })
+    }
+
+    /// Current offsets (to store in a checkpoint).
+    pub fn offsets(&self) -> FileOffsets {
+        self.offsets
+    }
+
+    fn write_eval_raw(&mut self, s: &str) -> Result<()> {
+        self.eval
+            .write_all(s.as_bytes())
+            .map_err(|e| Error::io(self.dir.join("eval.csv"), e))?;
+        self.offsets.eval += s.len() as u64;
+        Ok(())
+    }
+
+    fn write_phase_raw(&mut self, s: &str) -> Result<()> {
+        self.phases
+            .write_all(s.as_bytes())
+            .map_err(|e| Error::io(self.dir.join("phases.csv"), e))?;
+        self.offsets.phases += s.len() as u64;
+        Ok(())
+    }
+
+    /// Appends an evaluation row.
+    ///
+    /// # Errors
+    /// I/O errors with the path.
+    pub fn eval(&mut self, r: &EvalRecord) -> Result<()> {
+        self.write_eval_raw(&r.csv())
+    }
+
+    /// Appends a phase row.
+    ///
+    /// # Errors
+    /// I/O errors with the path.
+    pub fn phase(&mut self, r: &PhaseRecord) -> Result<()> {
+        self.write_phase_raw(&r.csv())
+    }
+
+    /// Appends a Figure 3 record.
+    ///
+    /// # Errors
+    /// I/O errors with the path.
+    pub fn fig3(&mut self, r: &Fig3Record) -> Result<()> {
+        let mut line = serde_json::to_string(r).unwrap_or_default();
+        line.push('\n');
+        self.fig3
+            .write_all(line.as_bytes())
+            .map_err(|e| Error::io(self.dir.join("fig3.jsonl"), e))?;
+        self.offsets.fig3 += line.len() as u64;
+        Ok(())
+    }
+
+    /// Flushes everything to the OS and disk (before a checkpoint refers to the offsets).
+    ///
+    /// # Errors
+    /// I/O errors with the path.
+    pub fn sync(&mut self) -> Result<()> {
+        for (f, name) in [
+            (&mut self.eval, "eval.csv"),
+            (&mut self.phases, "phases.csv"),
+            (&mut self.fig3, "fig3.jsonl"),
+        ] {
+            f.flush().map_err(|e| Error::io(self.dir.join(name), e))?;
+            f.sync_data().map_err(|e| Error::io(self.dir.join(name), e))?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,90 @@
+//! Adam, exactly as `torch.optim.Adam` computes it (no weight decay, no amsgrad).
+
+use serde::{Deserialize, Serialize};
+
+/// Adam state for one flat parameter vector.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Adam {
+    /// Learning rate (default 1e-3).
+    pub lr: f32,
+    /// First-moment decay β₁ (0.9).
+    pub beta1: f32,
+    /// Second-moment decay β₂ (0.999).
+    pub beta2: f32,
+    /// Denominator ε (1e-8).
+    pub eps: f32,
+    m: Vec<f32>,
+    v: Vec<f32>,
+    t: u64,
+}
+
+impl Adam {
+    /// PyTorch's defaults with learning rate `lr`, for `n` parameters.
+    pub fn new(lr: f32, n: usize) -> Self {
+        Self {
+            lr,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            m: vec![0.0; n],
+            v: vec![0.0; n],
+            t: 0,
+        }
+    }
+
+    /// Steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.t
+    }
+
+    /// One update: `p ← p − lr/(1−β₁ᵗ) · m / (√v/√(1−β₂ᵗ) + ε)`.
+    pub fn step(&mut self, params: &mut [f32], grads: &[f32]) {
+        assert_eq!(params.len(), self.m.len(), "adam: parameter count changed");
+        assert_eq!(grads.len(), self.m.len(), "adam: gradient count differs");
+        self.t += 1;
+        let t = self.t as i32;
+        let bc1 = 1.0 - f64::from(self.beta1).powi(t);
+        let bc2 = 1.0 - f64::from(self.beta2).powi(t);
+        let step_size = (f64::from(self.lr) / bc1) as f32;
+        let bc2_sqrt = bc2.sqrt() as f32;
+        let (b1, b2, eps) = (self.beta1, self.beta2, self.eps);
+        for (((p, &g), m), v) in params
+            .iter_mut()
+            .zip(grads)
+            .zip(self.m.iter_mut())
+            .zip(self.v.iter_mut())
+        {
+            *m = b1 * *m + (1.0 - b1) * g;
+            *v = b2 * *v + (1.0 - b2) * g * g;
+            let denom = v.sqrt() / bc2_sqrt + eps;
+            *p -= step_size * *m / denom;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn first_step_moves_each_parameter_by_lr_against_its_gradient_sign() {
+        // With bias correction, step 1 is lr · g/(|g| + ε') ≈ lr · sign(g).
+        let mut p = vec![1.0, -2.0, 0.5];
+        let mut adam = Adam::new(0.1, 3);
+        adam.step(&mut p, &[3.0, -0.5, 0.0]);
+        assert!((p[0] - 0.9).abs() < 1e-6);
+        assert!((p[1] + 1.9).abs() < 1e-6);
+        assert_eq!(p[2], 0.5);
+    }
+
+    #[test]
+    fn minimises_a_quadratic() {
+        let mut p = vec![5.0f32, -3.0];
+        let mut adam = Adam::new(0.05, 2);
+        for _ in 0..2000 {
+            let g = [2.0 * (p[0] - 1.0), 2.0 * (p[1] + 1.0)];
+            adam.step(&mut p, &g);
+        }
+        assert!((p[0] - 1.0).abs() < 1e-2 && (p[1] + 1.0).abs() < 1e-2, "{p:?}");
+    }
+}

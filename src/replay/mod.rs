@@ -1,0 +1,5 @@
+//! Replay buffers.
+
+mod circular;
+
+pub use circular::CircularReplay;

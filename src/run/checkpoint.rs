@@ -1,0 +1,87 @@
+//! Checkpoints: the complete training state plus the metric files' offsets, written
+//! atomically (temp file, fsync, rename) and verified on load.
+//!
+//! Format: `RISCCKPT` · format version (u32 LE) · payload length (u64 LE) · CRC-32 of the
+//! payload (u32 LE) · payload (bincode of [`Checkpoint`]).
+
+use super::Trainer;
+use crate::error::{Error, Result};
+use crate::metrics::FileOffsets;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::Path;
+
+const MAGIC: &[u8; 8] = b"RISCCKPT";
+const FORMAT: u32 = 1;
+
+/// Everything needed to continue a run byte for byte.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// The trainer (networks, optimisers, replays, schedules, RNG streams, controller).
+    pub trainer: Trainer,
+    /// Lengths of the metric files when the checkpoint was taken.
+    pub offsets: FileOffsets,
+    /// Crate version that wrote it.
+    pub version: String,
+}
+
+/// Writes `ckpt` to `path` atomically.
+///
+/// # Errors
+/// I/O errors with the path.
+pub fn save_checkpoint(path: &Path, ckpt: &Checkpoint) -> Result<()> {
+    let payload = bincode::serialize(ckpt).map_err(|e| Error::Checkpoint {
+        path: path.to_path_buf(),
+        reason: format!("could not serialise: {e}"),
+    })?;
+    let tmp = path.with_extension("tmp");
+    let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+    let mut header = Vec::with_capacity(24);
+    header.extend_from_slice(MAGIC);
+    header.extend_from_slice(&FORMAT.to_le_bytes());
+    header.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    header.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+    f.write_all(&header).map_err(|e| Error::io(&tmp, e))?;
+    f.write_all(&payload).map_err(|e| Error::io(&tmp, e))?;
+    f.sync_all().map_err(|e| Error::io(&tmp, e))?;
+    drop(f);
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))?;
+    Ok(())
+}
+
+/// Reads and verifies a checkpoint.
+///
+/// # Errors
+/// [`Error::Checkpoint`] if it is missing, truncated, of another format or corrupt.
+pub fn load_checkpoint(path: &Path) -> Result<Checkpoint> {
+    let bad = |reason: String| Error::Checkpoint {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let bytes = std::fs::read(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+    if bytes.len() < 24 || &bytes[..8] != MAGIC {
+        return Err(bad("not a risc checkpoint (bad header)".into()));
+    }
+    let format = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
+    if format != FORMAT {
+        return Err(bad(format!("format {format}, expected {FORMAT}")));
+    }
+    let mut len8 = [0u8; 8];
+    len8.copy_from_slice(&bytes[12..20]);
+    let len = u64::from_le_bytes(len8);
+    let crc = u32::from_le_bytes([bytes[20], bytes[21], bytes[22], bytes[23]]);
+    let payload = &bytes[24..];
+    if payload.len() as u64 != len {
+        return Err(bad(format!(
+            "truncated: {} payload bytes, header says {len}",
+            payload.len()
+        )));
+    }
+    if crc32fast::hash(payload) != crc {
+        return Err(bad("corrupt: checksum mismatch".into()));
+    }
+    let mut ckpt: Checkpoint =
+        bincode::deserialize(payload).map_err(|e| bad(format!("cannot decode: {e}")))?;
+    ckpt.trainer.after_load();
+    Ok(ckpt)
+}

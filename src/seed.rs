@@ -1,0 +1,50 @@
+//! One master seed derives every component's random stream.
+//!
+//! There is no global RNG anywhere in the crate: each stochastic component owns a
+//! [`ChaCha8Rng`] obtained from [`SeedStream::rng`] with its own name, so adding a
+//! component never shifts another component's draws, and every stream is serialised in
+//! checkpoints.
+
+use rand::SeedableRng;
+pub use rand_chacha::ChaCha8Rng as Rng;
+
+/// Derives named, independent random streams from one master seed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SeedStream {
+    master: u64,
+}
+
+impl SeedStream {
+    /// A stream family for `master`.
+    pub fn new(master: u64) -> Self {
+        Self { master }
+    }
+
+    /// The stream for the component called `name` (e.g. `"replay/forward"`).
+    ///
+    /// ```
+    /// use rand::Rng as _;
+    /// let s = risc::seed::SeedStream::new(7);
+    /// let a: u64 = s.rng("env").random();
+    /// let b: u64 = s.rng("env").random();
+    /// let c: u64 = s.rng("eval").random();
+    /// assert_eq!(a, b);
+    /// assert_ne!(a, c);
+    /// ```
+    pub fn rng(&self, name: &str) -> Rng {
+        // FNV-1a over the name, mixed with the master seed through splitmix64.
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for byte in name.bytes() {
+            h ^= u64::from(byte);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        Rng::seed_from_u64(splitmix64(self.master ^ splitmix64(h)))
+    }
+}
+
+fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
