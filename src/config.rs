@@ -329,12 +329,12 @@ impl ExperimentConfig {
         };
         let env = match (src.env, file_table.as_ref().and_then(|t| t.get("env"))) {
             (Some(e), _) => e,
-            (None, Some(v)) => toml::Value::try_into::<EnvName>(v.clone()).map_err(|e| {
-                Error::ConfigParse {
+            (None, Some(v)) => {
+                toml::Value::try_into::<EnvName>(v.clone()).map_err(|e| Error::ConfigParse {
                     source_name: "env".into(),
                     message: e.to_string(),
-                }
-            })?,
+                })?
+            }
             (None, None) => EnvName::FourRooms,
         };
         let name = src.preset.as_deref().unwrap_or("paper");
@@ -434,8 +434,14 @@ impl ExperimentConfig {
             return Err(Error::config("agent.lr", a.lr, "a positive number"));
         }
         unit("agent.test_epsilon", a.test_epsilon)?;
-        unit("agent.epsilon_schedule.init_value", a.epsilon_schedule.init_value)?;
-        unit("agent.epsilon_schedule.end_value", a.epsilon_schedule.end_value)?;
+        unit(
+            "agent.epsilon_schedule.init_value",
+            a.epsilon_schedule.init_value,
+        )?;
+        unit(
+            "agent.epsilon_schedule.end_value",
+            a.epsilon_schedule.end_value,
+        )?;
         positive("agent.epsilon_schedule.steps", a.epsilon_schedule.steps)?;
         if !a.success_correction.is_finite() {
             return Err(Error::config(
@@ -452,7 +458,12 @@ impl ExperimentConfig {
                 "1 to 8 conv layers (a 19×19 input shrinks by 2 per layer)",
             ));
         }
-        if rn.channels.iter().chain(&rn.mlp_layers).any(|&c| c == 0 || c > 4096) {
+        if rn
+            .channels
+            .iter()
+            .chain(&rn.mlp_layers)
+            .any(|&c| c == 0 || c > 4096)
+        {
             return Err(Error::config(
                 "agent.representation_net",
                 format!("channels {:?}, mlp_layers {:?}", rn.channels, rn.mlp_layers),
@@ -495,14 +506,24 @@ mod tests {
             sets: vec!["switcher.conservative_factor=1.5".into()],
             ..Default::default()
         };
-        let e = ExperimentConfig::resolve(&src).expect_err("rejected").to_string();
-        assert!(e.contains("switcher.conservative_factor") && e.contains("[0, 1]"), "{e}");
+        let e = ExperimentConfig::resolve(&src)
+            .expect_err("rejected")
+            .to_string();
+        assert!(
+            e.contains("switcher.conservative_factor") && e.contains("[0, 1]"),
+            "{e}"
+        );
         let src = ConfigSources {
             sets: vec!["switcher.minimum_steps=200".into()],
             ..Default::default()
         };
-        let e = ExperimentConfig::resolve(&src).expect_err("rejected").to_string();
-        assert!(e.contains("minimum_steps") && e.contains("phase_step_limit"), "{e}");
+        let e = ExperimentConfig::resolve(&src)
+            .expect_err("rejected")
+            .to_string();
+        assert!(
+            e.contains("minimum_steps") && e.contains("phase_step_limit"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -511,7 +532,9 @@ mod tests {
             sets: vec!["switcher.beta=0.9".into()],
             ..Default::default()
         };
-        let e = ExperimentConfig::resolve(&src).expect_err("rejected").to_string();
+        let e = ExperimentConfig::resolve(&src)
+            .expect_err("rejected")
+            .to_string();
         assert!(e.contains("beta"), "{e}");
         let src = ConfigSources {
             sets: vec!["method=magic".into()],

@@ -17,7 +17,6 @@
 //! random stream from one master seed; `report` holds the paper's statistics.
 
 pub mod agent;
-pub mod bench;
 pub mod config;
 pub mod env;
 pub mod error;

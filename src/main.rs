@@ -1,1 +1,238 @@
-fn main(){}
+//! `risc`: train, benchmark and inspect RISC runs from the command line.
+
+mod cli;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use cli::train::{Outcome, default_dir};
+use risc::config::{ConfigSources, EnvName, ExperimentConfig, Method, PRESETS};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+#[derive(Parser)]
+#[command(
+    name = "risc",
+    version,
+    about = "Reset-free RL with an intelligently switching controller"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum EnvArg {
+    FourRooms,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum MethodArg {
+    Risc,
+    Fbrl,
+    Naive,
+    Rc,
+    Episodic,
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Risc => Method::Risc,
+            MethodArg::Fbrl => Method::Fbrl,
+            MethodArg::Naive => Method::Naive,
+            MethodArg::Rc => Method::Rc,
+            MethodArg::Episodic => Method::Episodic,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BenchWhat {
+    All,
+    Gemm,
+    Env,
+    Dqn,
+    Train,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train one run and write its results into a run directory.
+    Train {
+        /// Task.
+        #[arg(long, value_enum, default_value = "four-rooms")]
+        env: EnvArg,
+        /// Method (default: the preset's, `risc`).
+        #[arg(long, value_enum)]
+        method: Option<MethodArg>,
+        /// Master seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Training env steps.
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Run directory (default `runs/<env>-<method>-s<seed>`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Preset name (`paper` or `tuned`; `risc presets` lists them).
+        #[arg(long, default_value = "paper")]
+        preset: String,
+        /// A TOML config merged over the preset.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Overrides `key.path=value`, applied after the config file.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Continue the run in this directory from its checkpoint.
+        #[arg(long, conflicts_with_all = ["method", "seed", "steps", "out", "config", "sets"])]
+        resume: Option<PathBuf>,
+        /// Threads per gradient step (default 1, so runs side by side use one core each;
+        /// 2 runs the Q and success-critic steps concurrently, with identical results).
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+    },
+    /// List every task × method × preset with its resolved settings.
+    Presets {
+        /// Print the full resolved TOML of each.
+        #[arg(long)]
+        full: bool,
+    },
+    /// Throughput benchmarks.
+    Bench {
+        /// What to measure.
+        #[arg(value_enum, default_value = "all")]
+        what: BenchWhat,
+        /// Train steps for `train`.
+        #[arg(long, default_value_t = 3000)]
+        steps: u64,
+        /// Preset for `train`.
+        #[arg(long, default_value = "paper")]
+        preset: String,
+        /// Threads per gradient step for `train`.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+    },
+}
+
+fn main() -> Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Train {
+            env,
+            method,
+            seed,
+            steps,
+            out,
+            preset,
+            config,
+            sets,
+            resume,
+            threads,
+        } => {
+            let stop = Arc::new(AtomicBool::new(false));
+            let flag = stop.clone();
+            ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
+                .context("installing the Ctrl-C handler")?;
+            let outcome = if let Some(dir) = resume {
+                cli::train::resume(&dir, stop, threads)?
+            } else {
+                let file = match &config {
+                    Some(p) => Some((
+                        std::fs::read_to_string(p)
+                            .with_context(|| format!("reading config {}", p.display()))?,
+                        p.display().to_string(),
+                    )),
+                    None => None,
+                };
+                let src = ConfigSources {
+                    env: Some(match env {
+                        EnvArg::FourRooms => EnvName::FourRooms,
+                    }),
+                    preset: Some(preset),
+                    file,
+                    sets,
+                    method: method.map(Into::into),
+                    seed,
+                    train_steps: steps,
+                };
+                let cfg = ExperimentConfig::resolve(&src)?;
+                let dir = out.unwrap_or_else(|| default_dir(&cfg));
+                cli::train::start(cfg, &dir, stop, threads)?
+            };
+            match outcome {
+                Outcome::Finished(s) => {
+                    println!("{}", serde_json::to_string_pretty(&s)?);
+                    Ok(())
+                }
+                Outcome::Interrupted => std::process::exit(130),
+            }
+        }
+        Command::Presets { full } => {
+            for p in PRESETS {
+                for m in Method::ALL {
+                    let src = ConfigSources {
+                        env: Some(p.env),
+                        preset: Some(p.name.into()),
+                        method: Some(m),
+                        ..Default::default()
+                    };
+                    let c = ExperimentConfig::resolve(&src)?;
+                    println!(
+                        "{:<11} {:<9} {:<6} M={} beta={} m={} zeta={} ({:?}) bootstrap={:?} net={:?}/{:?} steps={}  -- {}",
+                        p.env.as_str(),
+                        m.as_str(),
+                        p.name,
+                        c.switcher.phase_step_limit,
+                        c.switcher.conservative_factor,
+                        c.switcher.minimum_steps,
+                        c.switcher.trajectory_proportion,
+                        c.switcher.zeta_gate,
+                        c.agent.bootstrap,
+                        c.agent.representation_net.channels,
+                        c.agent.representation_net.mlp_layers,
+                        c.train_steps,
+                        p.description
+                    );
+                    if full {
+                        println!("{}", c.to_toml());
+                    }
+                }
+            }
+            Ok(())
+        }
+        Command::Bench {
+            what,
+            steps,
+            preset,
+            threads,
+        } => {
+            let needs_peak = matches!(what, BenchWhat::All | BenchWhat::Gemm | BenchWhat::Dqn);
+            let peak = if needs_peak {
+                cli::bench::gemm_table()
+            } else {
+                0.0
+            };
+            if matches!(what, BenchWhat::All | BenchWhat::Env) {
+                println!(
+                    "## 4rooms env\n| env steps/s | {:.3e} |",
+                    cli::bench::env_steps_per_second()
+                );
+            }
+            if matches!(what, BenchWhat::All | BenchWhat::Dqn) {
+                cli::bench::paths(peak);
+            }
+            if matches!(what, BenchWhat::All | BenchWhat::Train) {
+                cli::bench::train(steps, Method::Risc, &preset, threads)?;
+            }
+            Ok(())
+        }
+    }
+}

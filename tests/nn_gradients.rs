@@ -17,14 +17,21 @@ fn random(n: usize, rng: &mut ChaCha8Rng) -> Vec<f32> {
 
 /// Weighted-sum loss `Σ w·y` so that `dL/dy = w`.
 fn weighted(y: &[f32], w: &[f32]) -> f64 {
-    y.iter().zip(w).map(|(a, b)| f64::from(*a) * f64::from(*b)).sum()
+    y.iter()
+        .zip(w)
+        .map(|(a, b)| f64::from(*a) * f64::from(*b))
+        .sum()
 }
 
 #[test]
 fn linear_gradients() {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     for batch in [1, 3] {
-        let l = Linear { in_dim: 5, out_dim: 4, offset: 2 };
+        let l = Linear {
+            in_dim: 5,
+            out_dim: 4,
+            offset: 2,
+        };
         let mut p = random(l.num_params() + 2, &mut rng);
         let x = random(batch * 5, &mut rng);
         let w = random(batch * 4, &mut rng);
@@ -50,7 +57,14 @@ fn linear_gradients() {
 #[test]
 fn conv2d_gradients() {
     let mut rng = ChaCha8Rng::seed_from_u64(2);
-    let c = Conv2d { in_channels: 2, out_channels: 3, kernel: 3, in_h: 6, in_w: 5, offset: 1 };
+    let c = Conv2d {
+        in_channels: 2,
+        out_channels: 3,
+        kernel: 3,
+        in_h: 6,
+        in_w: 5,
+        offset: 1,
+    };
     let batch = 2;
     let mut p = random(c.num_params() + 1, &mut rng);
     let x = random(batch * c.in_len(), &mut rng);
@@ -113,15 +127,27 @@ fn activation_and_head_gradients() {
     let w = random(40, &mut rng);
     type Act = (fn(&mut [f32]), fn(&[f32], &[f32], &mut [f32]));
     let acts: [(&str, Act); 4] = [
-        ("relu", (activation::relu, |_x, y, d| activation::relu_backward(y, d))),
-        ("tanh", (activation::tanh, |_x, y, d| activation::tanh_backward(y, d))),
+        (
+            "relu",
+            (activation::relu, |_x, y, d| activation::relu_backward(y, d)),
+        ),
+        (
+            "tanh",
+            (activation::tanh, |_x, y, d| activation::tanh_backward(y, d)),
+        ),
         (
             "sigmoid(x-2)",
-            (|v| activation::shifted_sigmoid(v, 2.0), |_x, y, d| {
-                activation::shifted_sigmoid_backward(y, d)
+            (
+                |v| activation::shifted_sigmoid(v, 2.0),
+                |_x, y, d| activation::shifted_sigmoid_backward(y, d),
+            ),
+        ),
+        (
+            "(1-cos x)/2",
+            (activation::half_cosine, |x, _y, d| {
+                activation::half_cosine_backward(x, d)
             }),
         ),
-        ("(1-cos x)/2", (activation::half_cosine, |x, _y, d| activation::half_cosine_backward(x, d))),
     ];
     for (name, (fwd, bwd)) in acts {
         let mut y = x.clone();
@@ -169,9 +195,18 @@ fn whole_conv_network_gradients() {
         let mut rng = ChaCha8Rng::seed_from_u64(6);
         let mut p = net.init_params(&mut rng);
         let inputs = [
-            GridInput { agent: Cell::new(1, 1), goal: Cell::new(17, 17) },
-            GridInput { agent: Cell::new(9, 7), goal: Cell::new(17, 17) },
-            GridInput { agent: Cell::new(16, 17), goal: Cell::new(1, 1) },
+            GridInput {
+                agent: Cell::new(1, 1),
+                goal: Cell::new(17, 17),
+            },
+            GridInput {
+                agent: Cell::new(9, 7),
+                goal: Cell::new(17, 17),
+            },
+            GridInput {
+                agent: Cell::new(16, 17),
+                goal: Cell::new(1, 1),
+            },
         ];
         let w = random(inputs.len() * 4, &mut rng);
         let mut cache = DenseCache::default();

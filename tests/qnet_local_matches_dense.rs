@@ -21,7 +21,9 @@ fn check(cfg: ConvQNetConfig, head: Head, inputs: &[GridInput], seed: u64) {
     let net = ConvQNet::new(&cfg, 19, layout.walls(), 4, head);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let p = net.init_params(&mut rng);
-    let dout: Vec<f32> = (0..inputs.len() * 4).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let dout: Vec<f32> = (0..inputs.len() * 4)
+        .map(|_| rng.random_range(-1.0..1.0))
+        .collect();
     let mut dc = DenseCache::default();
     let dense = net.forward_dense(&p, inputs, &mut dc).to_vec();
     let mut gd = vec![0.0; p.len()];
@@ -46,7 +48,10 @@ fn local_equals_dense_on_every_free_cell() {
     let inputs: Vec<GridInput> = layout
         .free_cells()
         .iter()
-        .map(|&c| GridInput { agent: c, goal: layout.goal() })
+        .map(|&c| GridInput {
+            agent: c,
+            goal: layout.goal(),
+        })
         .collect();
     check(ConvQNetConfig::default(), Head::Linear, &inputs, 1);
 }
@@ -62,18 +67,37 @@ fn local_equals_dense_with_repeats_goals_and_sigmoid_head() {
             agent: cells[rng.random_range(0..8)],
             goal: goals[rng.random_range(0..3)],
         })
-        .chain([GridInput { agent: Cell::new(17, 17), goal: Cell::new(17, 17) }])
+        .chain([GridInput {
+            agent: Cell::new(17, 17),
+            goal: Cell::new(17, 17),
+        }])
         .collect();
-    check(ConvQNetConfig::default(), Head::ShiftedSigmoid(2.0), &inputs, 2);
-    let wide = ConvQNetConfig { channels: vec![8, 8, 8, 8], mlp_layers: vec![64, 8], ..Default::default() };
+    check(
+        ConvQNetConfig::default(),
+        Head::ShiftedSigmoid(2.0),
+        &inputs,
+        2,
+    );
+    let wide = ConvQNetConfig {
+        channels: vec![8, 8, 8, 8],
+        mlp_layers: vec![64, 8],
+        ..Default::default()
+    };
     check(wide, Head::Linear, &inputs, 3);
-    let one = ConvQNetConfig { channels: vec![5], mlp_layers: vec![], ..Default::default() };
+    let one = ConvQNetConfig {
+        channels: vec![5],
+        mlp_layers: vec![],
+        ..Default::default()
+    };
     check(one, Head::Linear, &inputs, 4);
 }
 
 #[test]
 fn batch_of_one_uses_the_same_numbers() {
     let layout = FourRoomsLayout::paper();
-    let inputs = [GridInput { agent: Cell::new(18 - 1, 1), goal: layout.goal() }];
+    let inputs = [GridInput {
+        agent: Cell::new(18 - 1, 1),
+        goal: layout.goal(),
+    }];
     check(ConvQNetConfig::default(), Head::Linear, &inputs, 5);
 }

@@ -255,11 +255,7 @@ impl ConvQNet {
 
     /// Multiply–adds of one dense forward pass of one sample (for FLOP accounting).
     pub fn dense_forward_macs(&self) -> usize {
-        let conv: usize = self
-            .convs
-            .iter()
-            .map(|c| c.out_len() * c.patch_len())
-            .sum();
+        let conv: usize = self.convs.iter().map(|c| c.out_len() * c.patch_len()).sum();
         let lin: usize = self
             .mlp
             .iter()
@@ -295,7 +291,10 @@ impl ConvQNet {
             l.forward(params, input, batch, out);
             activation::relu(out);
         }
-        let input: &[f32] = self.mlp.last().map_or(flat, |_| &tail.hidden[self.mlp.len() - 1]);
+        let input: &[f32] = self
+            .mlp
+            .last()
+            .map_or(flat, |_| &tail.hidden[self.mlp.len() - 1]);
         tail.out.resize(batch * self.head.out_dim, 0.0);
         self.head.forward(params, input, batch, &mut tail.out);
         if let Head::ShiftedSigmoid(c) = self.head_act {
@@ -304,6 +303,7 @@ impl ConvQNet {
     }
 
     /// Backward through the MLP tail; writes the gradient w.r.t. the flat features.
+    #[allow(clippy::too_many_arguments)]
     fn tail_backward(
         &self,
         params: &[f32],
@@ -321,7 +321,8 @@ impl ConvQNet {
         let nl = self.mlp.len();
         let head_in: &[f32] = if nl == 0 { flat } else { &tail.hidden[nl - 1] };
         if nl == 0 {
-            self.head.backward(params, head_in, &d, batch, grads, Some(dflat));
+            self.head
+                .backward(params, head_in, &d, batch, grads, Some(dflat));
             return;
         }
         tail.dbuf.resize(batch * self.head.in_dim, 0.0);
@@ -335,7 +336,14 @@ impl ConvQNet {
                 l.backward(params, input, &tail.dbuf, batch, grads, Some(dflat));
             } else {
                 tail.dbuf2.resize(batch * l.in_dim, 0.0);
-                l.backward(params, input, &tail.dbuf, batch, grads, Some(&mut tail.dbuf2));
+                l.backward(
+                    params,
+                    input,
+                    &tail.dbuf,
+                    batch,
+                    grads,
+                    Some(&mut tail.dbuf2),
+                );
                 std::mem::swap(&mut tail.dbuf, &mut tail.dbuf2);
             }
         }
@@ -357,7 +365,11 @@ impl ConvQNet {
         let il = self.in_len();
         cache.x.resize(b * il, 0.0);
         for (i, inp) in inputs.iter().enumerate() {
-            self.encode_one(Some(inp.agent), inp.goal, &mut cache.x[i * il..(i + 1) * il]);
+            self.encode_one(
+                Some(inp.agent),
+                inp.goal,
+                &mut cache.x[i * il..(i + 1) * il],
+            );
         }
         cache.acts.resize(self.convs.len(), Vec::new());
         for (l, conv) in self.convs.iter().enumerate() {
@@ -405,7 +417,11 @@ impl ConvQNet {
             let input: &[f32] = if l == 0 { &cache.x } else { &cache.acts[l - 1] };
             let (lower, upper) = cache.grads.split_at_mut(l);
             let dy = &upper[0];
-            let dx = if l == 0 { None } else { Some(&mut lower[l - 1][..]) };
+            let dx = if l == 0 {
+                None
+            } else {
+                Some(&mut lower[l - 1][..])
+            };
             conv.backward(params, input, dy, b, grads, dx, &mut cache.scratch);
         }
     }
@@ -655,7 +671,8 @@ impl ConvQNet {
                     for (k, (y, x)) in win.positions().enumerate() {
                         let tap = (ay - y) * 3 + (ax - x);
                         for o in 0..oc {
-                            grads[wrange.start + o * pl + tap] += cache.g_rows[(win.row + k) * oc + o];
+                            grads[wrange.start + o * pl + tap] +=
+                                cache.g_rows[(win.row + k) * oc + o];
                         }
                     }
                 }

@@ -218,13 +218,13 @@ impl Critic {
                 missing.push(*inp);
             }
         }
-        if !missing.is_empty() {
-            let a = self.net.n_outputs();
+        let a = self.net.n_outputs();
+        for chunk in missing.chunks(MAP_CHUNK) {
             let vals = self
                 .net
-                .forward(&self.target, None, &missing, &mut self.target_cache)
+                .forward(&self.target, None, chunk, &mut self.target_cache)
                 .to_vec();
-            for (inp, row) in missing.iter().zip(vals.chunks_exact(a)) {
+            for (inp, row) in chunk.iter().zip(vals.chunks_exact(a)) {
                 self.table.slot(inp.goal)[inp.agent.index()] = max(row);
             }
         }
@@ -262,6 +262,9 @@ impl Critic {
     }
 }
 
+/// Inputs per network call when evaluating whole-grid maps.
+pub const MAP_CHUNK: usize = 130;
+
 /// Largest element (`-inf` for an empty slice).
 pub fn max(v: &[f32]) -> f32 {
     v.iter().copied().fold(f32::NEG_INFINITY, f32::max)
@@ -293,6 +296,8 @@ pub struct GridDqn {
     replay_rng: Rng,
     #[serde(skip)]
     batch: Vec<GridTransition>,
+    #[serde(skip)]
+    threads: usize,
 }
 
 impl GridDqn {
@@ -308,7 +313,13 @@ impl GridDqn {
     ) -> Self {
         let rn = &config.representation_net;
         let qnet = ConvQNet::new(rn, 19, walls, 4, Head::Linear);
-        let snet = ConvQNet::new(rn, 19, walls, 4, Head::ShiftedSigmoid(config.success_correction));
+        let snet = ConvQNet::new(
+            rn,
+            19,
+            walls,
+            4,
+            Head::ShiftedSigmoid(config.success_correction),
+        );
         let mut agent = Self {
             q: Critic::new(qnet, config.lr, init_rng),
             success: Critic::new(snet, config.lr, init_rng),
@@ -324,10 +335,18 @@ impl GridDqn {
             act_rng,
             replay_rng,
             batch: Vec::new(),
+            threads: 1,
             config: config.clone(),
         };
         agent.reset_caches();
         agent
+    }
+
+    /// Threads for a gradient step (default 1). With 2 or more, the Q step and the
+    /// success-critic step on the same batch run concurrently; they touch disjoint
+    /// networks, so results are identical to the sequential order. Native only.
+    pub fn set_threads(&mut self, threads: usize) {
+        self.threads = threads.max(1);
     }
 
     /// Re-creates the evaluation caches (after a checkpoint is loaded).
@@ -362,14 +381,27 @@ impl GridDqn {
         &self.success.params
     }
 
-    /// Q-values `[n, 4]` of the online net.
+    /// Q-values `[n, 4]` of the online net (evaluated in chunks of [`MAP_CHUNK`] inputs,
+    /// which bounds the scratch memory of whole-grid maps).
     pub fn q_values(&mut self, inputs: &[GridInput]) -> Vec<f32> {
-        self.q.outputs(inputs).to_vec()
+        inputs
+            .chunks(MAP_CHUNK)
+            .flat_map(|c| self.q.outputs(c).to_vec())
+            .collect()
     }
 
     /// `p(s, g) = max_a S(s ⊕ g, a)` with the online success net, per input.
     pub fn success_probs(&mut self, inputs: &[GridInput]) -> Vec<f32> {
-        self.success.outputs(inputs).chunks_exact(4).map(max).collect()
+        inputs
+            .chunks(MAP_CHUNK)
+            .flat_map(|c| {
+                self.success
+                    .outputs(c)
+                    .chunks_exact(4)
+                    .map(max)
+                    .collect::<Vec<_>>()
+            })
+            .collect()
     }
 
     /// `p(s, g)` for one input.
@@ -467,17 +499,33 @@ impl GridDqn {
                 t.reward + if done { 0.0 } else { gamma * m }
             })
             .collect();
-        let q_loss = self.q.step(&unique, &idx, &actions, &y);
-        let mut success_loss = 0.0;
-        if self.train_success {
-            self.success.target_max(&next, &mut next_max);
-            let ys: Vec<f32> = batch
+        let success_targets = |critic: &mut Critic| -> Vec<f32> {
+            let mut m = Vec::new();
+            critic.target_max(&next, &mut m);
+            batch
                 .iter()
-                .zip(&next_max)
+                .zip(&m)
                 .map(|(t, &m)| if t.terminated { 1.0 } else { gamma * m })
-                .collect();
-            success_loss = self.success.step(&unique, &idx, &actions, &ys);
-        }
+                .collect()
+        };
+        let (q, success) = (&mut self.q, &mut self.success);
+        let (q_loss, success_loss) = match (self.train_success, self.threads) {
+            (false, _) => (q.step(&unique, &idx, &actions, &y), 0.0),
+            (true, 1) => {
+                let q_loss = q.step(&unique, &idx, &actions, &y);
+                let ys = success_targets(success);
+                (q_loss, success.step(&unique, &idx, &actions, &ys))
+            }
+            (true, _) => std::thread::scope(|scope| {
+                let handle = scope.spawn(|| {
+                    let ys = success_targets(success);
+                    success.step(&unique, &idx, &actions, &ys)
+                });
+                let q_loss = q.step(&unique, &idx, &actions, &y);
+                let s_loss = handle.join().unwrap_or(f32::NAN);
+                (q_loss, s_loss)
+            }),
+        };
         self.batch = batch;
         UpdateStats {
             learned: true,

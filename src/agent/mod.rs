@@ -4,6 +4,11 @@ mod conv_qnet;
 mod dqn;
 mod schedule;
 
-pub use conv_qnet::{ConvQNet, ConvQNetConfig, DenseCache, Evaluation, GridInput, Head, LocalCache, NetCache};
-pub use dqn::{argmax as dqn_argmax, max as dqn_max, ActMode, DqnConfig, EpsilonSchedule, GridDqn, GridTransition, UpdateStats};
+pub use conv_qnet::{
+    ConvQNet, ConvQNetConfig, DenseCache, Evaluation, GridInput, Head, LocalCache, NetCache,
+};
+pub use dqn::{
+    ActMode, DqnConfig, EpsilonSchedule, GridDqn, GridTransition, UpdateStats,
+    argmax as dqn_argmax, max as dqn_max,
+};
 pub use schedule::{LinearSchedule, PeriodicSchedule, SwitchSchedule};

@@ -84,7 +84,7 @@ impl PeriodicSchedule {
     /// Counts one call; true on multiples of the period.
     pub fn update(&mut self) -> bool {
         self.calls += 1;
-        self.calls % self.period == 0
+        self.calls.is_multiple_of(self.period)
     }
 }
 

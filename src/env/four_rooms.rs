@@ -87,6 +87,54 @@ impl FourRoomsLayout {
         }
     }
 
+    /// A custom 19×19 layout from text rows: `#` wall, `.` free, `A` start, `G` goal
+    /// (used by tests, e.g. a corridor MDP).
+    ///
+    /// # Errors
+    /// A message naming the row or character that is wrong.
+    pub fn from_ascii(rows: &[&str]) -> Result<Self, String> {
+        if rows.len() != SIZE {
+            return Err(format!("expected {SIZE} rows, got {}", rows.len()));
+        }
+        let mut walls = vec![true; SIZE * SIZE];
+        let (mut start, mut goal) = (None, None);
+        for (y, row) in rows.iter().enumerate() {
+            let chars: Vec<char> = row.chars().collect();
+            if chars.len() != SIZE {
+                return Err(format!(
+                    "row {y} has {} characters, expected {SIZE}",
+                    chars.len()
+                ));
+            }
+            for (x, ch) in chars.into_iter().enumerate() {
+                let c = Cell::new(x as u8, y as u8);
+                match ch {
+                    '#' => {}
+                    '.' => walls[c.index()] = false,
+                    'A' => {
+                        walls[c.index()] = false;
+                        start = Some(c);
+                    }
+                    'G' => {
+                        walls[c.index()] = false;
+                        goal = Some(c);
+                    }
+                    other => return Err(format!("row {y}: unexpected character {other:?}")),
+                }
+            }
+        }
+        let free_cells = (0..SIZE * SIZE)
+            .filter(|&i| !walls[i])
+            .map(Cell::from_index)
+            .collect();
+        Ok(Self {
+            walls,
+            free_cells,
+            start: start.ok_or("no start cell `A`")?,
+            goal: goal.ok_or("no goal cell `G`")?,
+        })
+    }
+
     /// Whether `cell` is a wall.
     pub fn is_wall(&self, cell: Cell) -> bool {
         self.walls[cell.index()]
@@ -188,7 +236,10 @@ impl FourRooms {
     /// # Panics
     /// If `cell` is a wall.
     pub fn reset_to(&mut self, cell: Cell) -> Cell {
-        assert!(!self.layout.is_wall(cell), "cannot place the agent on a wall");
+        assert!(
+            !self.layout.is_wall(cell),
+            "cannot place the agent on a wall"
+        );
         self.agent = cell;
         cell
     }
@@ -338,7 +389,11 @@ mod tests {
         let mut env = FourRooms::default();
         env.reset_to(Cell::new(16, 17));
         assert_eq!(env.step(0), (Cell::new(17, 17), 1.0));
-        assert_eq!(env.step(0), (Cell::new(17, 17), 0.0), "bumping a wall on the goal");
+        assert_eq!(
+            env.step(0),
+            (Cell::new(17, 17), 0.0),
+            "bumping a wall on the goal"
+        );
         assert_eq!(env.step(2), (Cell::new(16, 17), 0.0));
     }
 
@@ -347,7 +402,10 @@ mod tests {
         let env = FourRooms::default();
         let obs = env.observation(Cell::new(1, 1));
         assert_eq!(obs[SIZE + 1], 255);
-        assert_eq!(obs.iter().take(SIZE * SIZE).filter(|&&v| v == 255).count(), 1);
+        assert_eq!(
+            obs.iter().take(SIZE * SIZE).filter(|&&v| v == 255).count(),
+            1
+        );
         let walls = obs[SIZE * SIZE..].iter().filter(|&&v| v == 255).count();
         assert_eq!(walls, SIZE * SIZE - 260);
         assert_eq!(FourRooms::goal_map(Cell::new(17, 17))[17 * SIZE + 17], 255);

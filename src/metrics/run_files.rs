@@ -141,7 +141,8 @@ impl RunFiles {
             (&mut self.fig3, "fig3.jsonl"),
         ] {
             f.flush().map_err(|e| Error::io(self.dir.join(name), e))?;
-            f.sync_data().map_err(|e| Error::io(self.dir.join(name), e))?;
+            f.sync_data()
+                .map_err(|e| Error::io(self.dir.join(name), e))?;
         }
         Ok(())
     }

@@ -37,7 +37,8 @@ impl Adam {
         self.t
     }
 
-    /// One update: `p ← p − lr/(1−β₁ᵗ) · m / (√v/√(1−β₂ᵗ) + ε)`.
+    /// One update: `p ← p − lr/(1−β₁ᵗ) · m / (√v/√(1−β₂ᵗ) + ε)`, with subnormal moments
+    /// flushed to zero.
     pub fn step(&mut self, params: &mut [f32], grads: &[f32]) {
         assert_eq!(params.len(), self.m.len(), "adam: parameter count changed");
         assert_eq!(grads.len(), self.m.len(), "adam: gradient count differs");
@@ -48,16 +49,30 @@ impl Adam {
         let step_size = (f64::from(self.lr) / bc1) as f32;
         let bc2_sqrt = bc2.sqrt() as f32;
         let (b1, b2, eps) = (self.beta1, self.beta2, self.eps);
-        for (((p, &g), m), v) in params
-            .iter_mut()
-            .zip(grads)
-            .zip(self.m.iter_mut())
-            .zip(self.v.iter_mut())
-        {
-            *m = b1 * *m + (1.0 - b1) * g;
-            *v = b2 * *v + (1.0 - b2) * g * g;
-            let denom = v.sqrt() / bc2_sqrt + eps;
-            *p -= step_size * *m / denom;
+        let n = params.len();
+        let (p, g, m, v) = (
+            &mut params[..n],
+            &grads[..n],
+            &mut self.m[..n],
+            &mut self.v[..n],
+        );
+        // Index loop over equal-length slices with branch-free selects: vectorises.
+        for i in 0..n {
+            let gi = g[i];
+            let mi = b1 * m[i] + (1.0 - b1) * gi;
+            let vi = b2 * v[i] + (1.0 - b2) * gi * gi;
+            // Flush subnormal moments to zero. The moments of units whose gradient is zero
+            // decay geometrically into the subnormal range, where x86 arithmetic is ~100×
+            // slower; their contribution to the step (< 1e-30) is nil.
+            let mi = if mi.abs() < f32::MIN_POSITIVE {
+                0.0
+            } else {
+                mi
+            };
+            let vi = if vi < f32::MIN_POSITIVE { 0.0 } else { vi };
+            m[i] = mi;
+            v[i] = vi;
+            p[i] -= step_size * mi / (vi.sqrt() / bc2_sqrt + eps);
         }
     }
 }
@@ -85,6 +100,9 @@ mod tests {
             let g = [2.0 * (p[0] - 1.0), 2.0 * (p[1] + 1.0)];
             adam.step(&mut p, &g);
         }
-        assert!((p[0] - 1.0).abs() < 1e-2 && (p[1] + 1.0).abs() < 1e-2, "{p:?}");
+        assert!(
+            (p[0] - 1.0).abs() < 1e-2 && (p[1] + 1.0).abs() < 1e-2,
+            "{p:?}"
+        );
     }
 }

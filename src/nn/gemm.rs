@@ -83,6 +83,15 @@ impl<'a> MatMut<'a> {
     }
 }
 
+thread_local! {
+    static MACS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// Multiply–adds done by [`gemm`] on this thread so far (for benchmarks' FLOP counts).
+pub fn macs_done() -> u64 {
+    MACS.with(std::cell::Cell::get)
+}
+
 /// `C ← α·A·B + β·C`. When `β = 0`, `C` is not read (NaNs in it are harmless).
 ///
 /// # Panics
@@ -104,6 +113,7 @@ pub fn gemm(alpha: f32, a: MatRef<'_>, b: MatRef<'_>, beta: f32, c: MatMut<'_>) 
         }
         return;
     }
+    MACS.with(|c| c.set(c.get() + (m * k * n) as u64));
     // SAFETY: the constructors of MatRef/MatMut checked that every element addressed by
     // (rows, cols, rs, cs) lies inside its slice, and the shapes were checked above, so
     // sgemm reads and writes only inside the three slices. `c` is a unique borrow.

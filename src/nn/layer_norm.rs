@@ -68,6 +68,7 @@ impl LayerNorm {
     }
 
     /// Backward pass: accumulates `dγ`, `dβ` into `grads` and overwrites `dx`.
+    #[allow(clippy::too_many_arguments)]
     pub fn backward(
         &self,
         params: &[f32],

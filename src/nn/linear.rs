@@ -37,10 +37,7 @@ impl Linear {
     /// `x: [batch, in]`, `y: [batch, out]` (overwritten).
     pub fn forward(&self, params: &[f32], x: &[f32], batch: usize, y: &mut [f32]) {
         let (w, b) = (self.weight(params), self.bias(params));
-        let (x, y) = (
-            &x[..batch * self.in_dim],
-            &mut y[..batch * self.out_dim],
-        );
+        let (x, y) = (&x[..batch * self.in_dim], &mut y[..batch * self.out_dim]);
         if batch == 1 {
             gemv_bias(w, x, b, y);
             return;

@@ -64,7 +64,10 @@ impl<T: Clone> CircularReplay<T> {
     /// # Panics
     /// If the buffer is empty.
     pub fn sample_into(&self, n: usize, rng: &mut impl Rng, out: &mut Vec<T>) {
-        assert!(!self.items.is_empty(), "cannot sample an empty replay buffer");
+        assert!(
+            !self.items.is_empty(),
+            "cannot sample an empty replay buffer"
+        );
         out.clear();
         for _ in 0..n {
             out.push(self.items[rng.random_range(0..self.items.len())].clone());

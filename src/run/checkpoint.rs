@@ -25,12 +25,25 @@ pub struct Checkpoint {
     pub version: String,
 }
 
-/// Writes `ckpt` to `path` atomically.
+/// Borrowed form of [`Checkpoint`] for writing without a copy of the trainer.
+#[derive(Serialize)]
+struct CheckpointRef<'a> {
+    trainer: &'a Trainer,
+    offsets: FileOffsets,
+    version: &'a str,
+}
+
+/// Writes a checkpoint of `trainer` and `offsets` to `path` atomically.
 ///
 /// # Errors
 /// I/O errors with the path.
-pub fn save_checkpoint(path: &Path, ckpt: &Checkpoint) -> Result<()> {
-    let payload = bincode::serialize(ckpt).map_err(|e| Error::Checkpoint {
+pub fn save_checkpoint(path: &Path, trainer: &Trainer, offsets: FileOffsets) -> Result<()> {
+    let ckpt = CheckpointRef {
+        trainer,
+        offsets,
+        version: env!("CARGO_PKG_VERSION"),
+    };
+    let payload = bincode::serialize(&ckpt).map_err(|e| Error::Checkpoint {
         path: path.to_path_buf(),
         reason: format!("could not serialise: {e}"),
     })?;

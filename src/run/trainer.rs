@@ -134,7 +134,9 @@ impl Trainer {
             )
         });
         let switcher = match config.method {
-            Method::Risc => Switcher::Risc(RiscSwitcher::new(&config.switcher, seeds.rng("switcher"))),
+            Method::Risc => {
+                Switcher::Risc(RiscSwitcher::new(&config.switcher, seeds.rng("switcher")))
+            }
             Method::Rc => Switcher::Rc(ReverseCurriculumSwitcher::new(
                 config.switcher.success_threshold,
                 seeds.rng("switcher"),
@@ -159,6 +161,14 @@ impl Trainer {
             distances,
             fig3_written: false,
             config,
+        }
+    }
+
+    /// Threads per gradient step (see [`GridDqn::set_threads`]; results do not change).
+    pub fn set_threads(&mut self, threads: usize) {
+        self.forward.set_threads(threads);
+        if let Some(b) = self.backward.as_mut() {
+            b.set_threads(threads);
         }
     }
 
@@ -200,6 +210,21 @@ impl Trainer {
         self.env.agent()
     }
 
+    /// The forward agent.
+    pub fn forward_agent(&self) -> &GridDqn {
+        &self.forward
+    }
+
+    /// The backward agent, when the method has a separate one.
+    pub fn backward_agent(&self) -> Option<&GridDqn> {
+        self.backward.as_ref()
+    }
+
+    /// Mutable access to the agent acting in `direction` (for evaluation and maps).
+    pub fn agent_for(&mut self, direction: Direction) -> &mut GridDqn {
+        self.agent_mut(direction)
+    }
+
     /// All evaluations so far as `(step, success, return)`.
     pub fn evals(&self) -> &[(u64, f64, f64)] {
         &self.evals
@@ -232,7 +257,10 @@ impl Trainer {
                 };
                 let gi = sw.draw_goal(self.goals.goal_states().len());
                 let g_f = self.goals.goal_states()[gi];
-                let p = self.forward.success_prob(GridInput { agent: s, goal: g_f });
+                let p = self.forward.success_prob(GridInput {
+                    agent: s,
+                    goal: g_f,
+                });
                 let Switcher::Rc(sw) = &self.switcher else {
                     unreachable!("matched above")
                 };
@@ -295,8 +323,12 @@ impl Trainer {
             };
             self.counters.phases += 1;
             match (end, d) {
-                (EpisodeEnd::Terminated, Direction::Forward) => self.counters.forward_successes += 1,
-                (EpisodeEnd::Terminated, Direction::Backward) => self.counters.backward_successes += 1,
+                (EpisodeEnd::Terminated, Direction::Forward) => {
+                    self.counters.forward_successes += 1
+                }
+                (EpisodeEnd::Terminated, Direction::Backward) => {
+                    self.counters.backward_successes += 1
+                }
                 (EpisodeEnd::Truncated(Truncation::Switch), _) => self.counters.switches += 1,
                 _ => self.counters.phase_limits += 1,
             }
@@ -320,10 +352,10 @@ impl Trainer {
                 self.counters.resets += 1;
             }
         }
-        if self.step % self.config.test_frequency == 0 {
+        if self.step.is_multiple_of(self.config.test_frequency) {
             report.eval = Some(self.evaluate(self.step));
         }
-        if self.step % self.config.vis_frequency == 0 {
+        if self.step.is_multiple_of(self.config.vis_frequency) {
             report.fig3 = Some(self.fig3_record());
         }
         report
@@ -395,7 +427,10 @@ impl Trainer {
         let inputs: Vec<GridInput> = layout
             .free_cells()
             .iter()
-            .map(|&c| GridInput { agent: c, goal: g_f })
+            .map(|&c| GridInput {
+                agent: c,
+                goal: g_f,
+            })
             .collect();
         let q_forward: Vec<f32> = self
             .forward
@@ -410,9 +445,15 @@ impl Trainer {
                 let inputs: Vec<GridInput> = layout
                     .free_cells()
                     .iter()
-                    .map(|&c| GridInput { agent: c, goal: g_b })
+                    .map(|&c| GridInput {
+                        agent: c,
+                        goal: g_b,
+                    })
                     .collect();
-                b.q_values(&inputs).chunks_exact(4).map(crate::agent::dqn_max).collect()
+                b.q_values(&inputs)
+                    .chunks_exact(4)
+                    .map(crate::agent::dqn_max)
+                    .collect()
             }
             None => Vec::new(),
         };
@@ -448,9 +489,8 @@ impl Trainer {
                 .sum();
             100.0 * total / self.visitation.len() as f64
         });
-        let cells = (!self.fig3_written).then(|| {
-            layout.free_cells().iter().map(|c| (c.x, c.y)).collect()
-        });
+        let cells =
+            (!self.fig3_written).then(|| layout.free_cells().iter().map(|c| (c.x, c.y)).collect());
         self.fig3_written = true;
         Fig3Record {
             step: self.step,

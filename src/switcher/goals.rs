@@ -20,7 +20,10 @@ impl GoalGenerator {
     /// # Panics
     /// If either list is empty.
     pub fn new(goal_states: Vec<Cell>, initial_states: Vec<Cell>, rng: Rng) -> Self {
-        assert!(!goal_states.is_empty() && !initial_states.is_empty(), "goal lists");
+        assert!(
+            !goal_states.is_empty() && !initial_states.is_empty(),
+            "goal lists"
+        );
         Self {
             goal_states,
             initial_states,

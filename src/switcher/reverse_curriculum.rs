@@ -40,7 +40,10 @@ mod tests {
     #[test]
     fn switches_below_threshold_only() {
         let s = ReverseCurriculumSwitcher::new(0.2, SeedStream::new(0).rng("rc"));
-        assert!(s.should_switch(0.12), "the untrained DQN's ≈ σ(−2) is below 0.2");
+        assert!(
+            s.should_switch(0.12),
+            "the untrained DQN's ≈ σ(−2) is below 0.2"
+        );
         assert!(!s.should_switch(0.2));
         assert!(!s.should_switch(0.9));
     }

@@ -102,7 +102,10 @@ mod tests {
             c.conservative_factor = 0.0;
             c.switch_on_backward = false;
         });
-        assert!(!s.should_switch(Direction::Backward, 50, 1.0), "backward off");
+        assert!(
+            !s.should_switch(Direction::Backward, 50, 1.0),
+            "backward off"
+        );
         assert!(s.should_switch(Direction::Forward, 50, 1.0));
         // ζ = 0 never switches, in either gate mode.
         for gate in [ZetaGate::PerPhase, ZetaGate::PerStep] {
@@ -155,6 +158,9 @@ mod tests {
                 !sw
             })
             .count();
-        assert!(never < 5, "per-step gating lets (almost) every phase switch: {never}");
+        assert!(
+            never < 5,
+            "per-step gating lets (almost) every phase switch: {never}"
+        );
     }
 }

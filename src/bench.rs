@@ -1,1 +1,0 @@
-//! Benchmarks (filled in below).

@@ -1,0 +1,208 @@
+//! `risc bench`: throughput of the hot paths and their ratio to the GEMM roofline.
+
+use super::sys;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use risc::agent::{DqnConfig, GridDqn, GridInput, GridTransition};
+use risc::config::{ConfigSources, ExperimentConfig, Method};
+use risc::env::{FourRooms, FourRoomsLayout};
+use risc::nn::gemm::{MatMut, MatRef, gemm, macs_done};
+use risc::run::Trainer;
+use risc::seed::SeedStream;
+use std::time::Instant;
+
+/// Measured sgemm GFLOP/s for an `m×k · k×n` product (best of several repetitions).
+pub fn gemm_gflops(m: usize, k: usize, n: usize) -> f64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let a: Vec<f32> = (0..m * k).map(|_| rng.random()).collect();
+    let b: Vec<f32> = (0..k * n).map(|_| rng.random()).collect();
+    let mut c = vec![0.0f32; m * n];
+    let flops = 2.0 * (m * k * n) as f64;
+    let reps = ((2e9 / flops) as usize).clamp(3, 2000);
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let t = Instant::now();
+        for _ in 0..reps {
+            gemm(
+                1.0,
+                MatRef::row_major(&a, m, k),
+                MatRef::row_major(&b, k, n),
+                0.0,
+                MatMut::row_major(&mut c, m, n),
+            );
+        }
+        best = best.min(t.elapsed().as_secs_f64() / reps as f64);
+    }
+    flops / best / 1e9
+}
+
+/// Prints the GEMM table and returns the large-square roofline (GFLOP/s).
+pub fn gemm_table() -> f64 {
+    println!("## sgemm (matrixmultiply, one thread)");
+    println!("| shape (m×k·k×n) | what | GFLOP/s |");
+    println!("|---|---|---|");
+    let peak = gemm_gflops(512, 512, 512);
+    println!("| 512×512·512×512 | roofline reference | {peak:.1} |");
+    for (m, k, n, what) in [
+        (4000, 144, 16, "local conv windows (rows × patch · patchᵀ)"),
+        (16, 144, 225, "dense conv, one sample"),
+        (128, 2704, 16, "flatten → MLP, batch 128"),
+    ] {
+        println!("| {m}×{k}·{k}×{n} | {what} | {:.1} |", gemm_gflops(m, k, n));
+    }
+    peak
+}
+
+/// 4rooms env steps per second with random actions.
+pub fn env_steps_per_second() -> f64 {
+    let mut env = FourRooms::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let n = 20_000_000u64;
+    let t = Instant::now();
+    let mut acc = 0usize;
+    for _ in 0..n {
+        let (c, _) = env.step(rng.random_range(0..4));
+        acc += c.index();
+    }
+    let dt = t.elapsed().as_secs_f64();
+    std::hint::black_box(acc);
+    n as f64 / dt
+}
+
+/// Benchmarks DQN updates (Q step + success step, batch 128) on a replay filled by a
+/// random walk; prints updates/s, GEMM FLOPs per update and the roofline ratio.
+pub fn dqn(peak: f64, config: &DqnConfig) {
+    let layout = FourRoomsLayout::paper();
+    let seeds = SeedStream::new(0);
+    // Fill the replay with a 5 000-step random walk before learning starts.
+    let warmup = DqnConfig {
+        min_replay_history: 5_000,
+        ..config.clone()
+    };
+    let mut agent = GridDqn::new(
+        &warmup,
+        layout.walls(),
+        true,
+        &mut seeds.rng("init"),
+        seeds.rng("act"),
+        seeds.rng("replay"),
+    );
+    let mut env = FourRooms::new(layout.clone());
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let goal = layout.goal();
+    let mut add = |agent: &mut GridDqn, rng: &mut ChaCha8Rng| {
+        let s = env.agent();
+        let a = rng.random_range(0..4usize);
+        let (s2, _) = env.step(a);
+        agent.update(GridTransition {
+            obs: s,
+            action: a as u8,
+            reward: FourRooms::reward(s2, goal),
+            next_obs: s2,
+            goal,
+            terminated: s2 == goal,
+            truncated: false,
+        })
+    };
+    for _ in 0..5_000 {
+        add(&mut agent, &mut rng);
+    }
+    let n = 300;
+    let macs0 = macs_done();
+    let cpu0 = sys::cpu_seconds();
+    let t = Instant::now();
+    let mut unique = 0;
+    for _ in 0..n {
+        unique += add(&mut agent, &mut rng).unique_inputs;
+    }
+    let dt = t.elapsed().as_secs_f64();
+    let cpu = sys::cpu_seconds() - cpu0;
+    let flops = 2.0 * (macs_done() - macs0) as f64 / n as f64;
+    let dense =
+        2.0 * 3.0 * 2.0 * agent.q_net().dense_forward_macs() as f64 * config.batch_size as f64;
+    let ups = n as f64 / dt;
+    println!(
+        "## DQN update (Q step + success step on the same batch of {})",
+        config.batch_size
+    );
+    println!("| quantity | value |");
+    println!("|---|---|");
+    println!(
+        "| evaluation path | {:?} |",
+        config.representation_net.evaluation
+    );
+    println!("| updates/s | {ups:.1} |");
+    println!("| CPU ms per update | {:.2} |", 1000.0 * cpu / n as f64);
+    println!(
+        "| distinct inputs per batch | {:.1} |",
+        unique as f64 / n as f64
+    );
+    println!("| GEMM GFLOP per update (done) | {:.4} |", flops / 1e9);
+    println!("| GEMM GFLOP/s achieved | {:.1} |", flops * ups / 1e9);
+    println!(
+        "| ratio to the sgemm roofline ({peak:.1} GFLOP/s) | {:.0}% |",
+        100.0 * flops * ups / 1e9 / peak
+    );
+    println!(
+        "| dense-equivalent GFLOP per update (fwd + 2×bwd, both nets, no dedup) | {:.3} |",
+        dense / 1e9
+    );
+    println!("| dense-equivalent GFLOP/s | {:.1} |", dense * ups / 1e9);
+}
+
+/// Full RISC training steps per second after learning has started.
+pub fn train(steps: u64, method: Method, preset: &str, threads: usize) -> anyhow::Result<()> {
+    let src = ConfigSources {
+        method: Some(method),
+        preset: Some(preset.to_string()),
+        train_steps: Some(2_000 + steps),
+        ..Default::default()
+    };
+    let mut cfg = ExperimentConfig::resolve(&src)?;
+    cfg.test_frequency = u64::MAX / 2;
+    cfg.vis_frequency = u64::MAX / 2;
+    let mut trainer = Trainer::new(cfg);
+    trainer.set_threads(threads);
+    for _ in 0..2_000 {
+        trainer.step();
+    }
+    let cpu0 = sys::cpu_seconds();
+    let t = Instant::now();
+    let mut learned = 0u64;
+    for _ in 0..steps {
+        learned += u64::from(trainer.step().learned);
+    }
+    let dt = t.elapsed().as_secs_f64();
+    let cpu = sys::cpu_seconds() - cpu0;
+    println!(
+        "## full training ({} on four-rooms, preset {preset}, {threads} thread(s), after 2 000 warm-up steps)",
+        method.as_str()
+    );
+    println!("| quantity | value |");
+    println!("|---|---|");
+    println!("| env steps/s | {:.1} |", steps as f64 / dt);
+    println!(
+        "| CPU ms per env step | {:.2} |",
+        1000.0 * cpu / steps as f64
+    );
+    println!("| gradient steps in the window | {learned} |");
+    println!("| peak RSS MB | {:.1} |", sys::peak_rss_mb());
+    Ok(())
+}
+
+/// Compares the local and dense evaluation paths on the same batch (speed only; their
+/// equality is a test).
+pub fn paths(peak: f64) {
+    for evaluation in [
+        risc::agent::Evaluation::Local,
+        risc::agent::Evaluation::Dense,
+    ] {
+        let mut cfg = DqnConfig::default();
+        cfg.representation_net.evaluation = evaluation;
+        dqn(peak, &cfg);
+    }
+    let _ = GridInput {
+        agent: FourRoomsLayout::paper().start(),
+        goal: FourRoomsLayout::paper().goal(),
+    };
+}

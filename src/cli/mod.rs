@@ -1,0 +1,5 @@
+//! The `risc` command line (native only).
+
+pub mod bench;
+pub mod sys;
+pub mod train;
