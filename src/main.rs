@@ -98,6 +98,37 @@ enum Command {
         #[arg(long)]
         full: bool,
     },
+    /// Tables and statistics: the paper's own numbers (`--paper DIR`) or our runs.
+    Report {
+        /// Run directories to tabulate.
+        runs: Vec<PathBuf>,
+        /// Reproduce the paper's table and aggregates from its raw curves in DIR
+        /// (`assets/paper`).
+        #[arg(long)]
+        paper: Option<PathBuf>,
+        /// Output directory.
+        #[arg(long, default_value = "report")]
+        out: PathBuf,
+        /// Step at which to read the optimal-Q gap of 4rooms runs.
+        #[arg(long, default_value_t = 50_000)]
+        gap_step: u64,
+    },
+    /// SVG figures of run directories (eval curves, Figure 3 maps, optimal-Q gap).
+    Plot {
+        /// Run directories.
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long, default_value = "figures")]
+        out: PathBuf,
+        /// Steps of the map columns (nearest dump is used).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "2000,10000,18000,26000,34000"
+        )]
+        steps: Vec<u64>,
+    },
     /// Throughput benchmarks.
     Bench {
         /// What to measure.
@@ -168,8 +199,15 @@ fn main() -> Result<()> {
                 cli::train::start(cfg, &dir, stop, threads)?
             };
             match outcome {
-                Outcome::Finished(s) => {
+                Outcome::Finished((s, dir)) => {
+                    let figs = dir.join("figures");
+                    let steps = [2000, 10000, 18000, 26000, 34000, 50000, 100000];
+                    let written =
+                        cli::figures::write_all(std::slice::from_ref(&dir), &figs, &steps)?;
                     println!("{}", serde_json::to_string_pretty(&s)?);
+                    for p in written {
+                        eprintln!("wrote {}", p.display());
+                    }
                     Ok(())
                 }
                 Outcome::Interrupted => std::process::exit(130),
@@ -205,6 +243,26 @@ fn main() -> Result<()> {
                         println!("{}", c.to_toml());
                     }
                 }
+            }
+            Ok(())
+        }
+        Command::Plot { runs, out, steps } => {
+            for p in cli::figures::write_all(&runs, &out, &steps)? {
+                println!("{}", p.display());
+            }
+            Ok(())
+        }
+        Command::Report {
+            runs,
+            paper,
+            out,
+            gap_step,
+        } => {
+            if let Some(dir) = paper {
+                cli::report::paper(&dir, &out)?;
+            }
+            if !runs.is_empty() {
+                cli::report::runs(&runs, &out, gap_step)?;
             }
             Ok(())
         }

@@ -1,7 +1,7 @@
 //! One master seed derives every component's random stream.
 //!
 //! There is no global RNG anywhere in the crate: each stochastic component owns a
-//! [`ChaCha8Rng`] obtained from [`SeedStream::rng`] with its own name, so adding a
+//! `ChaCha8Rng` ([`Rng`]) obtained from [`SeedStream::rng`] with its own name, so adding a
 //! component never shifts another component's draws, and every stream is serialised in
 //! checkpoints.
 

@@ -381,7 +381,7 @@ impl GridDqn {
         &self.success.params
     }
 
-    /// Q-values `[n, 4]` of the online net (evaluated in chunks of [`MAP_CHUNK`] inputs,
+    /// Q-values `[n, 4]` of the online net (evaluated in chunks of `MAP_CHUNK` inputs,
     /// which bounds the scratch memory of whole-grid maps).
     pub fn q_values(&mut self, inputs: &[GridInput]) -> Vec<f32> {
         inputs

@@ -1,5 +1,7 @@
 //! The `risc` command line (native only).
 
 pub mod bench;
+pub mod figures;
+pub mod report;
 pub mod sys;
 pub mod train;

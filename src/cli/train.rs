@@ -24,7 +24,7 @@ fn write_atomic(path: &Path, text: &str) -> Result<()> {
 /// Where a run stands when `run` returns.
 pub enum Outcome {
     /// All steps done and the summary written.
-    Finished(Box<Summary>),
+    Finished((Box<Summary>, PathBuf)),
     /// Stopped by Ctrl-C after writing a checkpoint.
     Interrupted,
 }
@@ -63,7 +63,10 @@ pub fn resume(dir: &Path, stop: Arc<AtomicBool>, threads: usize) -> Result<Outco
     if ckpt.trainer.finished() && dir.join("summary.json").exists() {
         eprintln!("{} is already finished", dir.display());
         let text = std::fs::read_to_string(dir.join("summary.json"))?;
-        return Ok(Outcome::Finished(Box::new(serde_json::from_str(&text)?)));
+        return Ok(Outcome::Finished((
+            Box::new(serde_json::from_str(&text)?),
+            dir.to_path_buf(),
+        )));
     }
     let files = RunFiles::resume(dir, ckpt.offsets)?;
     tracing::info!(step = ckpt.trainer.steps_done(), "resuming");
@@ -154,7 +157,7 @@ fn run(
         &dir.join("summary.json"),
         &(serde_json::to_string_pretty(&summary)? + "\n"),
     )?;
-    Ok(Outcome::Finished(Box::new(summary)))
+    Ok(Outcome::Finished((Box::new(summary), dir.to_path_buf())))
 }
 
 /// The run's summary from its evaluations and counters.

@@ -1,0 +1,192 @@
+//! `risc report`: the paper's own numbers (`--paper DIR`) and tables of our runs.
+
+use anyhow::{Context, Result};
+use rand::SeedableRng;
+use risc::config::ExperimentConfig;
+use risc::metrics::Fig3Record;
+use risc::report::{PaperReport, mean, percentile_bootstrap_ci, standard_error};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Reproduces the paper's table and aggregates from its raw curves.
+pub fn paper(dir: &Path, out: &Path) -> Result<()> {
+    let report =
+        PaperReport::from_dir(dir).with_context(|| format!("reading {}", dir.display()))?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let md = report.to_markdown();
+    std::fs::write(out.join("paper.md"), &md)?;
+    std::fs::write(out.join("paper_numbers.csv"), report.to_long_csv())?;
+    println!("{md}");
+    eprintln!("wrote {}/paper.md and paper_numbers.csv", out.display());
+    Ok(())
+}
+
+/// One run directory's data.
+struct RunData {
+    dir: PathBuf,
+    config: ExperimentConfig,
+    evals: Vec<(u64, f64, f64)>,
+    gaps: Vec<(u64, f64)>,
+}
+
+fn load_run(dir: &Path) -> Result<RunData> {
+    let cfg_text = std::fs::read_to_string(dir.join("config.toml"))
+        .with_context(|| format!("{}: not a run directory (no config.toml)", dir.display()))?;
+    let config =
+        ExperimentConfig::from_toml(&cfg_text, &dir.join("config.toml").display().to_string())?;
+    let eval_path = dir.join("eval.csv");
+    let text = std::fs::read_to_string(&eval_path)
+        .with_context(|| format!("reading {}", eval_path.display()))?;
+    let mut evals = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let parse = |k: usize| -> Result<f64> {
+            f.get(k)
+                .and_then(|v| v.parse::<f64>().ok())
+                .with_context(|| format!("{} line {}: bad column {k}", eval_path.display(), i + 1))
+        };
+        evals.push((parse(0)? as u64, parse(1)?, parse(2)?));
+    }
+    let mut gaps = Vec::new();
+    if let Ok(text) = std::fs::read_to_string(dir.join("fig3.jsonl")) {
+        for line in text.lines() {
+            let r: Fig3Record = serde_json::from_str(line)
+                .with_context(|| format!("{}: bad fig3.jsonl line", dir.display()))?;
+            if let Some(g) = r.optimal_q_gap_pct {
+                gaps.push((r.step, g));
+            }
+        }
+    }
+    Ok(RunData {
+        dir: dir.to_path_buf(),
+        config,
+        evals,
+        gaps,
+    })
+}
+
+fn last5(evals: &[(u64, f64, f64)], upto: u64) -> Option<f64> {
+    let v: Vec<f64> = evals.iter().filter(|e| e.0 <= upto).map(|e| e.1).collect();
+    let tail = &v[v.len().saturating_sub(5)..];
+    mean(tail)
+}
+
+/// Tables of our runs: per task × method, the last-5 eval success (mean over seeds with a
+/// 95 % bootstrap interval), per-seed scores, the optimal-Q gap near `gap_step`; plus a long
+/// CSV `task,method,seed,step,metric,value` of every number.
+pub fn runs(dirs: &[PathBuf], out: &Path, gap_step: u64) -> Result<()> {
+    let runs: Vec<RunData> = dirs.iter().map(|d| load_run(d)).collect::<Result<_>>()?;
+    std::fs::create_dir_all(out)?;
+    let mut long = String::from("task,method,preset_dir,seed,step,metric,value\n");
+    let mut groups: BTreeMap<(String, String), Vec<&RunData>> = BTreeMap::new();
+    for r in &runs {
+        let key = (r.config.env.as_str().to_string(), label(r));
+        groups.entry(key).or_default().push(r);
+        for &(s, succ, ret) in &r.evals {
+            let tag = r.dir.display();
+            let _ = writeln!(
+                long,
+                "{},{},{tag},{},{s},eval_success,{succ}",
+                r.config.env.as_str(),
+                label(r),
+                r.config.seed
+            );
+            let _ = writeln!(
+                long,
+                "{},{},{tag},{},{s},eval_return,{ret}",
+                r.config.env.as_str(),
+                label(r),
+                r.config.seed
+            );
+        }
+        for &(s, g) in &r.gaps {
+            let _ = writeln!(
+                long,
+                "{},{},{},{},{s},optimal_q_gap_pct,{g}",
+                r.config.env.as_str(),
+                label(r),
+                r.dir.display(),
+                r.config.seed
+            );
+        }
+    }
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "| task | method | seeds | last-5 eval success (mean [95% CI]) | per seed | first step with success ≥ 0.9 (per seed) | optimal-Q gap % at ≈{gap_step} (mean ± s.e.) |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    for ((task, method), rs) in &groups {
+        let scores: Vec<f64> = rs
+            .iter()
+            .filter_map(|r| last5(&r.evals, u64::MAX))
+            .collect();
+        let m = mean(&scores).unwrap_or(f64::NAN);
+        let ci = percentile_bootstrap_ci(
+            &scores,
+            |v| mean(v).unwrap_or(f64::NAN),
+            2000,
+            0.95,
+            &mut rng,
+        )
+        .map(|c| format!("[{:.2}, {:.2}]", c.low, c.high))
+        .unwrap_or_default();
+        let per_seed: Vec<String> = rs
+            .iter()
+            .zip(&scores)
+            .map(|(r, s)| format!("s{}: {s:.2}", r.config.seed))
+            .collect();
+        let first: Vec<String> = rs
+            .iter()
+            .map(|r| {
+                r.evals
+                    .iter()
+                    .find(|e| e.1 >= 0.9)
+                    .map_or("never".into(), |e| e.0.to_string())
+            })
+            .collect();
+        let gaps: Vec<f64> = rs
+            .iter()
+            .filter_map(|r| {
+                r.gaps
+                    .iter()
+                    .min_by_key(|g| g.0.abs_diff(gap_step))
+                    .map(|g| g.1)
+            })
+            .collect();
+        let gap = match (mean(&gaps), standard_error(&gaps)) {
+            (Some(g), Some(se)) => format!("{g:.1} ± {se:.1}"),
+            (Some(g), None) => format!("{g:.1}"),
+            _ => "—".into(),
+        };
+        let _ = writeln!(
+            md,
+            "| {task} | {method} | {} | {m:.2} {ci} | {} | {} | {gap} |",
+            rs.len(),
+            per_seed.join(", "),
+            first.join(", ")
+        );
+    }
+    std::fs::write(out.join("runs.md"), &md)?;
+    std::fs::write(out.join("runs_long.csv"), long)?;
+    println!("{md}");
+    eprintln!("wrote {}/runs.md and runs_long.csv", out.display());
+    Ok(())
+}
+
+/// `method` or `method (dir-prefix)` so presets stay apart.
+fn label(r: &RunData) -> String {
+    let name = r
+        .dir
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let prefix = name.split('-').next().unwrap_or("");
+    if prefix.is_empty() || prefix == r.config.method.as_str() {
+        r.config.method.as_str().to_string()
+    } else {
+        format!("{} [{prefix}]", r.config.method.as_str())
+    }
+}
