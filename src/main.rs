@@ -113,6 +113,17 @@ enum Command {
         #[arg(long, default_value_t = 50_000)]
         gap_step: u64,
     },
+    /// Run a sweep plan (tasks × methods × seeds × settings) on worker processes.
+    Sweep {
+        /// The plan (TOML; `assets/sweeps/*.toml` has the paper's experiments).
+        plan: PathBuf,
+        /// Worker processes (default: one per core, each single-threaded).
+        #[arg(long)]
+        workers: Option<usize>,
+        /// List the runs and their state without running anything.
+        #[arg(long)]
+        dry_run: bool,
+    },
     /// SVG figures of run directories (eval curves, Figure 3 maps, optimal-Q gap).
     Plot {
         /// Run directories.
@@ -245,6 +256,15 @@ fn main() -> Result<()> {
                 }
             }
             Ok(())
+        }
+        Command::Sweep {
+            plan,
+            workers,
+            dry_run,
+        } => {
+            // Children get Ctrl-C themselves (same process group) and checkpoint.
+            ctrlc::set_handler(|| {}).context("installing the Ctrl-C handler")?;
+            cli::sweep::run(&plan, workers, dry_run)
         }
         Command::Plot { runs, out, steps } => {
             for p in cli::figures::write_all(&runs, &out, &steps)? {

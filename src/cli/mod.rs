@@ -3,5 +3,6 @@
 pub mod bench;
 pub mod figures;
 pub mod report;
+pub mod sweep;
 pub mod sys;
 pub mod train;

@@ -1,0 +1,338 @@
+//! `risc sweep PLAN.toml`: expand a plan into runs and execute them on N worker processes.
+//!
+//! Each run is a `risc train` child process writing to its own stable, readable directory
+//! (`<env>-<method>-<preset>[-<key>=<value>…]-s<seed>`). Finished runs (with a
+//! `summary.json`) are skipped, interrupted ones (with a `checkpoint.bin`) are resumed, and
+//! a failing run is recorded in `sweep_status.json` without stopping the others.
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A sweep plan.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plan {
+    /// Sweep name (the default output directory is `runs/sweeps/<name>`).
+    pub name: String,
+    /// Output directory.
+    #[serde(default)]
+    pub out: Option<PathBuf>,
+    /// Groups of runs.
+    #[serde(rename = "group")]
+    pub groups: Vec<Group>,
+}
+
+/// One group: the product of methods × seeds × grid, with shared settings.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Group {
+    /// Task (default `four-rooms`).
+    #[serde(default = "default_env")]
+    pub env: String,
+    /// Methods.
+    pub methods: Vec<String>,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// Train steps per run.
+    pub steps: u64,
+    /// Preset (default `paper`).
+    #[serde(default = "default_preset")]
+    pub preset: String,
+    /// `key=value` overrides shared by the group.
+    #[serde(default)]
+    pub set: Vec<String>,
+    /// Extra name part that tells this group's runs apart (needed when `set` differs
+    /// between groups that share method, preset and grid).
+    #[serde(default)]
+    pub label: Option<String>,
+    /// Settings to sweep: each key with its list of values (cartesian product).
+    #[serde(default)]
+    pub grid: BTreeMap<String, Vec<toml::Value>>,
+}
+
+fn default_env() -> String {
+    "four-rooms".into()
+}
+
+fn default_preset() -> String {
+    "paper".into()
+}
+
+/// One expanded run.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct RunSpec {
+    /// Directory name.
+    pub name: String,
+    /// Arguments after `risc train`.
+    pub args: Vec<String>,
+}
+
+fn value_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+fn slug(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '.' || c == '=' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+impl Plan {
+    /// Parses a plan.
+    pub fn parse(text: &str, source: &str) -> Result<Self> {
+        let plan: Plan =
+            toml::from_str(text).with_context(|| format!("parsing sweep plan {source}"))?;
+        if plan.groups.is_empty() {
+            bail!("{source}: a plan needs at least one [[group]]");
+        }
+        for (i, g) in plan.groups.iter().enumerate() {
+            if g.methods.is_empty() || g.seeds.is_empty() || g.steps == 0 {
+                bail!("{source}: group {i} needs methods, seeds and steps > 0");
+            }
+        }
+        let runs = plan.expand();
+        let mut names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
+        names.sort_unstable();
+        if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
+            bail!(
+                "{source}: two runs are both named `{}`; give one group a `label`",
+                w[0]
+            );
+        }
+        Ok(plan)
+    }
+
+    /// Every run of the plan, in a stable order.
+    pub fn expand(&self) -> Vec<RunSpec> {
+        let mut runs = Vec::new();
+        for g in &self.groups {
+            let mut combos: Vec<Vec<(String, String)>> = vec![Vec::new()];
+            for (k, vals) in &g.grid {
+                combos = combos
+                    .into_iter()
+                    .flat_map(|c| {
+                        vals.iter().map(move |v| {
+                            let mut c = c.clone();
+                            c.push((k.clone(), value_text(v)));
+                            c
+                        })
+                    })
+                    .collect();
+            }
+            for m in &g.methods {
+                for combo in &combos {
+                    for &seed in &g.seeds {
+                        let mut name = format!("{}-{}-{}", g.env, m, g.preset);
+                        if let Some(l) = &g.label {
+                            name.push_str(&format!("-{}", slug(l)));
+                        }
+                        for (k, v) in combo {
+                            let short = k.rsplit('.').next().unwrap_or(k);
+                            name.push_str(&format!("-{}", slug(&format!("{short}={v}"))));
+                        }
+                        name.push_str(&format!("-s{seed}"));
+                        let mut args = vec![
+                            "--env".into(),
+                            g.env.clone(),
+                            "--method".into(),
+                            m.clone(),
+                            "--seed".into(),
+                            seed.to_string(),
+                            "--steps".into(),
+                            g.steps.to_string(),
+                            "--preset".into(),
+                            g.preset.clone(),
+                        ];
+                        for s in &g.set {
+                            args.push("--set".into());
+                            args.push(s.clone());
+                        }
+                        for (k, v) in combo {
+                            args.push("--set".into());
+                            args.push(format!("{k}={v}"));
+                        }
+                        runs.push(RunSpec { name, args });
+                    }
+                }
+            }
+        }
+        runs
+    }
+}
+
+/// What happened to each run.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Status {
+    /// Run name → `done`, `failed (exit N): …`, `interrupted`.
+    pub runs: BTreeMap<String, String>,
+}
+
+fn state_of(dir: &Path) -> &'static str {
+    if dir.join("summary.json").exists() {
+        "done"
+    } else if dir.join("checkpoint.bin").exists() {
+        "partial"
+    } else {
+        "new"
+    }
+}
+
+/// The error message of a failed run's log (from `Error:` to the backtrace), else its tail.
+fn tail(path: &Path, lines: usize) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let v: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    if let Some(i) = v.iter().position(|l| l.starts_with("Error:")) {
+        return v[i..]
+            .iter()
+            .take_while(|l| !l.contains("backtrace"))
+            .take(lines + 2)
+            .copied()
+            .collect::<Vec<_>>()
+            .join(" | ");
+    }
+    v[v.len().saturating_sub(lines)..].join(" | ")
+}
+
+/// Runs (or lists, with `dry_run`) the plan.
+pub fn run(plan_path: &Path, workers: Option<usize>, dry_run: bool) -> Result<()> {
+    let text = std::fs::read_to_string(plan_path)
+        .with_context(|| format!("reading {}", plan_path.display()))?;
+    let plan = Plan::parse(&text, &plan_path.display().to_string())?;
+    let out = plan
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs/sweeps").join(&plan.name));
+    let runs = plan.expand();
+    if dry_run {
+        for r in &runs {
+            println!(
+                "{:<8} {}  risc train {}",
+                state_of(&out.join(&r.name)),
+                r.name,
+                r.args.join(" ")
+            );
+        }
+        println!("{} runs in {}", runs.len(), out.display());
+        return Ok(());
+    }
+    std::fs::create_dir_all(out.join("logs"))
+        .with_context(|| format!("creating {}", out.display()))?;
+    let workers = workers
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, std::num::NonZero::get))
+        .max(1);
+    let exe = std::env::current_exe().context("locating the risc binary")?;
+    let status_path = out.join("sweep_status.json");
+    let mut status: Status = std::fs::read_to_string(&status_path)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default();
+    let mut queue: Vec<&RunSpec> = Vec::new();
+    for r in &runs {
+        if state_of(&out.join(&r.name)) == "done" {
+            status.runs.insert(r.name.clone(), "done".into());
+        } else {
+            queue.push(r);
+        }
+    }
+    let total = runs.len() as u64;
+    let bar = ProgressBar::new(total).with_position(total - queue.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} runs (eta {eta}) {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_prefix(plan.name.clone());
+    queue.reverse();
+    let mut running: Vec<(&RunSpec, Child, Instant)> = Vec::new();
+    let mut failed = 0usize;
+    let save = |status: &Status| -> Result<()> {
+        let tmp = status_path.with_extension("tmp");
+        std::fs::write(&tmp, serde_json::to_string_pretty(status)?)?;
+        std::fs::rename(&tmp, &status_path)?;
+        Ok(())
+    };
+    loop {
+        while running.len() < workers {
+            let Some(r) = queue.pop() else { break };
+            let dir = out.join(&r.name);
+            let log = std::fs::File::create(out.join("logs").join(format!("{}.log", r.name)))?;
+            let mut cmd = Command::new(&exe);
+            cmd.arg("train");
+            if state_of(&dir) == "partial" {
+                cmd.arg("--resume").arg(&dir);
+            } else {
+                cmd.args(&r.args).arg("--out").arg(&dir);
+            }
+            let child = cmd
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(Stdio::from(log))
+                .spawn()
+                .with_context(|| format!("starting {}", r.name))?;
+            running.push((r, child, Instant::now()));
+        }
+        if running.is_empty() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+        let mut i = 0;
+        while i < running.len() {
+            if let Some(exit) = running[i].1.try_wait()? {
+                let (r, _, t0) = running.swap_remove(i);
+                let log = out.join("logs").join(format!("{}.log", r.name));
+                let s = if exit.success() {
+                    format!("done ({:.0} s)", t0.elapsed().as_secs_f64())
+                } else if exit.code() == Some(130) {
+                    "interrupted".to_string()
+                } else {
+                    failed += 1;
+                    format!("failed (exit {:?}): {}", exit.code(), tail(&log, 3))
+                };
+                status.runs.insert(r.name.clone(), s);
+                save(&status)?;
+                bar.inc(1);
+            } else {
+                i += 1;
+            }
+        }
+        bar.set_message(format!(
+            "{} running, {} queued, {failed} failed",
+            running.len(),
+            queue.len()
+        ));
+    }
+    save(&status)?;
+    bar.finish();
+    let interrupted = status
+        .runs
+        .values()
+        .filter(|v| v.as_str() == "interrupted")
+        .count();
+    println!(
+        "{} runs in {}: {} failed, {} interrupted (rerun the sweep to continue); status in {}",
+        runs.len(),
+        out.display(),
+        failed,
+        interrupted,
+        status_path.display()
+    );
+    if failed > 0 {
+        bail!("{failed} run(s) failed; see {}", status_path.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,77 @@
+//! Contract of `risc sweep`: a plan expands to stable run directories; all runs finish on
+//! the worker pool; a rerun skips finished runs without touching them; a failing run is
+//! recorded without stopping the others; `--dry-run` lists the runs and their state.
+
+use std::process::Command;
+
+fn risc() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_risc"))
+}
+
+#[test]
+fn sweep_runs_skips_finished_and_records_failures() {
+    let root = std::env::temp_dir().join(format!("risc-sweep-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).expect("mkdir");
+    let out = root.join("out");
+    let plan = root.join("plan.toml");
+    let small = r#"["agent.representation_net.channels=[4]", "agent.representation_net.mlp_layers=[8]", "agent.min_replay_history=100", "agent.batch_size=16", "test_frequency=200", "vis_frequency=400"]"#;
+    std::fs::write(
+        &plan,
+        format!(
+            "name = \"t\"\nout = {out:?}\n[[group]]\nmethods = [\"risc\", \"fbrl\"]\nseeds = [0, 1]\nsteps = 400\nset = {small}\n[group.grid]\n\"switcher.conservative_factor\" = [0.9, 0.5]\n\n[[group]]\nlabel = \"broken\"\nmethods = [\"naive\"]\nseeds = [0]\nsteps = 400\nset = [\"switcher.minimum_steps=1000\"]\n",
+        ),
+    )
+    .expect("plan");
+    let dry = risc()
+        .args(["sweep", "--dry-run"])
+        .arg(&plan)
+        .output()
+        .expect("runs");
+    assert!(dry.status.success());
+    let listing = String::from_utf8_lossy(&dry.stdout);
+    assert!(listing.contains("9 runs"), "{listing}");
+    assert!(
+        listing.contains("four-rooms-risc-paper-conservative_factor=0.9-s1"),
+        "{listing}"
+    );
+
+    let first = risc()
+        .args(["sweep", "--workers", "2"])
+        .arg(&plan)
+        .output()
+        .expect("runs");
+    assert!(
+        !first.status.success(),
+        "the broken run makes the sweep report failure"
+    );
+    let status = std::fs::read_to_string(out.join("sweep_status.json")).expect("status");
+    assert!(
+        status.contains("failed") && status.contains("minimum_steps"),
+        "{status}"
+    );
+    let done = status.matches("\"done").count();
+    assert_eq!(done, 8, "{status}");
+    let summary = out.join("four-rooms-fbrl-paper-conservative_factor=0.5-s0/summary.json");
+    let mtime = std::fs::metadata(&summary)
+        .expect("summary")
+        .modified()
+        .expect("mtime");
+
+    // Rerun: nothing that finished is recomputed.
+    let second = risc()
+        .args(["sweep", "--workers", "2"])
+        .arg(&plan)
+        .output()
+        .expect("runs");
+    assert!(!second.status.success());
+    assert_eq!(
+        std::fs::metadata(&summary)
+            .expect("summary")
+            .modified()
+            .expect("mtime"),
+        mtime,
+        "finished runs are skipped"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
