@@ -113,15 +113,13 @@ fn check_labels(method: Method) {
         if method == Method::Episodic {
             assert_eq!(tr[0].obs, start, "episodic phases start at the start");
         }
-        if method == Method::Rc {
-            if p.end == EpisodeEnd::Truncated(Truncation::Switch) {
-                assert_eq!(
-                    p.direction,
-                    Direction::Backward,
-                    "RC switches only backward"
-                );
-                assert!(p.success_prob.is_some_and(|v| v < 0.2));
-            }
+        if method == Method::Rc && p.end == EpisodeEnd::Truncated(Truncation::Switch) {
+            assert_eq!(
+                p.direction,
+                Direction::Backward,
+                "RC switches only backward"
+            );
+            assert!(p.success_prob.is_some_and(|v| v < 0.2));
         }
     }
 }
