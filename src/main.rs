@@ -139,6 +139,9 @@ enum Command {
             default_value = "2000,10000,18000,26000,34000"
         )]
         steps: Vec<u64>,
+        /// Draw the paper's curves (from its raw data in DIR, e.g. `assets/paper`) beside ours.
+        #[arg(long)]
+        compare_paper: Option<PathBuf>,
     },
     /// Throughput benchmarks.
     Bench {
@@ -214,7 +217,7 @@ fn main() -> Result<()> {
                     let figs = dir.join("figures");
                     let steps = [2000, 10000, 18000, 26000, 34000, 50000, 100000];
                     let written =
-                        cli::figures::write_all(std::slice::from_ref(&dir), &figs, &steps)?;
+                        cli::figures::write_all(std::slice::from_ref(&dir), &figs, &steps, None)?;
                     println!("{}", serde_json::to_string_pretty(&s)?);
                     for p in written {
                         eprintln!("wrote {}", p.display());
@@ -266,8 +269,13 @@ fn main() -> Result<()> {
             ctrlc::set_handler(|| {}).context("installing the Ctrl-C handler")?;
             cli::sweep::run(&plan, workers, dry_run)
         }
-        Command::Plot { runs, out, steps } => {
-            for p in cli::figures::write_all(&runs, &out, &steps)? {
+        Command::Plot {
+            runs,
+            out,
+            steps,
+            compare_paper,
+        } => {
+            for p in cli::figures::write_all(&runs, &out, &steps, compare_paper.as_deref())? {
                 println!("{}", p.display());
             }
             Ok(())

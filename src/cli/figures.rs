@@ -32,6 +32,8 @@ pub struct Series {
     pub method: String,
     /// Points.
     pub points: Vec<(f64, f64)>,
+    /// Drawn lighter (reference curves, e.g. the paper's).
+    pub faded: bool,
 }
 
 /// Line chart of several series.
@@ -65,7 +67,11 @@ pub fn line_chart(
         let base = method_colour(&s.method);
         // Shade seeds of the same method slightly apart.
         let shade = |c: u8| c.saturating_add((i % 3) as u8 * 25);
-        let colour = RGBColor(shade(base.0), shade(base.1), shade(base.2));
+        let colour = if s.faded {
+            base.mix(0.45)
+        } else {
+            RGBColor(shade(base.0), shade(base.1), shade(base.2)).mix(1.0)
+        };
         chart
             .draw_series(LineSeries::new(
                 s.points.iter().copied(),
@@ -243,8 +249,35 @@ pub fn pick_steps<'a>(records: &'a [Fig3Record], steps: &[u64]) -> Vec<&'a Fig3R
         .collect()
 }
 
-/// Writes `eval_success.svg`, `fig3_maps.svg` and `optimal_q_gap.svg` for `dirs` into `out`.
-pub fn write_all(dirs: &[PathBuf], out: &Path, steps: &[u64]) -> Result<Vec<PathBuf>> {
+/// The paper's 4rooms optimal-Q gap curves (RISC, Reverse Curriculum), smoothed with the
+/// paper's centred rolling window of 50, as faded reference series.
+pub fn paper_gap_series(paper_dir: &Path) -> Result<Vec<Series>> {
+    let path = paper_dir.join("minigrid_optimal_pd.csv");
+    let curves = risc::report::PaperData::load_four_rooms_csv(&path)
+        .with_context(|| format!("reading {}", path.display()))?;
+    curves
+        .into_iter()
+        .map(|c| {
+            let smooth = risc::report::rolling_mean_centred(&c.values, 50)?;
+            let method = if c.method == "RISC" { "risc" } else { "rc" };
+            Ok(Series {
+                label: format!("paper: {}", c.method),
+                method: method.into(),
+                points: c.steps.into_iter().zip(smooth).collect(),
+                faded: true,
+            })
+        })
+        .collect()
+}
+
+/// Writes `eval_success.svg`, `fig3_maps.svg` and `optimal_q_gap.svg` for `dirs` into `out`;
+/// with `paper`, the paper's gap curves are drawn beside ours.
+pub fn write_all(
+    dirs: &[PathBuf],
+    out: &Path,
+    steps: &[u64],
+    paper: Option<&Path>,
+) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let mut written = Vec::new();
     let mut evals = Vec::new();
@@ -256,6 +289,7 @@ pub fn write_all(dirs: &[PathBuf], out: &Path, steps: &[u64]) -> Result<Vec<Path
             label: name_of(d),
             method: method.clone(),
             points: read_eval(d)?,
+            faded: false,
         });
         let recs = read_fig3(d).unwrap_or_default();
         gaps.push(Series {
@@ -265,8 +299,12 @@ pub fn write_all(dirs: &[PathBuf], out: &Path, steps: &[u64]) -> Result<Vec<Path
                 .iter()
                 .filter_map(|r| r.optimal_q_gap_pct.map(|g| (r.step as f64, g)))
                 .collect(),
+            faded: false,
         });
         fig3s.push((name_of(d), recs));
+    }
+    if let Some(dir) = paper {
+        gaps.extend(paper_gap_series(dir)?);
     }
     let p = out.join("eval_success.svg");
     line_chart(

@@ -169,11 +169,103 @@ pub fn runs(dirs: &[PathBuf], out: &Path, gap_step: u64) -> Result<()> {
             first.join(", ")
         );
     }
+    md.push_str(&aggregate_table(&groups, &mut rng));
     std::fs::write(out.join("runs.md"), &md)?;
     std::fs::write(out.join("runs_long.csv"), long)?;
     println!("{md}");
     eprintln!("wrote {}/runs.md and runs_long.csv", out.display());
     Ok(())
+}
+
+/// Per-task min–max normalised last-5 scores aggregated over tasks: IQM and mean with
+/// stratified-bootstrap 95 % CIs (2 000 resamples, seeded), and P(first method > other).
+fn aggregate_table(
+    groups: &BTreeMap<(String, String), Vec<&RunData>>,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> String {
+    use risc::report::{
+        aggregate_iqm, aggregate_mean, probability_of_improvement, stratified_bootstrap_ci,
+    };
+    let tasks: Vec<String> = {
+        let mut t: Vec<String> = groups.keys().map(|k| k.0.clone()).collect();
+        t.dedup();
+        t
+    };
+    let bounds: BTreeMap<&str, (f64, f64)> = tasks
+        .iter()
+        .map(|t| {
+            let vals = groups
+                .iter()
+                .filter(|(k, _)| &k.0 == t)
+                .flat_map(|(_, rs)| rs.iter().flat_map(|r| r.evals.iter().map(|e| e.1)));
+            let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+            (t.as_str(), (lo, hi))
+        })
+        .collect();
+    let mut methods: Vec<String> = groups.keys().map(|k| k.1.clone()).collect();
+    methods.sort();
+    methods.dedup();
+    let matrix = |m: &str| -> Option<Vec<Vec<f64>>> {
+        tasks
+            .iter()
+            .map(|t| {
+                let rs = groups.get(&(t.clone(), m.to_string()))?;
+                let (lo, hi) = bounds[t.as_str()];
+                let span = if hi > lo { hi - lo } else { 1.0 };
+                Some(
+                    rs.iter()
+                        .filter_map(|r| last5(&r.evals, u64::MAX))
+                        .map(|v| (v - lo) / span)
+                        .collect(),
+                )
+            })
+            .collect()
+    };
+    let mut md = String::new();
+    let _ = writeln!(md, "\n| method | tasks | IQM [95% CI] | mean [95% CI] |");
+    let _ = writeln!(md, "|---|---|---|---|");
+    let fmt_ci = |c: Result<risc::report::ConfidenceInterval, risc::report::ReportError>| {
+        c.map(|c| format!("[{:.3}, {:.3}]", c.low, c.high))
+            .unwrap_or_default()
+    };
+    for m in &methods {
+        let Some(x) = matrix(m) else { continue };
+        let iqm = aggregate_iqm(&x).unwrap_or(f64::NAN);
+        let mean = aggregate_mean(&x).unwrap_or(f64::NAN);
+        let ci_i = stratified_bootstrap_ci(
+            &x,
+            |s| aggregate_iqm(s).unwrap_or(f64::NAN),
+            2000,
+            0.95,
+            rng,
+        );
+        let ci_m = stratified_bootstrap_ci(
+            &x,
+            |s| aggregate_mean(s).unwrap_or(f64::NAN),
+            2000,
+            0.95,
+            rng,
+        );
+        let _ = writeln!(
+            md,
+            "| {m} | {} | {iqm:.3} {} | {mean:.3} {} |",
+            x.len(),
+            fmt_ci(ci_i),
+            fmt_ci(ci_m)
+        );
+    }
+    let base = methods.iter().find(|m| m.starts_with("risc")).cloned();
+    if let Some((base, x)) = base.and_then(|b| matrix(&b).map(|x| (b, x))) {
+        let _ = writeln!(md, "\n| P({base} > Y) | Y |\n|---|---|");
+        for m in methods.iter().filter(|m| **m != base) {
+            if let Some(p) = matrix(m).and_then(|y| probability_of_improvement(&x, &y).ok()) {
+                let _ = writeln!(md, "| {p:.3} | {m} |");
+            }
+        }
+    }
+    md
 }
 
 /// `method` or `method (dir-prefix)` so presets stay apart.
