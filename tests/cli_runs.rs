@@ -139,6 +139,20 @@ fn same_seed_same_bytes_and_resume_after_sigkill_and_ctrl_c() {
         );
         std::thread::sleep(Duration::from_millis(5));
     }
+    // A second process may not drive the same run directory at the same time.
+    let busy = risc()
+        .args(["train", "--resume"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    if !dir.join("summary.json").exists() {
+        assert_eq!(
+            busy.status.code(),
+            Some(75),
+            "{}",
+            String::from_utf8_lossy(&busy.stderr)
+        );
+    }
     let status = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()

@@ -3,6 +3,7 @@
 mod conv_qnet;
 mod dqn;
 mod schedule;
+pub mod sac;
 
 pub use conv_qnet::{
     ConvQNet, ConvQNetConfig, DenseCache, Evaluation, GridInput, Head, LocalCache, NetCache,

@@ -299,6 +299,8 @@ pub fn run(plan_path: &Path, workers: Option<usize>, dry_run: bool) -> Result<()
                     format!("done ({:.0} s)", t0.elapsed().as_secs_f64())
                 } else if exit.code() == Some(130) {
                     "interrupted".to_string()
+                } else if exit.code() == Some(super::train::EXIT_BUSY) {
+                    "busy: another process is running it".to_string()
                 } else {
                     failed += 1;
                     format!("failed (exit {:?}): {}", exit.code(), tail(&log, 3))

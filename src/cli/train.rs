@@ -21,6 +21,37 @@ fn write_atomic(path: &Path, text: &str) -> Result<()> {
     Ok(())
 }
 
+/// Exit status of `risc train` when another live process holds the run directory.
+pub const EXIT_BUSY: i32 = 75;
+
+/// Holds `run.lock` (the owner's PID) while a process drives a run directory; a lock left by
+/// a dead process is taken over.
+pub struct RunLock(PathBuf);
+
+impl RunLock {
+    /// Takes the lock of `dir`.
+    pub fn acquire(dir: &Path) -> Result<Self> {
+        let path = dir.join("run.lock");
+        if let Ok(text) = std::fs::read_to_string(&path) {
+            let pid: u32 = text.trim().parse().unwrap_or(0);
+            if pid != 0 && pid != std::process::id() && Path::new(&format!("/proc/{pid}")).exists()
+            {
+                eprintln!("{} is in use by process {pid}", dir.display());
+                std::process::exit(EXIT_BUSY);
+            }
+        }
+        std::fs::write(&path, std::process::id().to_string())
+            .with_context(|| format!("writing {}", path.display()))?;
+        Ok(Self(path))
+    }
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
 /// Where a run stands when `run` returns.
 pub enum Outcome {
     /// All steps done and the summary written.
@@ -44,6 +75,7 @@ pub fn start(
         );
     }
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let _lock = RunLock::acquire(dir)?;
     let header = format!(
         "# Resolved config of this run (risc {}). `risc train --config` accepts it as is.\n",
         env!("CARGO_PKG_VERSION")
@@ -58,6 +90,10 @@ pub fn start(
 /// Continues the run in `dir` from its checkpoint.
 pub fn resume(dir: &Path, stop: Arc<AtomicBool>, threads: usize) -> Result<Outcome> {
     let path = dir.join(CHECKPOINT);
+    if !dir.is_dir() {
+        anyhow::bail!("{}: no such run directory", dir.display());
+    }
+    let _lock = RunLock::acquire(dir)?;
     let mut ckpt = load_checkpoint(&path)?;
     ckpt.trainer.set_threads(threads);
     if ckpt.trainer.finished() && dir.join("summary.json").exists() {

@@ -6,6 +6,7 @@
 //! the forward and the backward agent different goals in the same world).
 
 mod four_rooms;
+pub mod point_mass;
 
 pub use four_rooms::{Action, Cell, FourRooms, FourRoomsLayout};
 

@@ -1,0 +1,747 @@
+//! The goal-conditioned SAC agent with its success critic (spec §5.2 and §3.2).
+
+use super::critic::{CriticCache, HeadOutput, TrunkPlacement, TwinCritic};
+use super::gaussian::{ActorCache, GaussianActor, fill_standard_normal, squashed_sample};
+use super::mlp::ensure;
+use crate::agent::SwitchSchedule;
+use crate::error::{Error, Result};
+use crate::nn::Adam;
+use crate::nn::init::polyak_update;
+use crate::replay::CircularReplay;
+use crate::seed::{Rng, SeedStream};
+use rand::Rng as _;
+use serde::{Deserialize, Serialize};
+
+/// Hyperparameters of the goal-conditioned SAC agent. Names follow `sac.py` and the EARL
+/// yamls (`risc_*.yaml:35-100`, `config_generator.py:119-171`) where one exists; defaults
+/// are the values those runs use.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SacConfig {
+    /// Discount γ of the Q-critic and of the success critic (default 0.99; there is no
+    /// separate γ for the success critic, spec §3).
+    pub discount_rate: f32,
+    /// Transitions per gradient step (default 256: hard-coded in `ReplayDataset`,
+    /// `sac.py:243-250`; the yaml's `batch_size` of 256 agrees).
+    pub batch_size: usize,
+    /// Update calls before learning starts; acts are uniformly random until then
+    /// (default 10 000; learning starts at update call 10 001).
+    pub min_replay_history: u64,
+    /// Replay capacity (default 10 000 000, the yaml's `capacity: 1e7`).
+    pub replay_capacity: usize,
+    /// Polyak fraction τ of both target networks, applied after every gradient step
+    /// (default 0.005; `soft_update_fraction`, also accepted as `tau`).
+    #[serde(alias = "tau")]
+    pub soft_update_fraction: f32,
+    /// Multiplier of the reward in the Q target only (default 10).
+    pub reward_scale_factor: f32,
+    /// Factor of the summed per-head MSE, for the Q-critic and the success critic
+    /// (default 0.5).
+    pub critic_loss_weight: f32,
+    /// Critic heads on the shared trunk; the minimum over heads is used (default 2).
+    pub n_critics: usize,
+    /// Adam learning rate of the actor (default 3e-4, the yaml's `actor_optimizer_fn`).
+    pub actor_lr: f32,
+    /// Adam learning rate of the Q-critic (default 3e-4, `critic_optimizer_fn`).
+    pub critic_lr: f32,
+    /// Adam learning rate of the success critic (default 3e-4; the original builds it
+    /// with `critic_optimizer_fn`).
+    pub success_critic_lr: f32,
+    /// Adam learning rate of `log α` (default 3e-4, `alpha_optimizer_fn`).
+    pub alpha_lr: f32,
+    /// Target entropy `H̄ = −|A|·scale` (default 0.5).
+    pub target_entropy_scale: f32,
+    /// Initial `log α` (default 0, so α starts at 1: `torch.zeros(1)`, `sac.py:~520`; the
+    /// `alpha: 0.2` argument is unused with `auto_alpha`).
+    pub log_alpha_init: f32,
+    /// Hidden widths of the actor MLP and of each critic head (default `[256, 256]`,
+    /// the yaml's `hidden_units`).
+    pub hidden_units: Vec<usize>,
+    /// Output width of the actor and critic trunks `Linear → LayerNorm → Tanh`
+    /// (default 50, `networks.py:9-18`).
+    pub trunk_dim: usize,
+    /// Whether truncations are terminal in the Q target (default false: RISC's
+    /// timeout-nonterminal bootstrapping; true is the Fig. 6 ablation, and what the
+    /// released yamls say, spec §2). The success critic always bootstraps through them.
+    pub trunc_as_terminal: bool,
+    /// Whether the success critic is built and trained (default true, as in every EARL
+    /// yaml; `sac.py`'s own default is false).
+    pub compute_success_probability: bool,
+    /// Policy samples averaged by [`SacAgent::success_prob`] (default 5).
+    pub num_actions_value_computation: usize,
+}
+
+impl Default for SacConfig {
+    fn default() -> Self {
+        Self {
+            discount_rate: 0.99,
+            batch_size: 256,
+            min_replay_history: 10_000,
+            replay_capacity: 10_000_000,
+            soft_update_fraction: 0.005,
+            reward_scale_factor: 10.0,
+            critic_loss_weight: 0.5,
+            n_critics: 2,
+            actor_lr: 3e-4,
+            critic_lr: 3e-4,
+            success_critic_lr: 3e-4,
+            alpha_lr: 3e-4,
+            target_entropy_scale: 0.5,
+            log_alpha_init: 0.0,
+            hidden_units: vec![256, 256],
+            trunk_dim: 50,
+            trunc_as_terminal: false,
+            compute_success_probability: true,
+            num_actions_value_computation: 5,
+        }
+    }
+}
+
+impl SacConfig {
+    /// Checks every value's range.
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming the first offending key (`agent.<field>`).
+    pub fn validate(&self) -> Result<()> {
+        let unit = |key: &str, v: f32| {
+            if (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err(Error::config(key, v, "a number in [0, 1]"))
+            }
+        };
+        unit("agent.discount_rate", self.discount_rate)?;
+        unit("agent.soft_update_fraction", self.soft_update_fraction)?;
+        let positive_int = |key: &str, v: usize| {
+            if v > 0 {
+                Ok(())
+            } else {
+                Err(Error::config(key, v, "a positive integer"))
+            }
+        };
+        positive_int("agent.batch_size", self.batch_size)?;
+        positive_int("agent.replay_capacity", self.replay_capacity)?;
+        positive_int("agent.n_critics", self.n_critics)?;
+        positive_int("agent.trunk_dim", self.trunk_dim)?;
+        positive_int(
+            "agent.num_actions_value_computation",
+            self.num_actions_value_computation,
+        )?;
+        if let Some(&w) = self.hidden_units.iter().find(|&&w| w == 0) {
+            return Err(Error::config(
+                "agent.hidden_units",
+                w,
+                "positive layer widths",
+            ));
+        }
+        for (key, v) in [
+            ("agent.actor_lr", self.actor_lr),
+            ("agent.critic_lr", self.critic_lr),
+            ("agent.success_critic_lr", self.success_critic_lr),
+            ("agent.alpha_lr", self.alpha_lr),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(Error::config(key, v, "a positive number"));
+            }
+        }
+        for (key, v) in [
+            ("agent.reward_scale_factor", self.reward_scale_factor),
+            ("agent.critic_loss_weight", self.critic_loss_weight),
+            ("agent.target_entropy_scale", self.target_entropy_scale),
+            ("agent.log_alpha_init", self.log_alpha_init),
+        ] {
+            if !v.is_finite() {
+                return Err(Error::config(key, v, "a finite number"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One stored transition of a continuous goal-conditioned task.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SacTransition {
+    /// Observation before the action.
+    pub obs: Vec<f32>,
+    /// The phase goal (used for `s` and `s'`).
+    pub goal: Vec<f32>,
+    /// The action, in `[−1, 1]` per dimension (the agent's scale).
+    pub action: Vec<f32>,
+    /// `reward_fn(s', g)` for the phase goal.
+    pub reward: f32,
+    /// Observation after the action.
+    pub next_obs: Vec<f32>,
+    /// `success(s', g)`: a true terminal state.
+    pub terminated: bool,
+    /// Cut by a switch, the phase limit or the env horizon.
+    pub truncated: bool,
+}
+
+/// What one `update` call did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SacUpdateStats {
+    /// Whether a gradient step was taken.
+    pub learned: bool,
+    /// Q-critic loss `0.5·Σ_j MSE`.
+    pub critic_loss: f32,
+    /// Success-critic loss `0.5·Σ_j MSE` (0 when disabled).
+    pub success_loss: f32,
+    /// Actor loss `mean(α·log π − min_j Q_j)`.
+    pub actor_loss: f32,
+    /// α after the step.
+    pub alpha: f32,
+    /// Mean `log π` of the α step's sample (the negative entropy estimate).
+    pub mean_log_prob: f32,
+}
+
+/// Observation, goal and action widths of a task.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SacDims {
+    /// Observation features.
+    pub obs: usize,
+    /// Goal features.
+    pub goal: usize,
+    /// Action features (each in `[−1, 1]`).
+    pub action: usize,
+}
+
+/// Per-update scratch: batch buffers, caches and gradients (never serialised).
+#[derive(Clone, Debug, Default)]
+struct Scratch {
+    x: Vec<f32>,
+    next_x: Vec<f32>,
+    action: Vec<f32>,
+    reward: Vec<f32>,
+    terminated: Vec<f32>,
+    done: Vec<f32>,
+    eps: Vec<f32>,
+    next_mean: Vec<f32>,
+    next_log_std: Vec<f32>,
+    next_action: Vec<f32>,
+    next_log_prob: Vec<f32>,
+    y: Vec<f32>,
+    actor_cache: ActorCache,
+    critic_cache: CriticCache,
+    critic_grads: Vec<f32>,
+    success_grads: Vec<f32>,
+    actor_grads: Vec<f32>,
+}
+
+/// A goal-conditioned SAC agent with its success critic and replay.
+///
+/// # Networks and the shared trunk
+/// The actor has its own trunk. The Q-critic and the success critic share **one** critic
+/// trunk, as in the original, where both optimisers step it (`sac.py:385,391-394`; spec
+/// §3.2). This is modelled with one flat vector `[Q heads | trunk | success heads]`:
+/// the Q-critic (and its Adam, with its own moments) owns the slice
+/// `[Q heads | trunk]`, the success critic (and its Adam) the overlapping slice
+/// `[trunk | success heads]`. Each target network is a separate copy of its slice.
+/// As in the original, the success critic's initialisation re-initialises the shared
+/// trunk *after* the Q target was copied, so at step 0 the Q target's trunk differs from
+/// the online trunk, and the success target's trunk equals it (`sac.py:480-506`).
+///
+/// # One update call (per env step)
+/// Add the transition; if learning (more than `min_replay_history` calls), draw
+/// `batch_size` indices uniformly with replacement over the **live** replay (the
+/// index stream of [`CircularReplay::sample_into`], gathered without cloning), then:
+/// 1. Q-critic: `a' ~ π(s')`, `y = scale·r + γ(1−d)(min_j Q̄_j(s',a') − α log π(a'|s'))`,
+///    `d = terminated` (or `terminated ∨ truncated` with `trunc_as_terminal`), one Adam
+///    step on `0.5·Σ_j MSE(Q_j(s,a), y)`;
+/// 2. success critic: a fresh `a' ~ π(s')`, `y = term + (1−term)·γ·min_j S̄_j(s',a')`,
+///    one Adam step on `0.5·Σ_j MSE(S_j(s,a), y)`;
+/// 3. actor: one Adam step on `mean(α·log π(a|s) − min_j Q_j(s,a))`, `a ~ π(s)`
+///    reparameterised, α the pre-update value;
+/// 4. α: a fresh `log π` sample under the updated actor, one Adam step on
+///    `−mean(log α·(log π + H̄))`, then `α = exp(log α)`;
+/// 5. Polyak update of both targets with τ.
+///
+/// Steps 1 and 2 evaluate the actor on `s'` once: they differ only in their noise.
+///
+/// # Random streams
+/// `act/<id>` (random and stochastic actions), `replay/<id>` (batch indices),
+/// `update/<id>` (the four noise draws of each update), `value/<id>`
+/// ([`SacAgent::success_prob`]'s samples); `init/<id>` seeds the initial weights.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SacAgent {
+    config: SacConfig,
+    dims: SacDims,
+    actor: GaussianActor,
+    critic: TwinCritic,
+    success: Option<TwinCritic>,
+    actor_params: Vec<f32>,
+    critic_params: Vec<f32>,
+    critic_target: Vec<f32>,
+    success_target: Vec<f32>,
+    actor_adam: Adam,
+    critic_adam: Adam,
+    success_adam: Option<Adam>,
+    log_alpha: Vec<f32>,
+    alpha: f32,
+    alpha_adam: Adam,
+    target_entropy: f32,
+    replay: CircularReplay<SacTransition>,
+    learn: SwitchSchedule,
+    act_rng: Rng,
+    replay_rng: Rng,
+    update_rng: Rng,
+    value_rng: Rng,
+    #[serde(skip)]
+    scratch: Scratch,
+}
+
+impl SacAgent {
+    /// A fresh agent for a task of widths `dims`, with random streams derived from `seeds`
+    /// under the name `id` (e.g. `"forward"`).
+    ///
+    /// # Errors
+    /// [`Error::Config`] if `config` is out of range or a width is zero.
+    pub fn new(config: &SacConfig, dims: SacDims, seeds: &SeedStream, id: &str) -> Result<Self> {
+        config.validate()?;
+        if dims.obs + dims.goal == 0 || dims.action == 0 {
+            return Err(Error::config(
+                "agent.dims",
+                format!("{dims:?}"),
+                "observation-and-goal and action widths above 0",
+            ));
+        }
+        let in_dim = dims.obs + dims.goal;
+        let (k, t, hidden) = (dims.action, config.trunk_dim, &config.hidden_units);
+        let mut init = seeds.rng(&format!("init/{id}"));
+        let actor = GaussianActor::new(in_dim, k, t, hidden);
+        let mut actor_params = vec![0.0; actor.num_params()];
+        actor.init(&mut actor_params, &mut init);
+
+        let critic = TwinCritic::new(
+            in_dim,
+            k,
+            t,
+            hidden,
+            config.n_critics,
+            HeadOutput::Linear,
+            TrunkPlacement::Last,
+        );
+        let q_len = critic.num_params();
+        let heads_len = critic.heads_range().len();
+        let success = config.compute_success_probability.then(|| {
+            TwinCritic::new(
+                in_dim,
+                k,
+                t,
+                hidden,
+                config.n_critics,
+                HeadOutput::HalfCosine,
+                TrunkPlacement::First,
+            )
+        });
+        let total = q_len + success.as_ref().map_or(0, |s| s.heads_range().len());
+        let mut critic_params = vec![0.0; total];
+        critic.init_trunk(&mut critic_params[..q_len], &mut init);
+        critic.init_heads(&mut critic_params[..q_len], &mut init);
+        let critic_target = critic_params[..q_len].to_vec();
+        let mut success_target = Vec::new();
+        if let Some(s) = &success {
+            // `success_critic.apply(weight_init)` re-initialises the shared trunk.
+            let view = &mut critic_params[heads_len..];
+            s.init_trunk(view, &mut init);
+            s.init_heads(view, &mut init);
+            success_target = view.to_vec();
+        }
+        let log_alpha = vec![config.log_alpha_init];
+        Ok(Self {
+            actor_adam: Adam::new(config.actor_lr, actor_params.len()),
+            critic_adam: Adam::new(config.critic_lr, q_len),
+            success_adam: success
+                .as_ref()
+                .map(|s| Adam::new(config.success_critic_lr, s.num_params())),
+            alpha: config.log_alpha_init.exp(),
+            alpha_adam: Adam::new(config.alpha_lr, 1),
+            log_alpha,
+            target_entropy: -(k as f32) * config.target_entropy_scale,
+            replay: CircularReplay::new(config.replay_capacity),
+            learn: SwitchSchedule::new(config.min_replay_history),
+            act_rng: seeds.rng(&format!("act/{id}")),
+            replay_rng: seeds.rng(&format!("replay/{id}")),
+            update_rng: seeds.rng(&format!("update/{id}")),
+            value_rng: seeds.rng(&format!("value/{id}")),
+            scratch: Scratch::default(),
+            config: config.clone(),
+            dims,
+            actor,
+            critic,
+            success,
+            actor_params,
+            critic_params,
+            critic_target,
+            success_target,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SacConfig {
+        &self.config
+    }
+
+    /// The task widths.
+    pub fn dims(&self) -> SacDims {
+        self.dims
+    }
+
+    /// The replay buffer.
+    pub fn replay(&self) -> &CircularReplay<SacTransition> {
+        &self.replay
+    }
+
+    /// Update calls so far.
+    pub fn update_calls(&self) -> u64 {
+        self.learn.calls()
+    }
+
+    /// Whether learning has started (more than `min_replay_history` update calls).
+    pub fn is_learning(&self) -> bool {
+        self.learn.is_on()
+    }
+
+    /// The current entropy temperature α.
+    pub fn alpha(&self) -> f32 {
+        self.alpha
+    }
+
+    /// The target entropy `H̄ = −|A|·target_entropy_scale`.
+    pub fn target_entropy(&self) -> f32 {
+        self.target_entropy
+    }
+
+    /// The actor network's shapes.
+    pub fn actor(&self) -> &GaussianActor {
+        &self.actor
+    }
+
+    /// The Q-critic's shapes (over [`SacAgent::q_critic_params`]).
+    pub fn q_critic(&self) -> &TwinCritic {
+        &self.critic
+    }
+
+    /// The success critic's shapes (over [`SacAgent::success_critic_params`]), if built.
+    pub fn success_critic(&self) -> Option<&TwinCritic> {
+        self.success.as_ref()
+    }
+
+    /// Actor parameters.
+    pub fn actor_params(&self) -> &[f32] {
+        &self.actor_params
+    }
+
+    /// All critic parameters, `[Q heads | shared trunk | success heads]`.
+    pub fn critic_params(&self) -> &[f32] {
+        &self.critic_params
+    }
+
+    /// The Q-critic's parameters `[Q heads | trunk]` (a prefix of the critic vector).
+    pub fn q_critic_params(&self) -> &[f32] {
+        &self.critic_params[..self.critic.num_params()]
+    }
+
+    /// The success critic's parameters `[trunk | success heads]` (a suffix of the critic
+    /// vector; empty when disabled).
+    pub fn success_critic_params(&self) -> &[f32] {
+        match &self.success {
+            Some(_) => &self.critic_params[self.critic.heads_range().len()..],
+            None => &[],
+        }
+    }
+
+    /// The Q target `[Q heads | trunk]`.
+    pub fn q_target_params(&self) -> &[f32] {
+        &self.critic_target
+    }
+
+    /// The success target `[trunk | success heads]` (empty when disabled).
+    pub fn success_target_params(&self) -> &[f32] {
+        &self.success_target
+    }
+
+    /// Writes `obs ⊕ goal` into `out`.
+    fn input_into(&self, obs: &[f32], goal: &[f32], out: &mut [f32]) {
+        let (o, g) = (self.dims.obs, self.dims.goal);
+        out[..o].copy_from_slice(&obs[..o]);
+        out[o..o + g].copy_from_slice(&goal[..g]);
+    }
+
+    /// Training action in `[−1, 1]^|A|`: uniformly random while learning is off (the
+    /// first `min_replay_history + 1` acts, `action_space.sample()`), then a stochastic
+    /// policy sample.
+    ///
+    /// # Panics
+    /// If `obs` or `goal` is shorter than its width.
+    pub fn act(&mut self, obs: &[f32], goal: &[f32]) -> Vec<f32> {
+        let k = self.dims.action;
+        if !self.learn.is_on() {
+            return (0..k)
+                .map(|_| self.act_rng.random_range(-1.0f32..1.0))
+                .collect();
+        }
+        let mut sc = std::mem::take(&mut self.scratch);
+        let x = ensure(&mut sc.x, self.dims.obs + self.dims.goal);
+        self.input_into(obs, goal, x);
+        self.actor
+            .forward(&self.actor_params, x, 1, &mut sc.actor_cache);
+        self.actor.sample(1, &mut sc.actor_cache, &mut self.act_rng);
+        let a = sc.actor_cache.action[..k].to_vec();
+        self.scratch = sc;
+        a
+    }
+
+    /// Evaluation action `tanh(μ(s ⊕ g))` (`greedy_actor`); no randomness.
+    pub fn act_deterministic(&mut self, obs: &[f32], goal: &[f32]) -> Vec<f32> {
+        self.act_deterministic_batch(obs, goal, 1)
+    }
+
+    /// Evaluation actions `[batch, |A|]` for `batch` observations `[batch, obs]` and goals
+    /// `[batch, goal]`, in one batched forward pass.
+    pub fn act_deterministic_batch(
+        &mut self,
+        obs: &[f32],
+        goals: &[f32],
+        batch: usize,
+    ) -> Vec<f32> {
+        let (o, g, k) = (self.dims.obs, self.dims.goal, self.dims.action);
+        let mut sc = std::mem::take(&mut self.scratch);
+        let x = ensure(&mut sc.x, batch * (o + g));
+        for (b, row) in x.chunks_exact_mut(o + g).enumerate() {
+            self.input_into(&obs[b * o..], &goals[b * g..], row);
+        }
+        self.actor
+            .forward(&self.actor_params, x, batch, &mut sc.actor_cache);
+        let mut out = vec![0.0; batch * k];
+        self.actor.deterministic(batch, &sc.actor_cache, &mut out);
+        self.scratch = sc;
+        out
+    }
+
+    /// The success critic's competence estimate
+    /// `p(s, g) = mean_i min_j S_j(s ⊕ g, a_i)`, `a_i ~ π(s ⊕ g)` stochastic, over
+    /// `num_actions_value_computation` samples with the online networks (`sac.py:919-932`).
+    /// `None` when the success critic is disabled.
+    pub fn success_prob(&mut self, obs: &[f32], goal: &[f32]) -> Option<f32> {
+        let s = self.success.as_ref()?;
+        let n = self.config.num_actions_value_computation;
+        let w = self.dims.obs + self.dims.goal;
+        let mut sc = std::mem::take(&mut self.scratch);
+        let x = ensure(&mut sc.x, n * w);
+        for row in x.chunks_exact_mut(w) {
+            self.input_into(obs, goal, row);
+        }
+        self.actor
+            .forward(&self.actor_params, x, n, &mut sc.actor_cache);
+        self.actor
+            .sample(n, &mut sc.actor_cache, &mut self.value_rng);
+        let view = &self.critic_params[self.critic.heads_range().len()..];
+        s.forward(view, x, &sc.actor_cache.action, n, &mut sc.critic_cache);
+        let p = s.min_values(n, &mut sc.critic_cache).iter().sum::<f32>() / n as f32;
+        self.scratch = sc;
+        Some(p)
+    }
+
+    /// Adds a transition and, once learning, takes one gradient step of every network (see
+    /// the type's docs for the exact order).
+    ///
+    /// # Panics
+    /// If a vector of `tr` is shorter than its width.
+    pub fn update(&mut self, tr: SacTransition) -> SacUpdateStats {
+        self.replay.add(tr);
+        if self.learn.update() && !self.replay.is_empty() {
+            self.learn_step()
+        } else {
+            SacUpdateStats::default()
+        }
+    }
+
+    /// Gathers a batch from the live replay into the scratch buffers.
+    fn gather(&mut self, sc: &mut Scratch) {
+        let (o, g, k) = (self.dims.obs, self.dims.goal, self.dims.action);
+        let bsz = self.config.batch_size;
+        let w = o + g;
+        let x = ensure(&mut sc.x, bsz * w);
+        let nx = ensure(&mut sc.next_x, bsz * w);
+        let act = ensure(&mut sc.action, bsz * k);
+        let rew = ensure(&mut sc.reward, bsz);
+        let term = ensure(&mut sc.terminated, bsz);
+        let done = ensure(&mut sc.done, bsz);
+        let items = self.replay.items();
+        for b in 0..bsz {
+            let t = &items[self.replay_rng.random_range(0..items.len())];
+            self.input_into(&t.obs, &t.goal, &mut x[b * w..(b + 1) * w]);
+            self.input_into(&t.next_obs, &t.goal, &mut nx[b * w..(b + 1) * w]);
+            act[b * k..(b + 1) * k].copy_from_slice(&t.action[..k]);
+            rew[b] = t.reward;
+            term[b] = f32::from(u8::from(t.terminated));
+            let d = t.terminated || (self.config.trunc_as_terminal && t.truncated);
+            done[b] = f32::from(u8::from(d));
+        }
+    }
+
+    fn learn_step(&mut self) -> SacUpdateStats {
+        let mut sc = std::mem::take(&mut self.scratch);
+        self.gather(&mut sc);
+        let (bsz, k) = (self.config.batch_size, self.dims.action);
+        let gamma = self.config.discount_rate;
+        let weight = self.config.critic_loss_weight;
+        let q_len = self.critic.num_params();
+        let heads_len = self.critic.heads_range().len();
+
+        // The actor on s' (its parameters do not change before step 3).
+        self.actor
+            .forward(&self.actor_params, &sc.next_x, bsz, &mut sc.actor_cache);
+        ensure(&mut sc.next_mean, bsz * k).copy_from_slice(&sc.actor_cache.mean[..bsz * k]);
+        ensure(&mut sc.next_log_std, bsz * k).copy_from_slice(&sc.actor_cache.log_std[..bsz * k]);
+
+        // 1. Q-critic.
+        sample_next(&mut self.update_rng, &mut sc, bsz, k);
+        self.critic.forward(
+            &self.critic_target,
+            &sc.next_x,
+            &sc.next_action,
+            bsz,
+            &mut sc.critic_cache,
+        );
+        let min = self.critic.min_values(bsz, &mut sc.critic_cache);
+        let y = ensure(&mut sc.y, bsz);
+        for b in 0..bsz {
+            let soft = min[b] - self.alpha * sc.next_log_prob[b];
+            y[b] =
+                self.config.reward_scale_factor * sc.reward[b] + (1.0 - sc.done[b]) * gamma * soft;
+        }
+        let grads = ensure(&mut sc.critic_grads, q_len);
+        grads.fill(0.0);
+        let critic_loss = self.critic.mse_loss(
+            &self.critic_params[..q_len],
+            &sc.x,
+            &sc.action,
+            y,
+            weight,
+            bsz,
+            &mut sc.critic_cache,
+            Some(grads),
+        );
+        self.critic_adam
+            .step(&mut self.critic_params[..q_len], grads);
+
+        // 2. Success critic (shares the trunk just stepped).
+        let mut success_loss = 0.0;
+        if let (Some(s), Some(adam)) = (&self.success, &mut self.success_adam) {
+            let s_len = s.num_params();
+            sample_next(&mut self.update_rng, &mut sc, bsz, k);
+            s.forward(
+                &self.success_target,
+                &sc.next_x,
+                &sc.next_action,
+                bsz,
+                &mut sc.critic_cache,
+            );
+            let min = s.min_values(bsz, &mut sc.critic_cache);
+            let y = ensure(&mut sc.y, bsz);
+            for b in 0..bsz {
+                let term = sc.terminated[b];
+                y[b] = term + (1.0 - term) * gamma * min[b];
+            }
+            let grads = ensure(&mut sc.success_grads, s_len);
+            grads.fill(0.0);
+            let view = &mut self.critic_params[heads_len..];
+            success_loss = s.mse_loss(
+                &*view,
+                &sc.x,
+                &sc.action,
+                y,
+                weight,
+                bsz,
+                &mut sc.critic_cache,
+                Some(grads),
+            );
+            adam.step(view, grads);
+        }
+
+        // 3. Actor, with the pre-update α.
+        let eps = ensure(&mut sc.eps, bsz * k);
+        fill_standard_normal(&mut self.update_rng, eps);
+        let grads = ensure(&mut sc.actor_grads, self.actor_params.len());
+        grads.fill(0.0);
+        let actor_loss = self.actor.policy_loss(
+            &self.actor_params,
+            &self.critic,
+            &self.critic_params[..q_len],
+            &sc.x,
+            eps,
+            self.alpha,
+            bsz,
+            &mut sc.actor_cache,
+            &mut sc.critic_cache,
+            Some(grads),
+        );
+        self.actor_adam.step(&mut self.actor_params, grads);
+
+        // 4. α on a fresh sample of the updated actor.
+        self.actor
+            .forward(&self.actor_params, &sc.x, bsz, &mut sc.actor_cache);
+        self.actor
+            .sample(bsz, &mut sc.actor_cache, &mut self.update_rng);
+        let lp = &sc.actor_cache.log_prob[..bsz];
+        let mean_log_prob = (lp.iter().map(|&v| f64::from(v)).sum::<f64>() / bsz as f64) as f32;
+        let g = -(lp
+            .iter()
+            .map(|&v| f64::from(v + self.target_entropy))
+            .sum::<f64>()
+            / bsz as f64) as f32;
+        self.alpha_adam.step(&mut self.log_alpha, &[g]);
+        self.alpha = self.log_alpha[0].exp();
+
+        // 5. Polyak.
+        let tau = self.config.soft_update_fraction;
+        polyak_update(&mut self.critic_target, &self.critic_params[..q_len], tau);
+        if self.success.is_some() {
+            polyak_update(
+                &mut self.success_target,
+                &self.critic_params[heads_len..],
+                tau,
+            );
+        }
+        self.scratch = sc;
+        SacUpdateStats {
+            learned: true,
+            critic_loss,
+            success_loss,
+            actor_loss,
+            alpha: self.alpha,
+            mean_log_prob,
+        }
+    }
+
+    /// Multiply–adds of one gradient step (every matrix product of [`SacAgent::update`]
+    /// once learning; element-wise work excluded). Equals what `nn::gemm::macs_done`
+    /// counts for a batch of two or more.
+    pub fn macs_per_update(&self) -> u64 {
+        let b = self.config.batch_size;
+        let (a, c) = (&self.actor, &self.critic);
+        let mut per_sample = 3 * a.macs() // on s', on s (actor loss), on s (α)
+            + a.backward_macs()
+            + 2 * c.macs() + c.backward_macs() // Q target, Q online, Q backward
+            + c.macs() + c.action_gradient_macs(); // Q in the actor loss
+        if let Some(s) = &self.success {
+            per_sample += 2 * s.macs() + s.backward_macs();
+        }
+        (b * per_sample) as u64
+    }
+}
+
+/// Draws a fresh `a' ~ π(s')` from the cached next-state mean and log-std.
+fn sample_next(rng: &mut Rng, sc: &mut Scratch, batch: usize, act_dim: usize) {
+    let eps = ensure(&mut sc.eps, batch * act_dim);
+    fill_standard_normal(rng, eps);
+    squashed_sample(
+        &sc.next_mean,
+        &sc.next_log_std,
+        eps,
+        act_dim,
+        ensure(&mut sc.next_action, batch * act_dim),
+        ensure(&mut sc.next_log_prob, batch),
+    );
+}
