@@ -53,6 +53,7 @@ enum BenchWhat {
     Gemm,
     Env,
     Dqn,
+    Sac,
     Train,
 }
 
@@ -300,7 +301,10 @@ fn main() -> Result<()> {
             preset,
             threads,
         } => {
-            let needs_peak = matches!(what, BenchWhat::All | BenchWhat::Gemm | BenchWhat::Dqn);
+            let needs_peak = matches!(
+                what,
+                BenchWhat::All | BenchWhat::Gemm | BenchWhat::Dqn | BenchWhat::Sac
+            );
             let peak = if needs_peak {
                 cli::bench::gemm_table()
             } else {
@@ -314,6 +318,9 @@ fn main() -> Result<()> {
             }
             if matches!(what, BenchWhat::All | BenchWhat::Dqn) {
                 cli::bench::paths(peak);
+            }
+            if matches!(what, BenchWhat::All | BenchWhat::Sac) {
+                cli::bench::sac(peak)?;
             }
             if matches!(what, BenchWhat::All | BenchWhat::Train) {
                 cli::bench::train(steps, Method::Risc, &preset, threads)?;

@@ -2,8 +2,8 @@
 
 mod conv_qnet;
 mod dqn;
-mod schedule;
 pub mod sac;
+mod schedule;
 
 pub use conv_qnet::{
     ConvQNet, ConvQNetConfig, DenseCache, Evaluation, GridInput, Head, LocalCache, NetCache,

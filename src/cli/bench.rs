@@ -206,3 +206,58 @@ pub fn paths(peak: f64) {
         goal: FourRoomsLayout::paper().goal(),
     };
 }
+
+/// SAC updates per second at the paper's size ([256, 256] nets, trunk 50, batch 256) for
+/// tabletop's dimensions (6 + 6 → 3), with the FLOPs per update and the roofline ratio.
+pub fn sac(peak: f64) -> anyhow::Result<()> {
+    use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTransition};
+    let dims = SacDims {
+        obs: 6,
+        goal: 6,
+        action: 3,
+    };
+    let config = SacConfig {
+        min_replay_history: 1_000,
+        ..SacConfig::default()
+    };
+    let mut agent = SacAgent::new(&config, dims, &SeedStream::new(0), "bench")?;
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let mut v = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.random_range(-1.0f32..1.0)).collect() };
+    let mut transition = || SacTransition {
+        obs: v(6),
+        goal: v(6),
+        action: v(3),
+        reward: 0.0,
+        next_obs: v(6),
+        terminated: false,
+        truncated: false,
+    };
+    for _ in 0..1_010 {
+        agent.update(transition());
+    }
+    let n = 200;
+    let trs: Vec<SacTransition> = (0..n).map(|_| transition()).collect();
+    let cpu0 = sys::cpu_seconds();
+    let t = Instant::now();
+    for tr in trs {
+        agent.update(tr);
+    }
+    let dt = t.elapsed().as_secs_f64();
+    let cpu = sys::cpu_seconds() - cpu0;
+    let flops = 2.0 * agent.macs_per_update() as f64;
+    let ups = n as f64 / dt;
+    println!(
+        "## SAC update (critic → success critic → actor → α → Polyak), batch 256, [256, 256], 6+6 → 3"
+    );
+    println!("| quantity | value |");
+    println!("|---|---|");
+    println!("| updates/s | {ups:.1} |");
+    println!("| CPU ms per update | {:.2} |", 1000.0 * cpu / n as f64);
+    println!("| GFLOP per update | {:.3} |", flops / 1e9);
+    println!("| GFLOP/s | {:.1} |", flops * ups / 1e9);
+    println!(
+        "| ratio to the sgemm roofline ({peak:.1} GFLOP/s) | {:.0}% |",
+        100.0 * flops * ups / 1e9 / peak
+    );
+    Ok(())
+}

@@ -51,7 +51,7 @@ pub struct SacConfig {
     pub alpha_lr: f32,
     /// Target entropy `H̄ = −|A|·scale` (default 0.5).
     pub target_entropy_scale: f32,
-    /// Initial `log α` (default 0, so α starts at 1: `torch.zeros(1)`, `sac.py:~520`; the
+    /// Initial `log α` (default 0, so α starts at 1: `torch.zeros(1)` in `create_networks`; the
     /// `alpha: 0.2` argument is unused with `auto_alpha`).
     pub log_alpha_init: f32,
     /// Hidden widths of the actor MLP and of each critic head (default `[256, 256]`,
@@ -243,7 +243,8 @@ struct Scratch {
 /// # One update call (per env step)
 /// Add the transition; if learning (more than `min_replay_history` calls), draw
 /// `batch_size` indices uniformly with replacement over the **live** replay (the
-/// index stream of [`CircularReplay::sample_into`], gathered without cloning), then:
+/// index stream of [`CircularReplay::sample_into`], gathered without cloning; the
+/// original's CUDA `DataLoader` froze a snapshot at learning start, spec §5.2), then:
 /// 1. Q-critic: `a' ~ π(s')`, `y = scale·r + γ(1−d)(min_j Q̄_j(s',a') − α log π(a'|s'))`,
 ///    `d = terminated` (or `terminated ∨ truncated` with `trunc_as_terminal`), one Adam
 ///    step on `0.5·Σ_j MSE(Q_j(s,a), y)`;

@@ -1,5 +1,6 @@
 //! Twin critics on one shared trunk: the SAC Q-critic and the SAC success critic
-//! (`sac.py:130-227`, spec §3.2 and §5.2).
+//! (`SACSuccessCriticNetwork` and `SACContinuousCriticNetwork` in `sac.py`, spec §3.2
+//! and §5.2).
 //!
 //! `obs ⊕ goal → trunk → ⊕ action → n heads`, each head an MLP with ReLUs and a final
 //! `Linear(·, 1)`. The Q-critic's heads are linear; the success critic's heads end in
@@ -324,7 +325,7 @@ impl TwinCritic {
     }
 
     /// The critic loss `weight · Σ_j mean_b (Q_j(x_b, a_b) − y_b)²` (one target for every
-    /// head, `sac.py:736-757` and `:762-790`). With `grads`, also accumulates its gradient.
+    /// head, `sac.py:736-757` and `:762-775`). With `grads`, also accumulates its gradient.
     #[allow(clippy::too_many_arguments)]
     pub fn mse_loss(
         &self,

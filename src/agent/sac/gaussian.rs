@@ -1,4 +1,5 @@
-//! The SAC actor: a tanh-squashed Gaussian policy (`sac.py:31-123`, spec §5.2).
+//! The SAC actor: a tanh-squashed Gaussian policy (`GaussianPolicyHead` and `SACActorNetwork`
+//! in `sac.py`, spec §5.2).
 //!
 //! `obs ⊕ goal → trunk → MLP (ReLU) → (mean, log_std)` with two separate linear heads;
 //! `log_std` is clamped to `[−20, 10]` (the original's maximum is 10, not the usual 2).
@@ -60,7 +61,7 @@ pub fn squashed_sample(
     let ln2 = std::f32::consts::LN_2;
     for (b, lp) in log_prob.iter_mut().enumerate() {
         let r = b * act_dim..(b + 1) * act_dim;
-        let mut sum = 0.0f32;
+        let mut sum = 0.0f64;
         for (((&m, &ls), &e), a) in mean[r.clone()]
             .iter()
             .zip(&log_std[r.clone()])
@@ -68,11 +69,11 @@ pub fn squashed_sample(
             .zip(&mut action[r])
         {
             let u = m + ls.exp() * e;
-            sum += -0.5 * e * e - ls - HALF_LOG_2PI;
-            sum -= 2.0 * (ln2 - u - softplus(-2.0 * u));
+            sum += f64::from(-0.5 * e * e - ls - HALF_LOG_2PI);
+            sum -= f64::from(2.0 * (ln2 - u - softplus(-2.0 * u)));
             *a = u.tanh();
         }
-        *lp = sum;
+        *lp = sum as f32;
     }
 }
 
@@ -309,10 +310,12 @@ impl GaussianActor {
     }
 
     /// The SAC actor loss `mean_b(α·log π(a_b|x_b) − min_j Q_j(x_b, a_b))` with
-    /// `a_b = tanh(μ + σ·ε_b)` (`sac.py:708-722`), evaluated with the critic's current
+    /// `a_b = tanh(μ + σ·ε_b)` (`_update_actor`), evaluated with the critic's current
     /// parameters. With `grads`, accumulates its gradient w.r.t. the actor's parameters
     /// only (through the reparameterised sample; the critic is not differentiated w.r.t.
-    /// its own parameters). Returns the loss; the sample stays in `cache`.
+    /// its own parameters). Returns the loss; the sample stays in `cache`. The minimum runs
+    /// over every head (the original's `torch.min(q[0], q[1])` reads the first two: the
+    /// same for `n_critics = 2`).
     #[allow(clippy::too_many_arguments)]
     pub fn policy_loss(
         &self,
@@ -334,7 +337,7 @@ impl GaussianActor {
         let loss = cache.log_prob[..batch]
             .iter()
             .zip(min)
-            .map(|(&lp, &q)| f64::from(alpha * lp - q))
+            .map(|(&lp, &q)| f64::from(alpha) * f64::from(lp) - f64::from(q))
             .sum::<f64>()
             / batch as f64;
         if let Some(grads) = grads {
