@@ -101,3 +101,42 @@ fn batch_of_one_uses_the_same_numbers() {
     }];
     check(ConvQNetConfig::default(), Head::Linear, &inputs, 5);
 }
+
+#[test]
+fn batch_composition_changes_outputs_only_within_float_tolerance() {
+    // Evaluating all 260 cells in one call, in chunks, or one at a time agrees to float
+    // tolerance (not bit for bit: the GEMM's blocking depends on the shapes, and a batch of
+    // one takes the GEMV path). Runs stay deterministic because a run always evaluates the
+    // same batches; `MAP_CHUNK` is part of what a result depends on.
+    let layout = FourRoomsLayout::paper();
+    let net = ConvQNet::new(
+        &ConvQNetConfig::default(),
+        19,
+        layout.walls(),
+        4,
+        Head::Linear,
+    );
+    let p = net.init_params(&mut ChaCha8Rng::seed_from_u64(11));
+    let inputs: Vec<GridInput> = layout
+        .free_cells()
+        .iter()
+        .map(|&c| GridInput {
+            agent: c,
+            goal: layout.goal(),
+        })
+        .collect();
+    let mut cache = LocalCache::default();
+    let all = net.forward_local(&p, None, &inputs, &mut cache).to_vec();
+    let again = net
+        .forward_local(&p, None, &inputs, &mut LocalCache::default())
+        .to_vec();
+    assert!(all == again, "same batch, same bits");
+    for chunk in [1usize, 7, 32, 64, 130] {
+        let mut c = LocalCache::default();
+        let mut got = Vec::new();
+        for part in inputs.chunks(chunk) {
+            got.extend_from_slice(net.forward_local(&p, Some(1), part, &mut c));
+        }
+        assert_close(&got, &all, 1e-5, 1e-6, "chunked output");
+    }
+}

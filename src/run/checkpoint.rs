@@ -25,6 +25,19 @@ pub struct Checkpoint {
     pub version: String,
 }
 
+/// An `io::Write` that only feeds a CRC-32.
+struct CrcWriter(crc32fast::Hasher);
+
+impl std::io::Write for CrcWriter {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.0.update(buf);
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
 /// Borrowed form of [`Checkpoint`] for writing without a copy of the trainer.
 #[derive(Serialize)]
 struct CheckpointRef<'a> {
@@ -43,21 +56,30 @@ pub fn save_checkpoint(path: &Path, trainer: &Trainer, offsets: FileOffsets) -> 
         offsets,
         version: env!("CARGO_PKG_VERSION"),
     };
-    let payload = bincode::serialize(&ckpt).map_err(|e| Error::Checkpoint {
+    // Stream the payload twice (once through the CRC, once to disk) instead of building it
+    // in memory: a checkpoint holds every network, optimiser and replay.
+    let ser_err = |e: bincode::Error| Error::Checkpoint {
         path: path.to_path_buf(),
         reason: format!("could not serialise: {e}"),
-    })?;
+    };
+    let len = bincode::serialized_size(&ckpt).map_err(ser_err)?;
+    let mut crc = CrcWriter(crc32fast::Hasher::new());
+    bincode::serialize_into(&mut crc, &ckpt).map_err(ser_err)?;
     let tmp = path.with_extension("tmp");
-    let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+    let file = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+    let mut w = std::io::BufWriter::new(file);
     let mut header = Vec::with_capacity(24);
     header.extend_from_slice(MAGIC);
     header.extend_from_slice(&FORMAT.to_le_bytes());
-    header.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    header.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
-    f.write_all(&header).map_err(|e| Error::io(&tmp, e))?;
-    f.write_all(&payload).map_err(|e| Error::io(&tmp, e))?;
-    f.sync_all().map_err(|e| Error::io(&tmp, e))?;
-    drop(f);
+    header.extend_from_slice(&len.to_le_bytes());
+    header.extend_from_slice(&crc.0.finalize().to_le_bytes());
+    w.write_all(&header).map_err(|e| Error::io(&tmp, e))?;
+    bincode::serialize_into(&mut w, &ckpt).map_err(ser_err)?;
+    let file = w
+        .into_inner()
+        .map_err(|e| Error::io(&tmp, e.into_error()))?;
+    file.sync_all().map_err(|e| Error::io(&tmp, e))?;
+    drop(file);
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))?;
     Ok(())
 }
