@@ -114,7 +114,9 @@ pub fn runs(dirs: &[PathBuf], out: &Path, gap_step: u64) -> Result<()> {
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "| task | method | seeds | last-5 eval success (mean [95% CI]) | per seed | first step with success ≥ 0.9 (per seed) | optimal-Q gap % at ≈{gap_step} (mean ± s.e.) |"
+        "| task | method | seeds | last-5 eval success (mean [95% CI]) | per seed | first step with success ≥ 0.9 (per seed) | optimal-Q gap % over ({}k, {}k], mean ± s.e. (per seed) |",
+        gap_step.saturating_sub(10_000) / 1000,
+        gap_step / 1000
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
@@ -147,17 +149,22 @@ pub fn runs(dirs: &[PathBuf], out: &Path, gap_step: u64) -> Result<()> {
                     .map_or("never".into(), |e| e.0.to_string())
             })
             .collect();
+        let lo = gap_step.saturating_sub(10_000);
         let gaps: Vec<f64> = rs
             .iter()
             .filter_map(|r| {
-                r.gaps
+                let w: Vec<f64> = r
+                    .gaps
                     .iter()
-                    .min_by_key(|g| g.0.abs_diff(gap_step))
+                    .filter(|g| g.0 > lo && g.0 <= gap_step)
                     .map(|g| g.1)
+                    .collect();
+                mean(&w)
             })
             .collect();
+        let per_seed_gap: Vec<String> = gaps.iter().map(|g| format!("{g:.0}")).collect();
         let gap = match (mean(&gaps), standard_error(&gaps)) {
-            (Some(g), Some(se)) => format!("{g:.1} ± {se:.1}"),
+            (Some(g), Some(se)) => format!("{g:.1} ± {se:.1} ({})", per_seed_gap.join(", ")),
             (Some(g), None) => format!("{g:.1}"),
             _ => "—".into(),
         };
@@ -268,17 +275,22 @@ fn aggregate_table(
     md
 }
 
-/// `method` or `method (dir-prefix)` so presets stay apart.
+/// The group label of a run: its directory name without the env prefix and the `-s<seed>`
+/// suffix (sweep names are `<env>-<method>-<preset>[-<setting>…]-s<seed>`), so presets and
+/// settings stay apart; the method name if nothing remains.
 fn label(r: &RunData) -> String {
     let name = r
         .dir
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_default();
-    let prefix = name.split('-').next().unwrap_or("");
-    if prefix.is_empty() || prefix == r.config.method.as_str() {
+    let env_prefix = format!("{}-", r.config.env.as_str());
+    let rest = name.strip_prefix(&env_prefix).unwrap_or(&name);
+    let seed_suffix = format!("-s{}", r.config.seed);
+    let rest = rest.strip_suffix(&seed_suffix).unwrap_or(rest);
+    if rest.is_empty() {
         r.config.method.as_str().to_string()
     } else {
-        format!("{} [{prefix}]", r.config.method.as_str())
+        rest.to_string()
     }
 }
