@@ -266,9 +266,13 @@ fn main() -> Result<()> {
             workers,
             dry_run,
         } => {
-            // Children get Ctrl-C themselves (same process group) and checkpoint.
-            ctrlc::set_handler(|| {}).context("installing the Ctrl-C handler")?;
-            cli::sweep::run(&plan, workers, dry_run)
+            // Children get Ctrl-C themselves (same process group) and checkpoint; the sweep
+            // stops starting new runs.
+            let stop = Arc::new(AtomicBool::new(false));
+            let flag = stop.clone();
+            ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
+                .context("installing the Ctrl-C handler")?;
+            cli::sweep::run(&plan, workers, dry_run, &stop)
         }
         Command::Plot {
             runs,

@@ -207,8 +207,15 @@ fn tail(path: &Path, lines: usize) -> String {
     v[v.len().saturating_sub(lines)..].join(" | ")
 }
 
-/// Runs (or lists, with `dry_run`) the plan.
-pub fn run(plan_path: &Path, workers: Option<usize>, dry_run: bool) -> Result<()> {
+/// Runs (or lists, with `dry_run`) the plan. When `stop` is raised (Ctrl-C, which the
+/// children receive too and answer with a checkpoint), no further run is started; the sweep
+/// waits for the running ones and returns, and a rerun continues where it stopped.
+pub fn run(
+    plan_path: &Path,
+    workers: Option<usize>,
+    dry_run: bool,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<()> {
     let text = std::fs::read_to_string(plan_path)
         .with_context(|| format!("reading {}", plan_path.display()))?;
     let plan = Plan::parse(&text, &plan_path.display().to_string())?;
@@ -267,7 +274,7 @@ pub fn run(plan_path: &Path, workers: Option<usize>, dry_run: bool) -> Result<()
         Ok(())
     };
     loop {
-        while running.len() < workers {
+        while running.len() < workers && !stop.load(std::sync::atomic::Ordering::SeqCst) {
             let Some(r) = queue.pop() else { break };
             let dir = out.join(&r.name);
             let log = std::fs::File::create(out.join("logs").join(format!("{}.log", r.name)))?;
@@ -320,6 +327,14 @@ pub fn run(plan_path: &Path, workers: Option<usize>, dry_run: bool) -> Result<()
     }
     save(&status)?;
     bar.finish();
+    if stop.load(std::sync::atomic::Ordering::SeqCst) {
+        println!(
+            "interrupted: {} runs not started; rerun the sweep to continue ({})",
+            queue.len(),
+            status_path.display()
+        );
+        std::process::exit(130);
+    }
     let interrupted = status
         .runs
         .values()
