@@ -113,6 +113,12 @@ enum Command {
         /// Step at which to read the optimal-Q gap of 4rooms runs.
         #[arg(long, default_value_t = 50_000)]
         gap_step: u64,
+        /// Score runs on their evaluations up to this step (a common window).
+        #[arg(long, default_value_t = u64::MAX)]
+        upto: u64,
+        /// Group label that P(X > Y) compares against the others (default: the first `risc…`).
+        #[arg(long)]
+        base: Option<String>,
     },
     /// Run a sweep plan (tasks × methods × seeds × settings) on worker processes.
     Sweep {
@@ -290,12 +296,14 @@ fn main() -> Result<()> {
             paper,
             out,
             gap_step,
+            upto,
+            base,
         } => {
             if let Some(dir) = paper {
                 cli::report::paper(&dir, &out)?;
             }
             if !runs.is_empty() {
-                cli::report::runs(&runs, &out, gap_step)?;
+                cli::report::runs(&runs, &out, gap_step, upto, base.as_deref())?;
             }
             Ok(())
         }

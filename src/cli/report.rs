@@ -75,7 +75,13 @@ fn last5(evals: &[(u64, f64, f64)], upto: u64) -> Option<f64> {
 /// Tables of our runs: per task × method, the last-5 eval success (mean over seeds with a
 /// 95 % bootstrap interval), per-seed scores, the optimal-Q gap near `gap_step`; plus a long
 /// CSV `task,method,seed,step,metric,value` of every number.
-pub fn runs(dirs: &[PathBuf], out: &Path, gap_step: u64) -> Result<()> {
+pub fn runs(
+    dirs: &[PathBuf],
+    out: &Path,
+    gap_step: u64,
+    upto: u64,
+    base: Option<&str>,
+) -> Result<()> {
     let runs: Vec<RunData> = dirs.iter().map(|d| load_run(d)).collect::<Result<_>>()?;
     std::fs::create_dir_all(out)?;
     let mut long = String::from("task,method,preset_dir,seed,step,metric,value\n");
@@ -121,10 +127,7 @@ pub fn runs(dirs: &[PathBuf], out: &Path, gap_step: u64) -> Result<()> {
     let _ = writeln!(md, "|---|---|---|---|---|---|---|");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     for ((task, method), rs) in &groups {
-        let scores: Vec<f64> = rs
-            .iter()
-            .filter_map(|r| last5(&r.evals, u64::MAX))
-            .collect();
+        let scores: Vec<f64> = rs.iter().filter_map(|r| last5(&r.evals, upto)).collect();
         let m = mean(&scores).unwrap_or(f64::NAN);
         let ci = percentile_bootstrap_ci(
             &scores,
@@ -145,7 +148,7 @@ pub fn runs(dirs: &[PathBuf], out: &Path, gap_step: u64) -> Result<()> {
             .map(|r| {
                 r.evals
                     .iter()
-                    .find(|e| e.1 >= 0.9)
+                    .find(|e| e.1 >= 0.9 && e.0 <= upto)
                     .map_or("never".into(), |e| e.0.to_string())
             })
             .collect();
@@ -176,7 +179,7 @@ pub fn runs(dirs: &[PathBuf], out: &Path, gap_step: u64) -> Result<()> {
             first.join(", ")
         );
     }
-    md.push_str(&aggregate_table(&groups, &mut rng));
+    md.push_str(&aggregate_table(&groups, &mut rng, upto, base));
     std::fs::write(out.join("runs.md"), &md)?;
     std::fs::write(out.join("runs_long.csv"), long)?;
     println!("{md}");
@@ -189,6 +192,8 @@ pub fn runs(dirs: &[PathBuf], out: &Path, gap_step: u64) -> Result<()> {
 fn aggregate_table(
     groups: &BTreeMap<(String, String), Vec<&RunData>>,
     rng: &mut rand_chacha::ChaCha8Rng,
+    upto: u64,
+    base: Option<&str>,
 ) -> String {
     use risc::report::{
         aggregate_iqm, aggregate_mean, probability_of_improvement, stratified_bootstrap_ci,
@@ -223,7 +228,7 @@ fn aggregate_table(
                 let span = if hi > lo { hi - lo } else { 1.0 };
                 Some(
                     rs.iter()
-                        .filter_map(|r| last5(&r.evals, u64::MAX))
+                        .filter_map(|r| last5(&r.evals, upto))
                         .map(|v| (v - lo) / span)
                         .collect(),
                 )
@@ -263,7 +268,10 @@ fn aggregate_table(
             fmt_ci(ci_m)
         );
     }
-    let base = methods.iter().find(|m| m.starts_with("risc")).cloned();
+    let base = match base {
+        Some(b) => Some(b.to_string()),
+        None => methods.iter().find(|m| m.starts_with("risc")).cloned(),
+    };
     if let Some((base, x)) = base.and_then(|b| matrix(&b).map(|x| (b, x))) {
         let _ = writeln!(md, "\n| P({base} > Y) | Y |\n|---|---|");
         for m in methods.iter().filter(|m| **m != base) {
