@@ -149,7 +149,10 @@ pub struct LocalCache {
     batch: usize,
     agents: Vec<Cell>,
     sample_bg: Vec<usize>,
+    /// Per layer, per sample: activations over `regions` only (the top layer: full maps).
     maps: Vec<Vec<f32>>,
+    /// Per layer, per sample: the stored region (`row` = its offset into `maps`).
+    regions: Vec<Vec<Window>>,
     windows: Vec<Vec<Window>>,
     cols: Vec<Vec<f32>>,
     pre: Vec<f32>,
@@ -444,6 +447,31 @@ impl ConvQNet {
         }
     }
 
+    /// The part of conv layer `l`'s output map that is stored per sample: everything the
+    /// next layer's windows read (rows `[ay − 2(l+2), ay + 3)`, likewise columns), or the
+    /// whole map for the top layer (the MLP reads all of it).
+    fn region(&self, l: usize, a: Cell) -> Window {
+        let side = self.convs[l].out_h();
+        if l + 1 == self.convs.len() {
+            return Window {
+                y0: 0,
+                y1: side,
+                x0: 0,
+                x1: side,
+                row: 0,
+            };
+        }
+        let reach = 2 * (l + 2);
+        let (ay, ax) = (usize::from(a.y), usize::from(a.x));
+        Window {
+            y0: ay.saturating_sub(reach),
+            y1: (ay + 3).min(side),
+            x0: ax.saturating_sub(reach),
+            x1: (ax + 3).min(side),
+            row: 0,
+        }
+    }
+
     fn background(&self, params: &[f32], goal: Cell, scratch: &mut Vec<f32>) -> Background {
         let mut input = vec![0.0; self.in_len()];
         self.encode_one(None, goal, &mut input);
@@ -500,11 +528,12 @@ impl ConvQNet {
         }
         let nc = self.convs.len();
         cache.maps.resize(nc, Vec::new());
+        cache.regions.resize(nc, Vec::new());
         cache.windows.resize(nc, Vec::new());
         cache.cols.resize(nc, Vec::new());
         for l in 0..nc {
             let conv = &self.convs[l];
-            let (ol, side) = (conv.out_len(), conv.out_h());
+            let side = conv.out_h();
             let npos = side * side;
             let mut windows = std::mem::take(&mut cache.windows[l]);
             windows.clear();
@@ -515,12 +544,32 @@ impl ConvQNet {
                 rows += w.len();
                 windows.push(w);
             }
-            let mut maps = std::mem::take(&mut cache.maps[l]);
-            maps.resize(b * ol, 0.0);
-            for i in 0..b {
-                let bg = &cache.backgrounds[cache.sample_bg[i]];
-                maps[i * ol..(i + 1) * ol].copy_from_slice(&bg.acts[l]);
+            let oc = conv.out_channels;
+            let mut regions = std::mem::take(&mut cache.regions[l]);
+            regions.clear();
+            let mut len = 0;
+            for &a in &cache.agents {
+                let mut r = self.region(l, a);
+                r.row = len;
+                len += oc * r.len();
+                regions.push(r);
             }
+            let mut maps = std::mem::take(&mut cache.maps[l]);
+            maps.resize(len, 0.0);
+            for (i, reg) in regions.iter().enumerate() {
+                let bg = &cache.backgrounds[cache.sample_bg[i]].acts[l];
+                let rw = reg.x1 - reg.x0;
+                for c in 0..oc {
+                    for y in reg.y0..reg.y1 {
+                        let dst = reg.row + (c * (reg.y1 - reg.y0) + (y - reg.y0)) * rw;
+                        let src = c * npos + y * side + reg.x0;
+                        maps[dst..dst + rw].copy_from_slice(&bg[src..src + rw]);
+                    }
+                }
+            }
+            let at = |reg: &Window, c: usize, y: usize, x: usize| {
+                reg.row + (c * (reg.y1 - reg.y0) + (y - reg.y0)) * (reg.x1 - reg.x0) + (x - reg.x0)
+            };
             if l == 0 {
                 // Conv 1: background pre-activation plus the agent's single tap.
                 let w = conv.weight(params);
@@ -533,22 +582,32 @@ impl ConvQNet {
                         let tap = (ay - y) * 3 + (ax - x); // channel 0 (agent map)
                         for o in 0..conv.out_channels {
                             let pre = bg.pre1[o * npos + y * side + x] + w[o * pl + tap];
-                            maps[i * ol + o * npos + y * side + x] = pre.max(0.0);
+                            maps[at(&regions[i], o, y, x)] = pre.max(0.0);
                         }
                     }
                 }
             } else {
                 let pl = conv.patch_len();
-                let oc = conv.out_channels;
                 let prev = &cache.maps[l - 1];
-                let pol = self.convs[l - 1].out_len();
                 let cols = &mut cache.cols[l];
                 cols.resize(rows * pl, 0.0);
                 for (i, win) in windows.iter().enumerate() {
-                    let src = &prev[i * pol..(i + 1) * pol];
+                    // Read the lower layer's stored region through a descriptor of its shape.
+                    let reg = cache.regions[l - 1][i];
+                    let view = Conv2d {
+                        in_h: reg.y1 - reg.y0,
+                        in_w: reg.x1 - reg.x0,
+                        ..conv.clone()
+                    };
+                    let src = &prev[reg.row..reg.row + conv.in_channels * reg.len()];
                     for (k, (y, x)) in win.positions().enumerate() {
                         let r = win.row + k;
-                        conv.patch_row(src, y, x, &mut cols[r * pl..(r + 1) * pl]);
+                        view.patch_row(
+                            src,
+                            y - reg.y0,
+                            x - reg.x0,
+                            &mut cols[r * pl..(r + 1) * pl],
+                        );
                     }
                 }
                 cache.pre.resize(rows * oc, 0.0);
@@ -565,12 +624,13 @@ impl ConvQNet {
                         let r = win.row + k;
                         for o in 0..oc {
                             let v = cache.pre[r * oc + o] + bias[o];
-                            maps[i * ol + o * npos + y * side + x] = v.max(0.0);
+                            maps[at(&regions[i], o, y, x)] = v.max(0.0);
                         }
                     }
                 }
             }
             cache.maps[l] = maps;
+            cache.regions[l] = regions;
             cache.windows[l] = windows;
         }
         let flat = std::mem::take(&mut cache.maps[nc - 1]);
@@ -751,14 +811,16 @@ impl ConvQNet {
                     }
                 }
                 let bgi = cache.sample_bg[i];
-                let act = &cache.maps[l - 1][i * lol..(i + 1) * lol];
+                let reg = cache.regions[l - 1][i];
+                let act = &cache.maps[l - 1];
                 let bg_act = &cache.backgrounds[bgi].acts[l - 1];
                 let next = &mut cache.sum_g_next[bgi];
+                let (rh, rw) = (reg.y1 - reg.y0, reg.x1 - reg.x0);
                 for (k, (y, x)) in lwin.positions().enumerate() {
                     for c in 0..loc {
                         let idx = c * lnpos + y * lside + x;
                         let cv = c_map[idx];
-                        let m = act[idx] > 0.0;
+                        let m = act[reg.row + (c * rh + (y - reg.y0)) * rw + (x - reg.x0)] > 0.0;
                         let mb = bg_act[idx] > 0.0;
                         cache.g_rows_next[(lwin.row + k) * loc + c] = if m { cv } else { 0.0 };
                         match (m, mb) {
