@@ -66,6 +66,17 @@ fn assert_success(mut c: Command) {
     );
 }
 
+fn wait_for_checkpoint(dir: &Path) {
+    let t0 = Instant::now();
+    while !dir.join("checkpoint.bin").exists() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "no checkpoint appeared"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 fn deterministic_summary(dir: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary");
     let mut v: serde_json::Value = serde_json::from_str(&text).expect("json");
@@ -111,14 +122,7 @@ fn same_seed_same_bytes_and_resume_after_sigkill_and_ctrl_c() {
     for delay_ms in [0u64, 700] {
         let dir = scratch(&format!("kill{delay_ms}"));
         let mut child = train(&dir, 2500, &[]).spawn().expect("spawn");
-        let t0 = Instant::now();
-        while !dir.join("checkpoint.bin").exists() {
-            assert!(
-                t0.elapsed() < Duration::from_secs(60),
-                "no checkpoint appeared"
-            );
-            std::thread::sleep(Duration::from_millis(5));
-        }
+        wait_for_checkpoint(&dir);
         std::thread::sleep(Duration::from_millis(delay_ms));
         child.kill().expect("SIGKILL");
         let _ = child.wait();
@@ -131,14 +135,7 @@ fn same_seed_same_bytes_and_resume_after_sigkill_and_ctrl_c() {
     // Ctrl-C (SIGINT): a checkpoint is written and the exit code is 130.
     let dir = scratch("sigint");
     let mut child = train(&dir, 2500, &[]).spawn().expect("spawn");
-    let t0 = Instant::now();
-    while !dir.join("checkpoint.bin").exists() {
-        assert!(
-            t0.elapsed() < Duration::from_secs(60),
-            "no checkpoint appeared"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_for_checkpoint(&dir);
     // A second process may not drive the same run directory at the same time.
     let busy = risc()
         .args(["train", "--resume"])

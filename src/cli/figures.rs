@@ -117,7 +117,7 @@ pub fn map_sheet(path: &Path, title: &str, rows: &[MapRow<'_>]) -> Result<()> {
         .max(1);
     let cell = 9i32;
     let (tile_w, tile_h) = (19 * cell + 16, 19 * cell + 34);
-    let (left, top, bar) = (150i32, 40i32, 70i32);
+    let (left, top, bar) = (230i32, 40i32, 70i32);
     let w = left + cols as i32 * tile_w + bar;
     let h = top + rows.len() as i32 * tile_h + 10;
     let root = SVGBackend::new(path, (w as u32, h as u32)).into_drawing_area();

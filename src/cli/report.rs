@@ -89,32 +89,15 @@ pub fn runs(
     for r in &runs {
         let key = (r.config.env.as_str().to_string(), label(r));
         groups.entry(key).or_default().push(r);
+        let tag = r.dir.display();
+        let (env, lab, seed) = (r.config.env.as_str(), label(r), r.config.seed);
         for &(s, succ, ret) in &r.evals {
-            let tag = r.dir.display();
-            let _ = writeln!(
-                long,
-                "{},{},{tag},{},{s},eval_success,{succ}",
-                r.config.env.as_str(),
-                label(r),
-                r.config.seed
-            );
-            let _ = writeln!(
-                long,
-                "{},{},{tag},{},{s},eval_return,{ret}",
-                r.config.env.as_str(),
-                label(r),
-                r.config.seed
-            );
+            for (metric, v) in [("eval_success", succ), ("eval_return", ret)] {
+                let _ = writeln!(long, "{env},{lab},{tag},{seed},{s},{metric},{v}");
+            }
         }
         for &(s, g) in &r.gaps {
-            let _ = writeln!(
-                long,
-                "{},{},{},{},{s},optimal_q_gap_pct,{g}",
-                r.config.env.as_str(),
-                label(r),
-                r.dir.display(),
-                r.config.seed
-            );
+            let _ = writeln!(long, "{env},{lab},{tag},{seed},{s},optimal_q_gap_pct,{g}");
         }
     }
     let mut md = String::new();
