@@ -3,7 +3,7 @@
 use super::sys;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use risc::agent::{DqnConfig, GridDqn, GridInput, GridTransition};
+use risc::agent::{DqnConfig, GridDqn, GridTransition};
 use risc::config::{ConfigSources, ExperimentConfig, Method};
 use risc::env::{FourRooms, FourRoomsLayout};
 use risc::nn::gemm::{MatMut, MatRef, gemm, macs_done};
@@ -201,10 +201,6 @@ pub fn paths(peak: f64) {
         cfg.representation_net.evaluation = evaluation;
         dqn(peak, &cfg);
     }
-    let _ = GridInput {
-        agent: FourRoomsLayout::paper().start(),
-        goal: FourRoomsLayout::paper().goal(),
-    };
 }
 
 /// SAC updates per second at the paper's size ([256, 256] nets, trunk 50, batch 256) for

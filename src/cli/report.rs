@@ -4,7 +4,9 @@ use anyhow::{Context, Result};
 use rand::SeedableRng;
 use risc::config::ExperimentConfig;
 use risc::metrics::Fig3Record;
-use risc::report::{PaperReport, mean, percentile_bootstrap_ci, standard_error};
+use risc::report::{
+    ConfidenceInterval, PaperReport, mean, percentile_bootstrap_ci, standard_error,
+};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -28,6 +30,11 @@ struct RunData {
     config: ExperimentConfig,
     evals: Vec<(u64, f64, f64)>,
     gaps: Vec<(u64, f64)>,
+}
+
+/// `[low, high]` with `digits` decimals.
+fn ci_text(c: ConfidenceInterval, digits: usize) -> String {
+    format!("[{:.digits$}, {:.digits$}]", c.low, c.high)
 }
 
 fn load_run(dir: &Path) -> Result<RunData> {
@@ -119,8 +126,7 @@ pub fn runs(
             0.95,
             &mut rng,
         )
-        .map(|c| format!("[{:.2}, {:.2}]", c.low, c.high))
-        .unwrap_or_default();
+        .map_or_else(|_| String::new(), |c| ci_text(c, 2));
         let per_seed: Vec<String> = rs
             .iter()
             .zip(&scores)
@@ -221,10 +227,8 @@ fn aggregate_table(
     let mut md = String::new();
     let _ = writeln!(md, "\n| method | tasks | IQM [95% CI] | mean [95% CI] |");
     let _ = writeln!(md, "|---|---|---|---|");
-    let fmt_ci = |c: Result<risc::report::ConfidenceInterval, risc::report::ReportError>| {
-        c.map(|c| format!("[{:.3}, {:.3}]", c.low, c.high))
-            .unwrap_or_default()
-    };
+    let fmt_ci =
+        |c: Result<ConfidenceInterval, _>| c.map_or_else(|_| String::new(), |c| ci_text(c, 3));
     for m in &methods {
         let Some(x) = matrix(m) else { continue };
         let iqm = aggregate_iqm(&x).unwrap_or(f64::NAN);
