@@ -17,6 +17,7 @@
 //! random stream from one master seed; `report` holds the paper's statistics.
 
 pub mod agent;
+pub mod compute;
 pub mod config;
 pub mod env;
 pub mod error;

@@ -24,6 +24,8 @@
 use super::super::env::Cell;
 use super::super::nn::gemm::{MatMut, MatRef, gemm};
 use super::super::nn::{Conv2d, Linear, activation, init};
+use crate::compute::program::{self, Act, InputKind, Op, ProgramBuilder, Slice};
+use crate::compute::{ComputeError, Program};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -68,6 +70,24 @@ pub enum Head {
     Linear,
     /// Success probabilities: `σ(x − correction)` (spec §3.1, correction 2).
     ShiftedSigmoid(f32),
+}
+
+/// What a [`ConvQNet::program`] outputs per sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QOutput {
+    /// Every head output (`n_actions` values).
+    All,
+    /// `max_a` of the head outputs (one value).
+    Max,
+    /// Every head output, then their maximum.
+    AllAndMax,
+}
+
+impl GridInput {
+    /// The `[agent cell, goal cell]` pair of [`crate::compute::Input::Grid`].
+    pub fn cells(&self) -> [u32; 2] {
+        [self.agent.index() as u32, self.goal.index() as u32]
+    }
 }
 
 /// One network input: the agent's cell and the goal cell (the goal map's one-hot).
@@ -226,6 +246,80 @@ impl ConvQNet {
             head: head_layer,
             head_act: head,
             num_params: offset,
+        }
+    }
+
+    /// The network as a [`Program`] for [`crate::compute`] evaluators: the dense path's
+    /// layers, reading `[agent cell, goal cell]` pairs, one parameter vector (this net's).
+    ///
+    /// # Errors
+    /// Never for a network built by [`ConvQNet::new`] (the program is validated).
+    pub fn program(&self, name: &str, output: QOutput) -> Result<Program, ComputeError> {
+        let cells = self.size * self.size;
+        let mut b = ProgramBuilder::new(name, InputKind::Grid { side: self.size });
+        let base = b.part(self.num_params);
+        let walls = b.constants(&self.walls);
+        let mut x = b.region(3 * cells);
+        b.push(Op::EncodeGrid { dst: x, walls });
+        for conv in &self.convs {
+            let y = b.region(conv.out_len());
+            b.push(Op::Conv2d {
+                src: x,
+                dst: y,
+                layer: program::shifted_conv(conv, base),
+                act: Act::Relu,
+            });
+            x = y;
+        }
+        for l in &self.mlp {
+            let y = b.region(l.out_dim);
+            b.push(Op::Linear {
+                src: x,
+                dst: Slice::all(y),
+                layer: program::shifted_linear(l, base),
+                act: Act::Relu,
+            });
+            x = y;
+        }
+        let n = self.head.out_dim;
+        let q = b.region(n);
+        let act = match self.head_act {
+            Head::Linear => Act::None,
+            Head::ShiftedSigmoid(c) => Act::ShiftedSigmoid(c),
+        };
+        b.push(Op::Linear {
+            src: x,
+            dst: Slice::all(q),
+            layer: program::shifted_linear(&self.head, base),
+            act,
+        });
+        let store_all = Op::Store {
+            src: Slice::all(q),
+            width: n,
+            out_col: 0,
+        };
+        match output {
+            QOutput::All => {
+                b.push(store_all);
+                b.finish(n)
+            }
+            QOutput::Max | QOutput::AllAndMax => {
+                let m = b.region(1);
+                b.push(Op::RowMax {
+                    src: q,
+                    dst: Slice::all(m),
+                });
+                let max_col = if output == QOutput::Max { 0 } else { n };
+                if output == QOutput::AllAndMax {
+                    b.push(store_all);
+                }
+                b.push(Op::Store {
+                    src: Slice::all(m),
+                    width: 1,
+                    out_col: max_col,
+                });
+                b.finish(max_col + 1)
+            }
         }
     }
 

@@ -7,6 +7,7 @@ mod schedule;
 
 pub use conv_qnet::{
     ConvQNet, ConvQNetConfig, DenseCache, Evaluation, GridInput, Head, LocalCache, NetCache,
+    QOutput,
 };
 pub use dqn::{
     ActMode, DqnConfig, EpsilonSchedule, GridDqn, GridTransition, UpdateStats,

@@ -13,6 +13,7 @@ pub mod agent;
 pub mod critic;
 pub mod gaussian;
 pub mod mlp;
+pub mod program;
 
 pub use agent::{SacAgent, SacConfig, SacDims, SacTransition, SacUpdateStats};
 pub use critic::{CriticCache, HeadOutput, TrunkPlacement, TwinCritic};

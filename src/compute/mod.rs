@@ -1,0 +1,196 @@
+//! Batched network evaluation: a CPU reference (always compiled) and WGSL compute shaders
+//! through wgpu (Vulkan, GL, Metal, DX12 natively; WebGPU in the browser).
+//!
+//! Networks are lowered to a [`Program`] — the `nn` layer descriptors plus the arena regions
+//! between them — by the agents (`ConvQNet::program`, the SAC networks' `program`s). A
+//! [`Job`] is a program, its parameter vectors and a batch of inputs; an evaluator runs any
+//! number of jobs at once and returns one output vector per job. [`CpuEvaluator`] runs the
+//! `nn` layers themselves; [`GpuEvaluator`] runs one pipeline per operation kind, uploads
+//! each distinct parameter vector once (cached by content), all jobs in one submission and
+//! one readback. `tests/compute_parity.rs` holds the two to stated tolerances.
+//!
+//! This module is a leaf: it depends on `nn` only.
+
+mod cpu;
+mod gpu;
+pub mod program;
+pub mod shaders;
+
+pub use cpu::CpuEvaluator;
+pub use gpu::{GpuEvaluator, GpuOptions};
+pub use program::{Act, InputKind, Op, Program, ProgramBuilder, Slice};
+
+use serde::{Deserialize, Serialize};
+
+/// Errors of the compute path.
+#[derive(Debug, thiserror::Error)]
+pub enum ComputeError {
+    /// No adapter, no compute support, or device creation failed.
+    #[error("no usable GPU: {0}")]
+    Unavailable(String),
+    /// The device was lost or a GPU operation failed.
+    #[error("GPU error: {0}")]
+    Gpu(String),
+    /// A program's operations do not fit its regions or weights.
+    #[error("program `{name}`: {reason}")]
+    Program {
+        /// The program.
+        name: String,
+        /// What does not fit.
+        reason: String,
+    },
+    /// The parameter vectors do not match the program's parts.
+    #[error("program `{name}`: expected parameter vectors of lengths {expected:?}, got {got:?}")]
+    Weights {
+        /// The program.
+        name: String,
+        /// [`Program::parts`].
+        expected: Vec<usize>,
+        /// What was passed.
+        got: Vec<usize>,
+    },
+    /// The input does not match the program's input kind.
+    #[error("program `{name}`: {reason}")]
+    Input {
+        /// The program.
+        name: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A result was asked for before the GPU finished (the web path is asynchronous).
+    #[error("the GPU result is not ready yet")]
+    NotReady,
+}
+
+/// A batch of inputs for one job.
+#[derive(Clone, Copy, Debug)]
+pub enum Input<'a> {
+    /// Gridworld samples `[agent cell, goal cell]` (cell index `y·side + x`; the agent cell
+    /// may be [`shaders::NO_CELL`]).
+    Grid(&'a [[u32; 2]]),
+    /// Dense samples, `dim` floats each, concatenated.
+    Dense(&'a [f32]),
+}
+
+impl Input<'_> {
+    /// The number of samples, checked against `program`'s input kind.
+    ///
+    /// # Errors
+    /// [`ComputeError::Input`] on a kind or size mismatch, or a cell outside the grid.
+    pub fn samples(&self, program: &Program) -> Result<usize, ComputeError> {
+        let bad = |reason: String| ComputeError::Input {
+            name: program.name.clone(),
+            reason,
+        };
+        match (&program.input, self) {
+            (InputKind::Grid { side }, Input::Grid(cells)) => {
+                let n = (side * side) as u32;
+                if let Some(c) = cells
+                    .iter()
+                    .find(|[a, g]| *g >= n || (*a >= n && *a != shaders::NO_CELL))
+                {
+                    return Err(bad(format!(
+                        "cell pair {c:?} outside the {side}×{side} grid"
+                    )));
+                }
+                Ok(cells.len())
+            }
+            (InputKind::Dense { dim }, Input::Dense(x)) => {
+                if x.len() % dim != 0 {
+                    return Err(bad(format!(
+                        "dense input of {} floats is not a multiple of {dim}",
+                        x.len()
+                    )));
+                }
+                Ok(x.len() / dim)
+            }
+            (kind, _) => Err(bad(format!("input does not match the program's {kind:?}"))),
+        }
+    }
+}
+
+/// One evaluation: a program, its parameter vectors (in [`Program::parts`] order) and
+/// the inputs.
+#[derive(Clone, Copy, Debug)]
+pub struct Job<'a> {
+    /// The network.
+    pub program: &'a Program,
+    /// Its parameter vectors.
+    pub weights: &'a [&'a [f32]],
+    /// The batch.
+    pub input: Input<'a>,
+}
+
+/// Anything that evaluates jobs: [`CpuEvaluator`] or [`GpuEvaluator`].
+pub trait QEvaluator {
+    /// What runs the jobs (for logs and benchmark tables), e.g. the adapter's name.
+    fn name(&self) -> String;
+
+    /// Evaluates `jobs`; returns `[samples, out_width]` per job. On the GPU this waits for
+    /// the result (natively; in the browser use [`GpuEvaluator::submit`] and
+    /// [`GpuEvaluator::try_collect`] instead).
+    ///
+    /// # Errors
+    /// A [`ComputeError`] on mismatched inputs or a failed device.
+    fn evaluate(&mut self, jobs: &[Job<'_>]) -> Result<Vec<Vec<f32>>, ComputeError>;
+}
+
+/// Which evaluator to use (`--device`, the playground's toggle).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DevicePref {
+    /// A hardware GPU if one exists, else the CPU (the reason is logged).
+    #[default]
+    Auto,
+    /// The CPU reference.
+    Cpu,
+    /// A GPU adapter, software ones (lavapipe, SwiftShader) included; an error if none.
+    Gpu,
+}
+
+impl std::str::FromStr for DevicePref {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "auto" => Ok(Self::Auto),
+            "cpu" => Ok(Self::Cpu),
+            "gpu" => Ok(Self::Gpu),
+            other => Err(format!(
+                "unknown device `{other}`: expected auto, cpu or gpu"
+            )),
+        }
+    }
+}
+
+/// The evaluator `pref` asks for, and why the CPU was chosen when it was (for the log).
+///
+/// # Errors
+/// [`ComputeError::Unavailable`] when `pref` is [`DevicePref::Gpu`] and no adapter works.
+pub async fn select(
+    pref: DevicePref,
+) -> Result<(Box<dyn QEvaluator>, Option<String>), ComputeError> {
+    match pref {
+        DevicePref::Cpu => Ok((Box::new(CpuEvaluator::new()), None)),
+        DevicePref::Gpu => {
+            let gpu = GpuEvaluator::new(GpuOptions {
+                allow_software: true,
+                chunk_limit: None,
+            })
+            .await?;
+            Ok((Box::new(gpu), None))
+        }
+        DevicePref::Auto => match GpuEvaluator::new(GpuOptions {
+            allow_software: false,
+            chunk_limit: None,
+        })
+        .await
+        {
+            Ok(gpu) => Ok((Box::new(gpu), None)),
+            Err(e) => Ok((
+                Box::new(CpuEvaluator::new()),
+                Some(format!("using the CPU reference: {e}")),
+            )),
+        },
+    }
+}

@@ -1,0 +1,211 @@
+//! The WGSL sources (`shaders/*.wgsl`) and the prelude Rust generates for them, so sizes,
+//! codes and the per-dispatch parameter struct are written once, here.
+
+use super::program::Act;
+
+/// Threads per workgroup along x in every kernel.
+pub const WORKGROUP: u32 = 64;
+
+/// The agent-cell word meaning "no agent" (the background map of the local evaluation).
+pub const NO_CELL: u32 = u32::MAX;
+
+/// A shader file.
+#[derive(Clone, Copy, Debug)]
+pub struct ShaderFile {
+    /// File name under `shaders/`.
+    pub file: &'static str,
+    /// Its source, without the prelude.
+    pub source: &'static str,
+    /// Its entry points.
+    pub entry_points: &'static [&'static str],
+}
+
+/// Every shader file. A test fails if `shaders/` holds a `.wgsl` file not listed here.
+pub const SHADERS: &[ShaderFile] = &[
+    ShaderFile {
+        file: "input.wgsl",
+        source: include_str!("../../shaders/input.wgsl"),
+        entry_points: &["encode_grid", "load_dense"],
+    },
+    ShaderFile {
+        file: "conv2d.wgsl",
+        source: include_str!("../../shaders/conv2d.wgsl"),
+        entry_points: &["conv2d"],
+    },
+    ShaderFile {
+        file: "linear.wgsl",
+        source: include_str!("../../shaders/linear.wgsl"),
+        entry_points: &["linear"],
+    },
+    ShaderFile {
+        file: "layer_norm.wgsl",
+        source: include_str!("../../shaders/layer_norm.wgsl"),
+        entry_points: &["layer_norm"],
+    },
+    ShaderFile {
+        file: "pointwise.wgsl",
+        source: include_str!("../../shaders/pointwise.wgsl"),
+        entry_points: &["map", "store"],
+    },
+    ShaderFile {
+        file: "heads.wgsl",
+        source: include_str!("../../shaders/heads.wgsl"),
+        entry_points: &["row_max", "twin_min"],
+    },
+];
+
+/// One GPU pipeline per operation kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Kernel {
+    /// `input.wgsl: encode_grid`.
+    EncodeGrid,
+    /// `input.wgsl: load_dense`.
+    LoadDense,
+    /// `conv2d.wgsl: conv2d`.
+    Conv2d,
+    /// `linear.wgsl: linear`.
+    Linear,
+    /// `layer_norm.wgsl: layer_norm`.
+    LayerNorm,
+    /// `pointwise.wgsl: map`.
+    Map,
+    /// `pointwise.wgsl: store`.
+    Store,
+    /// `heads.wgsl: row_max`.
+    RowMax,
+    /// `heads.wgsl: twin_min`.
+    TwinMin,
+}
+
+impl Kernel {
+    /// Every kernel.
+    pub const ALL: [Kernel; 9] = [
+        Kernel::EncodeGrid,
+        Kernel::LoadDense,
+        Kernel::Conv2d,
+        Kernel::Linear,
+        Kernel::LayerNorm,
+        Kernel::Map,
+        Kernel::Store,
+        Kernel::RowMax,
+        Kernel::TwinMin,
+    ];
+
+    /// Its shader file and entry point.
+    pub fn source(self) -> (&'static ShaderFile, &'static str) {
+        let (file, entry) = match self {
+            Kernel::EncodeGrid => (0, "encode_grid"),
+            Kernel::LoadDense => (0, "load_dense"),
+            Kernel::Conv2d => (1, "conv2d"),
+            Kernel::Linear => (2, "linear"),
+            Kernel::LayerNorm => (3, "layer_norm"),
+            Kernel::Map => (4, "map"),
+            Kernel::Store => (4, "store"),
+            Kernel::RowMax => (5, "row_max"),
+            Kernel::TwinMin => (5, "twin_min"),
+        };
+        (&SHADERS[file], entry)
+    }
+}
+
+/// The parameters of one dispatch, as the shaders' `struct Op` (see [`prelude`]). Offsets
+/// and strides are in floats (words for the input).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct OpParams {
+    /// Source offset in the arena.
+    pub src: u32,
+    /// Destination offset (arena, or output buffer for `store`).
+    pub dst: u32,
+    /// Floats between consecutive samples in the source.
+    pub src_stride: u32,
+    /// Floats between consecutive samples in the destination.
+    pub dst_stride: u32,
+    /// Samples in this chunk.
+    pub batch: u32,
+    /// Index of the chunk's first sample in the job.
+    pub sample0: u32,
+    /// The job's first word in the input buffer (first output float for `store`).
+    pub in_base: u32,
+    /// Input width (features, channels or columns).
+    pub in_dim: u32,
+    /// Output width (features or channels).
+    pub out_dim: u32,
+    /// Weight offset.
+    pub w_off: u32,
+    /// Activation code ([`Act::code`]).
+    pub act: u32,
+    /// Input height (convolution).
+    pub h: u32,
+    /// Input width (convolution).
+    pub w: u32,
+    /// Kernel side (convolution).
+    pub kernel: u32,
+    /// Extra column offset (`store`: output column; `twin_min`: the second head).
+    pub aux: u32,
+    /// Extra constant (LayerNorm ε, the sigmoid's shift).
+    pub f0: f32,
+}
+
+/// Field names of [`OpParams`], in order, with their WGSL types.
+const OP_FIELDS: [(&str, &str); 16] = [
+    ("src", "u32"),
+    ("dst", "u32"),
+    ("src_stride", "u32"),
+    ("dst_stride", "u32"),
+    ("batch", "u32"),
+    ("sample0", "u32"),
+    ("in_base", "u32"),
+    ("in_dim", "u32"),
+    ("out_dim", "u32"),
+    ("w_off", "u32"),
+    ("act", "u32"),
+    ("h", "u32"),
+    ("w", "u32"),
+    ("kernel", "u32"),
+    ("aux", "u32"),
+    ("f0", "f32"),
+];
+
+const _: () = assert!(std::mem::size_of::<OpParams>() == 4 * OP_FIELDS.len());
+
+/// The WGSL every shader file is compiled after: constants, `struct Op`, the five bindings
+/// and `activate`.
+pub fn prelude() -> String {
+    let fields: String = OP_FIELDS
+        .iter()
+        .map(|(n, t)| format!("    {n}: {t},\n"))
+        .collect();
+    let act = |a: Act| a.code();
+    format!(
+        "// Generated by risc::compute::shaders::prelude.\n\
+         const WG: u32 = {WORKGROUP}u;\n\
+         const NO_CELL: u32 = {NO_CELL}u;\n\
+         struct Op {{\n{fields}}}\n\
+         @group(0) @binding(0) var<storage, read> weights: array<f32>;\n\
+         @group(0) @binding(1) var<storage, read_write> arena: array<f32>;\n\
+         @group(0) @binding(2) var<uniform> op: Op;\n\
+         @group(0) @binding(3) var<storage, read> inputs: array<u32>;\n\
+         @group(0) @binding(4) var<storage, read_write> outputs: array<f32>;\n\
+         fn activate(x: f32, act: u32) -> f32 {{\n\
+         \x20   switch act {{\n\
+         \x20       case {relu}u: {{ return max(x, 0.0); }}\n\
+         \x20       case {tanh}u: {{ return tanh(clamp(x, -15.0, 15.0)); }}\n\
+         \x20       case {sig}u: {{ return 1.0 / (1.0 + exp(-(x - op.f0))); }}\n\
+         \x20       case {cos}u: {{ return 0.5 * (1.0 - cos(x)); }}\n\
+         \x20       default: {{ return x; }}\n\
+         \x20   }}\n\
+         }}\n",
+        relu = act(Act::Relu),
+        tanh = act(Act::Tanh),
+        sig = act(Act::ShiftedSigmoid(0.0)),
+        cos = act(Act::HalfCosine),
+    )
+}
+
+/// The prelude followed by `file`'s source: what is compiled.
+pub fn full_source(file: &ShaderFile) -> String {
+    let mut s = prelude();
+    s.push_str(file.source);
+    s
+}
