@@ -5,6 +5,7 @@ mod cli;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use cli::train::{Outcome, default_dir};
+use risc::compute::DevicePref;
 use risc::config::{ConfigSources, EnvName, ExperimentConfig, Method, PRESETS};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -48,6 +49,23 @@ impl From<MethodArg> for Method {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum DeviceArg {
+    Auto,
+    Cpu,
+    Gpu,
+}
+
+impl From<DeviceArg> for DevicePref {
+    fn from(d: DeviceArg) -> Self {
+        match d {
+            DeviceArg::Auto => DevicePref::Auto,
+            DeviceArg::Cpu => DevicePref::Cpu,
+            DeviceArg::Gpu => DevicePref::Gpu,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum BenchWhat {
     All,
     Gemm,
@@ -55,6 +73,8 @@ enum BenchWhat {
     Dqn,
     Sac,
     Train,
+    /// Batched network evaluation, CPU against GPU (not part of `all`).
+    Gpu,
 }
 
 #[derive(Subcommand)]
@@ -92,6 +112,11 @@ enum Command {
         /// 2 runs the Q and success-critic steps concurrently, with identical results).
         #[arg(long, default_value_t = 1)]
         threads: usize,
+        /// Where the Figure 3 maps and the lock-step evaluation episodes run: `auto` uses a
+        /// hardware GPU when one exists, `gpu` any adapter (software ones included), `cpu`
+        /// the agents' own networks. Training itself always runs on the CPU.
+        #[arg(long, value_enum, default_value = "auto")]
+        device: DeviceArg,
     },
     /// List every task × method × preset with its resolved settings.
     Presets {
@@ -164,6 +189,15 @@ enum Command {
         /// Threads per gradient step for `train`.
         #[arg(long, default_value_t = 1)]
         threads: usize,
+        /// Adapter for `gpu`: `gpu` takes any adapter (lavapipe too), `auto` hardware only.
+        #[arg(long, value_enum, default_value = "gpu")]
+        device: DeviceArg,
+        /// Largest batch for `gpu`.
+        #[arg(long, default_value_t = 65_536)]
+        max_batch: usize,
+        /// Seconds of repetitions per measurement for `gpu`.
+        #[arg(long, default_value_t = 0.5)]
+        budget: f64,
     },
 }
 
@@ -188,13 +222,14 @@ fn main() -> Result<()> {
             sets,
             resume,
             threads,
+            device,
         } => {
             let stop = Arc::new(AtomicBool::new(false));
             let flag = stop.clone();
             ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
                 .context("installing the Ctrl-C handler")?;
             let outcome = if let Some(dir) = resume {
-                cli::train::resume(&dir, stop, threads)?
+                cli::train::resume(&dir, stop, threads, device.into())?
             } else {
                 let file = match &config {
                     Some(p) => Some((
@@ -217,7 +252,7 @@ fn main() -> Result<()> {
                 };
                 let cfg = ExperimentConfig::resolve(&src)?;
                 let dir = out.unwrap_or_else(|| default_dir(&cfg));
-                cli::train::start(cfg, &dir, stop, threads)?
+                cli::train::start(cfg, &dir, stop, threads, device.into())?
             };
             match outcome {
                 Outcome::Finished((s, dir)) => {
@@ -312,7 +347,13 @@ fn main() -> Result<()> {
             steps,
             preset,
             threads,
+            device,
+            max_batch,
+            budget,
         } => {
+            if matches!(what, BenchWhat::Gpu) {
+                return cli::bench_gpu::run(device.into(), max_batch, budget);
+            }
             let needs_peak = matches!(
                 what,
                 BenchWhat::All | BenchWhat::Gemm | BenchWhat::Dqn | BenchWhat::Sac

@@ -376,6 +376,11 @@ impl GridDqn {
         &self.q.params
     }
 
+    /// The success-net shapes.
+    pub fn success_net(&self) -> &ConvQNet {
+        &self.success.net
+    }
+
     /// Current success-net parameters.
     pub fn success_params(&self) -> &[f32] {
         &self.success.params
@@ -428,8 +433,14 @@ impl GridDqn {
     /// Test-ε-greedy actions for a batch of evaluation states, one batched network call;
     /// randomness from `rng` (the evaluation stream), so training streams are untouched.
     pub fn act_test(&mut self, inputs: &[GridInput], rng: &mut Rng) -> Vec<usize> {
-        let eps = self.config.test_epsilon;
         let q = self.q.outputs(inputs).to_vec();
+        self.act_test_from_q(&q, rng)
+    }
+
+    /// [`GridDqn::act_test`] on Q-values `[n, 4]` computed elsewhere (e.g. by a
+    /// [`crate::compute`] evaluator); the same draws from `rng`.
+    pub fn act_test_from_q(&self, q: &[f32], rng: &mut Rng) -> Vec<usize> {
+        let eps = self.config.test_epsilon;
         q.chunks_exact(4)
             .map(|row| {
                 let random = rng.random_range(0..4usize);

@@ -1,6 +1,7 @@
 //! The `risc` command line (native only).
 
 pub mod bench;
+pub mod bench_gpu;
 pub mod figures;
 pub mod report;
 pub mod sweep;

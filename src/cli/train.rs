@@ -3,6 +3,7 @@
 use super::sys;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use risc::compute::{DevicePref, QEvaluator};
 use risc::config::ExperimentConfig;
 use risc::metrics::{RunFiles, Summary, Timing};
 use risc::run::{Trainer, load_checkpoint, save_checkpoint};
@@ -66,6 +67,7 @@ pub fn start(
     dir: &Path,
     stop: Arc<AtomicBool>,
     threads: usize,
+    device: DevicePref,
 ) -> Result<Outcome> {
     if dir.join(CHECKPOINT).exists() || dir.join("summary.json").exists() {
         bail!(
@@ -84,11 +86,17 @@ pub fn start(
     let files = RunFiles::create(dir)?;
     let mut trainer = Trainer::new(config);
     trainer.set_threads(threads);
+    attach_device(&mut trainer, device)?;
     run(trainer, files, dir, stop)
 }
 
 /// Continues the run in `dir` from its checkpoint.
-pub fn resume(dir: &Path, stop: Arc<AtomicBool>, threads: usize) -> Result<Outcome> {
+pub fn resume(
+    dir: &Path,
+    stop: Arc<AtomicBool>,
+    threads: usize,
+    device: DevicePref,
+) -> Result<Outcome> {
     let path = dir.join(CHECKPOINT);
     if !dir.is_dir() {
         anyhow::bail!("{}: no such run directory", dir.display());
@@ -96,6 +104,7 @@ pub fn resume(dir: &Path, stop: Arc<AtomicBool>, threads: usize) -> Result<Outco
     let _lock = RunLock::acquire(dir)?;
     let mut ckpt = load_checkpoint(&path)?;
     ckpt.trainer.set_threads(threads);
+    attach_device(&mut ckpt.trainer, device)?;
     if ckpt.trainer.finished() && dir.join("summary.json").exists() {
         eprintln!("{} is already finished", dir.display());
         let text = std::fs::read_to_string(dir.join("summary.json"))?;
@@ -107,6 +116,17 @@ pub fn resume(dir: &Path, stop: Arc<AtomicBool>, threads: usize) -> Result<Outco
     let files = RunFiles::resume(dir, ckpt.offsets)?;
     tracing::info!(step = ckpt.trainer.steps_done(), "resuming");
     run(ckpt.trainer, files, dir, stop)
+}
+
+/// Evaluates the maps and the lock-step evaluation on a GPU when `device` asks for one.
+fn attach_device(trainer: &mut Trainer, device: DevicePref) -> Result<()> {
+    let gpu = pollster::block_on(risc::compute::gpu_for(device))
+        .context("--device gpu: no usable GPU adapter")?;
+    if let Some(gpu) = gpu {
+        tracing::info!("maps and evaluation on {}", QEvaluator::name(&gpu));
+        trainer.set_evaluator(Some(Box::new(gpu)));
+    }
+    Ok(())
 }
 
 fn checkpoint(trainer: &Trainer, files: &mut RunFiles, dir: &Path) -> Result<()> {

@@ -163,34 +163,31 @@ impl std::str::FromStr for DevicePref {
     }
 }
 
-/// The evaluator `pref` asks for, and why the CPU was chosen when it was (for the log).
+/// The GPU evaluator `pref` asks for: `None` for [`DevicePref::Cpu`], and for
+/// [`DevicePref::Auto`] when no hardware adapter works (the reason is logged at `info`).
 ///
 /// # Errors
 /// [`ComputeError::Unavailable`] when `pref` is [`DevicePref::Gpu`] and no adapter works.
-pub async fn select(
-    pref: DevicePref,
-) -> Result<(Box<dyn QEvaluator>, Option<String>), ComputeError> {
+pub async fn gpu_for(pref: DevicePref) -> Result<Option<GpuEvaluator>, ComputeError> {
     match pref {
-        DevicePref::Cpu => Ok((Box::new(CpuEvaluator::new()), None)),
-        DevicePref::Gpu => {
-            let gpu = GpuEvaluator::new(GpuOptions {
-                allow_software: true,
-                chunk_limit: None,
-            })
-            .await?;
-            Ok((Box::new(gpu), None))
-        }
+        DevicePref::Cpu => Ok(None),
+        DevicePref::Gpu => GpuEvaluator::new(GpuOptions {
+            allow_software: true,
+            chunk_limit: None,
+        })
+        .await
+        .map(Some),
         DevicePref::Auto => match GpuEvaluator::new(GpuOptions {
             allow_software: false,
             chunk_limit: None,
         })
         .await
         {
-            Ok(gpu) => Ok((Box::new(gpu), None)),
-            Err(e) => Ok((
-                Box::new(CpuEvaluator::new()),
-                Some(format!("using the CPU reference: {e}")),
-            )),
+            Ok(gpu) => Ok(Some(gpu)),
+            Err(e) => {
+                tracing::info!("device auto: using the CPU ({e})");
+                Ok(None)
+            }
         },
     }
 }

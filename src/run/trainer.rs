@@ -16,7 +16,8 @@
 //! 7. Every `test_frequency` steps: deployed-policy evaluation; every `vis_frequency`
 //!    steps: the Figure 3 maps.
 
-use crate::agent::{GridDqn, GridInput};
+use crate::agent::{GridDqn, GridInput, QOutput};
+use crate::compute::{Input, Job, QEvaluator};
 use crate::config::{ExperimentConfig, Method};
 use crate::env::{Cell, Direction, EpisodeEnd, FourRooms, FourRoomsLayout, Truncation};
 use crate::metrics::{EvalRecord, Fig3Record, PhaseRecord};
@@ -103,6 +104,29 @@ pub struct Trainer {
     evals: Vec<(u64, f64, f64)>,
     distances: Vec<u32>,
     fig3_written: bool,
+    #[serde(skip)]
+    evaluator: Evaluator,
+}
+
+/// An optional [`QEvaluator`] for the maps and the lock-step evaluation. It is not part of
+/// the run's state: checkpoints skip it and a clone of the trainer evaluates with the
+/// agents' own CPU networks.
+#[derive(Default)]
+struct Evaluator(Option<Box<dyn QEvaluator>>);
+
+impl Clone for Evaluator {
+    fn clone(&self) -> Self {
+        Self(None)
+    }
+}
+
+impl std::fmt::Debug for Evaluator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.0 {
+            Some(e) => write!(f, "Evaluator({})", e.name()),
+            None => write!(f, "Evaluator(agents' CPU networks)"),
+        }
+    }
 }
 
 impl Trainer {
@@ -160,8 +184,23 @@ impl Trainer {
             evals: Vec::new(),
             distances,
             fig3_written: false,
+            evaluator: Evaluator::default(),
             config,
         }
+    }
+
+    /// Evaluates the Figure 3 maps and the lock-step evaluation episodes with `evaluator`
+    /// (a GPU, typically) instead of the agents' own networks; `None` goes back to them.
+    /// Values agree to float tolerance (`tests/compute_parity.rs`), so evaluation actions
+    /// can differ from a CPU run only where two Q-values tie to within it. On an evaluator
+    /// error the trainer logs it and goes back to the CPU networks.
+    pub fn set_evaluator(&mut self, evaluator: Option<Box<dyn QEvaluator>>) {
+        self.evaluator = Evaluator(evaluator);
+    }
+
+    /// The evaluator's name, or `None` for the agents' CPU networks.
+    pub fn evaluator_name(&self) -> Option<String> {
+        self.evaluator.0.as_ref().map(|e| e.name())
     }
 
     /// Threads per gradient step (see [`GridDqn::set_threads`]; results do not change).
@@ -405,7 +444,10 @@ impl Trainer {
                 agent: e.agent(),
                 goal,
             }));
-            let actions = self.forward.act_test(&inputs, &mut self.eval_rng);
+            let actions = match self.evaluator_q(&inputs) {
+                Some(q) => self.forward.act_test_from_q(&q, &mut self.eval_rng),
+                None => self.forward.act_test(&inputs, &mut self.eval_rng),
+            };
             for (i, (e, a)) in envs.iter_mut().zip(actions).enumerate() {
                 let (next, r) = e.step(a);
                 returns[i] += f64::from(r);
@@ -422,6 +464,9 @@ impl Trainer {
     /// Per-cell maps over the free cells: forward `max_a Q`, forward success probability,
     /// backward `max_a Q` (each from one batched call).
     pub fn value_maps(&mut self) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+        if let Some(maps) = self.evaluator_maps() {
+            return maps;
+        }
         let layout = self.env.layout().clone();
         let g_f = layout.goal();
         let inputs: Vec<GridInput> = layout
@@ -458,6 +503,83 @@ impl Trainer {
             None => Vec::new(),
         };
         (q_forward, success_forward, q_backward)
+    }
+
+    /// Forward-agent Q-values `[n, 4]` of `inputs` from the evaluator, if one is set.
+    fn evaluator_q(&mut self, inputs: &[GridInput]) -> Option<Vec<f32>> {
+        let evaluator = self.evaluator.0.as_mut()?;
+        let program = match self.forward.q_net().program("q", QOutput::All) {
+            Ok(p) => p,
+            Err(e) => return self.evaluator_failed(&e),
+        };
+        let cells: Vec<[u32; 2]> = inputs.iter().map(GridInput::cells).collect();
+        let job = Job {
+            program: &program,
+            weights: &[self.forward.q_params()],
+            input: Input::Grid(&cells),
+        };
+        match evaluator.evaluate(&[job]) {
+            Ok(mut out) => out.pop(),
+            Err(e) => self.evaluator_failed(&e),
+        }
+    }
+
+    /// The three maps of [`Trainer::value_maps`] from the evaluator, in one submission.
+    fn evaluator_maps(&mut self) -> Option<(Vec<f32>, Vec<f32>, Vec<f32>)> {
+        let evaluator = self.evaluator.0.as_mut()?;
+        let layout = self.env.layout();
+        let cells = |goal: Cell| -> Vec<[u32; 2]> {
+            layout
+                .free_cells()
+                .iter()
+                .map(|&agent| GridInput { agent, goal }.cells())
+                .collect()
+        };
+        let (fwd, bwd) = (cells(layout.goal()), cells(layout.start()));
+        let programs = (
+            self.forward.q_net().program("q", QOutput::Max),
+            self.forward.success_net().program("success", QOutput::Max),
+        );
+        let (q, success) = match programs {
+            (Ok(q), Ok(s)) => (q, s),
+            (Err(e), _) | (_, Err(e)) => return self.evaluator_failed(&e),
+        };
+        let (fq, fs) = (self.forward.q_params(), self.forward.success_params());
+        let mut jobs = vec![
+            Job {
+                program: &q,
+                weights: std::slice::from_ref(&fq),
+                input: Input::Grid(&fwd),
+            },
+            Job {
+                program: &success,
+                weights: std::slice::from_ref(&fs),
+                input: Input::Grid(&fwd),
+            },
+        ];
+        let bq = self.backward.as_ref().map(|b| b.q_params());
+        if let Some(bq) = bq.as_ref() {
+            jobs.push(Job {
+                program: &q,
+                weights: std::slice::from_ref(bq),
+                input: Input::Grid(&bwd),
+            });
+        }
+        match evaluator.evaluate(&jobs) {
+            Ok(mut out) => {
+                let q_backward = if bq.is_some() { out.pop()? } else { Vec::new() };
+                let success_forward = out.pop()?;
+                let q_forward = out.pop()?;
+                Some((q_forward, success_forward, q_backward))
+            }
+            Err(e) => self.evaluator_failed(&e),
+        }
+    }
+
+    fn evaluator_failed<T>(&mut self, e: &dyn std::fmt::Display) -> Option<T> {
+        tracing::warn!("evaluator failed, using the CPU networks from now on: {e}");
+        self.evaluator = Evaluator(None);
+        None
     }
 
     /// The Figure 3 record at the current step.
