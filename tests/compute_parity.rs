@@ -512,3 +512,49 @@ fn weights_are_reuploaded_when_they_change() {
         assert!(e[0].is_empty());
     });
 }
+
+#[test]
+fn success_critic_map_over_a_state_slice() {
+    with_gpu(|gpu| {
+        let mut rng = risc::seed::SeedStream::new(6).rng("slice");
+        let (og, act) = (12, 3);
+        let critic = TwinCritic::new(
+            og,
+            act,
+            50,
+            &[32, 32],
+            2,
+            HeadOutput::HalfCosine,
+            TrunkPlacement::First,
+        );
+        let actor = GaussianActor::new(og, act, 50, &[32, 32]);
+        let mut cp = vec![0.0; critic.num_params()];
+        critic.init_trunk(&mut cp, &mut rng);
+        critic.init_heads(&mut cp, &mut rng);
+        let mut ap = vec![0.0; actor.num_params()];
+        actor.init(&mut ap, &mut rng);
+        let chain =
+            policy_value_program("success map", &actor, &critic, CriticOutput::Min).unwrap();
+        // Tabletop-like: the mug's (x, y) at obs[2], obs[3] over the ±2.8 table, 128 × 128.
+        let slice = risc::compute::StateSlice {
+            base: vec![
+                0.0, 0.0, 2.5, 0.0, -1.0, -1.0, 0.0, 0.0, -2.5, 1.0, -1.0, -1.0,
+            ],
+            axes: [2, 3],
+            ranges: [(-2.8, 2.8), (-2.8, 2.8)],
+            resolution: [128, 128],
+        };
+        let x = slice.inputs();
+        let out = compare(
+            gpu,
+            "success slice 128×128",
+            &[Job {
+                program: &chain,
+                weights: &[&ap, &cp],
+                input: Input::Dense(&x),
+            }],
+        );
+        assert_eq!(out[0].len(), 128 * 128);
+        assert!(out[0].iter().all(|p| (0.0..=1.0).contains(p)));
+    });
+}

@@ -15,10 +15,12 @@ mod cpu;
 mod gpu;
 pub mod program;
 pub mod shaders;
+mod slice;
 
 pub use cpu::CpuEvaluator;
 pub use gpu::{GpuEvaluator, GpuOptions};
 pub use program::{Act, InputKind, Op, Program, ProgramBuilder, Slice};
+pub use slice::StateSlice;
 
 use serde::{Deserialize, Serialize};
 
