@@ -27,5 +27,6 @@ pub mod report;
 pub mod run;
 pub mod seed;
 pub mod switcher;
+pub mod ui;
 
 pub use error::{Error, Result};

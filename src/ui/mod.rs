@@ -1,0 +1,17 @@
+//! The egui views, shared by the playground (native window and web) and the headless
+//! figures of the `risc` CLI.
+//!
+//! * [`heatmap`]: pure `values → ColorImage` (viridis, walls, NaN colour) and the panel
+//!   with its colour bar;
+//! * [`env_view`]: the live grid with the agent, a fading trail and phase-end markers;
+//! * [`curves`]: line plots drawn with the `Painter` (ticks, labels, legend);
+//! * [`grid_maps`]: the per-cell maps and the one function that reads them off a run;
+//! * [`figure3`]: the paper's Figure 3 sheet and bottom plot.
+//!
+//! The UI only reads from [`crate::run`], [`crate::config`] and [`crate::metrics`].
+
+pub mod curves;
+pub mod env_view;
+pub mod figure3;
+pub mod grid_maps;
+pub mod heatmap;
