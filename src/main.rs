@@ -150,6 +150,23 @@ enum Command {
         #[arg(long)]
         compare_paper: Option<PathBuf>,
     },
+    /// The paper's Figure 3 as PNGs, rendered through egui offscreen: the map sheet and
+    /// the optimal-Q gap plot (`<out stem>_gap.png`).
+    Figure3 {
+        /// Two run directories with `fig3.jsonl`: RC first, then RISC.
+        #[arg(long, num_args = 2, required = true)]
+        runs: Vec<PathBuf>,
+        /// Steps of the columns (nearest dump is used).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "2000,10000,18000,26000,34000"
+        )]
+        steps: Vec<u64>,
+        /// Output PNG of the sheet.
+        #[arg(long, default_value = "fig3.png")]
+        out: PathBuf,
+    },
     /// Throughput benchmarks.
     Bench {
         /// What to measure.
@@ -287,6 +304,12 @@ fn main() -> Result<()> {
             compare_paper,
         } => {
             for p in cli::figures::write_all(&runs, &out, &steps, compare_paper.as_deref())? {
+                println!("{}", p.display());
+            }
+            Ok(())
+        }
+        Command::Figure3 { runs, steps, out } => {
+            for p in cli::figure3::run(&runs, &steps, &out)? {
                 println!("{}", p.display());
             }
             Ok(())

@@ -1,6 +1,7 @@
 //! The `risc` command line (native only).
 
 pub mod bench;
+pub mod figure3;
 pub mod figures;
 pub mod report;
 pub mod sweep;

@@ -1,0 +1,66 @@
+//! Snapshot tests of the egui views (egui_kittest on a software wgpu adapter): the heatmap
+//! panel with its colour bar, and a small Figure 3 sheet, from fixed synthetic data.
+//! Thresholds are in `kittest.toml`; accept intended changes with `UPDATE_SNAPSHOTS=1`.
+#![cfg(not(target_arch = "wasm32"))]
+
+use egui_kittest::Harness;
+use risc::env::FourRoomsLayout;
+use risc::ui::figure3::Figure3Sheet;
+use risc::ui::grid_maps::{GridMaps, SIDE};
+use risc::ui::heatmap::{HeatmapPanel, ValueRange};
+
+/// A map that rises towards the goal corner, NaN on walls.
+fn gradient(layout: &FourRoomsLayout, scale: f32) -> Vec<f32> {
+    (0..SIDE * SIDE)
+        .map(|i| {
+            if layout.walls()[i] {
+                f32::NAN
+            } else {
+                scale * ((i % SIDE) + (i / SIDE)) as f32 / (2 * SIDE) as f32
+            }
+        })
+        .collect()
+}
+
+fn synthetic(step: u64, layout: &FourRoomsLayout) -> GridMaps {
+    let mut m = GridMaps::empty();
+    m.step = step;
+    m.q_forward = gradient(layout, step as f32 / 4.0);
+    m.visitation_local = gradient(layout, 25.0 * (4.0 - step as f32) / 4.0);
+    m
+}
+
+#[test]
+fn heatmap_panel_snapshot() {
+    let layout = FourRoomsLayout::paper();
+    let walls = layout.walls().to_vec();
+    let mut values = gradient(&layout, 1.0);
+    values[layout.start().index()] = f32::NAN; // the NaN colour appears once
+    let panel = HeatmapPanel::new("max Q (forward)", ValueRange::Fixed(0.0, 1.0), 95.0);
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(170.0, 130.0))
+        .with_theme(egui::Theme::Light)
+        .wgpu()
+        .build_ui(move |ui| {
+            panel.ui(ui, &values, &walls, SIDE);
+        });
+    harness.run();
+    harness.snapshot("heatmap_panel");
+}
+
+#[test]
+fn figure3_sheet_snapshot() {
+    let layout = FourRoomsLayout::paper();
+    let walls = layout.walls().to_vec();
+    let a: Vec<GridMaps> = (1..=3).map(|s| synthetic(s, &layout)).collect();
+    let b: Vec<GridMaps> = (1..=3).map(|s| synthetic(s + 1, &layout)).collect();
+    let sheet = Figure3Sheet::paper_rows(("RC", &a), ("RISC", &b), 48.0);
+    let size = sheet.size();
+    let mut harness = Harness::builder()
+        .with_size(size)
+        .with_theme(egui::Theme::Light)
+        .wgpu()
+        .build_ui(move |ui| sheet.ui(ui, &walls));
+    harness.run();
+    harness.snapshot("figure3_sheet");
+}
