@@ -220,6 +220,12 @@ pub const PRESETS: &[Preset] = &[
         description: "a documented variant that solves 4rooms reliably (see README)",
         toml: include_str!("../assets/configs/four-rooms.tuned.toml"),
     },
+    Preset {
+        env: EnvName::FourRooms,
+        name: "interactive",
+        description: "a small exact network for live training in the playground (its default)",
+        toml: include_str!("../assets/configs/four-rooms.interactive.toml"),
+    },
 ];
 
 /// Finds a preset.

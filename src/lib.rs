@@ -22,6 +22,7 @@ pub mod env;
 pub mod error;
 pub mod metrics;
 pub mod nn;
+pub mod platform;
 pub mod replay;
 pub mod report;
 pub mod run;

@@ -1,4 +1,8 @@
 //! `risc`: train, benchmark and inspect RISC runs from the command line.
+//! Native only: on wasm32 (built there only because `cargo test --target wasm32…` builds
+//! every binary) the crate is empty.
+#![cfg_attr(target_arch = "wasm32", no_main)]
+#![cfg(not(target_arch = "wasm32"))]
 
 mod cli;
 

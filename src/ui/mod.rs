@@ -6,10 +6,13 @@
 //! * [`env_view`]: the live grid with the agent, a fading trail and phase-end markers;
 //! * [`curves`]: line plots drawn with the `Painter` (ticks, labels, legend);
 //! * [`grid_maps`]: the per-cell maps and the one function that reads them off a run;
-//! * [`figure3`]: the paper's Figure 3 sheet and bottom plot.
+//! * [`figure3`]: the paper's Figure 3 sheet and bottom plot;
+//! * [`controls`] and [`app`]: the playground (an `eframe::App`).
 //!
 //! The UI only reads from [`crate::run`], [`crate::config`] and [`crate::metrics`].
 
+pub mod app;
+pub mod controls;
 pub mod curves;
 pub mod env_view;
 pub mod figure3;

@@ -1,0 +1,482 @@
+//! [`PlaygroundApp`]: the eframe app — a control panel, the live env view, the value and
+//! visitation heatmaps, the learning curves and the counters — training a
+//! [`Trainer`] a bounded number of steps per frame so the page keeps drawing.
+
+use super::controls::Controls;
+use super::curves::{LinePlot, Series, smooth};
+use super::env_view::{BACKWARD, EnvView, FORWARD};
+use super::grid_maps::{GridMaps, SIDE};
+use super::heatmap::{HeatmapPanel, ValueRange};
+use crate::env::{Direction, EpisodeEnd, FourRoomsLayout, Truncation};
+use crate::metrics::PhaseRecord;
+use crate::platform::{self, Instant};
+use crate::run::Trainer;
+use egui::{Color32, RichText, Ui, vec2};
+use std::collections::VecDeque;
+
+/// Wall-clock budget for training inside one frame (ms); the rest of the frame draws.
+const FRAME_BUDGET_MS: f64 = 25.0;
+/// Phase records kept for the curves.
+const PHASES_KEPT: usize = 4000;
+/// Maps are refreshed at most this often while training (ms).
+const MAPS_EVERY_MS: f64 = 500.0;
+
+/// Exponentially smoothed rate of events per second.
+#[derive(Clone, Copy, Debug, Default)]
+struct Rate {
+    per_second: f64,
+}
+
+impl Rate {
+    fn add(&mut self, events: f64, seconds: f64) {
+        if seconds > 0.0 {
+            let now = events / seconds;
+            self.per_second = if self.per_second == 0.0 {
+                now
+            } else {
+                0.9 * self.per_second + 0.1 * now
+            };
+        }
+    }
+}
+
+/// The playground.
+pub struct PlaygroundApp {
+    controls: Controls,
+    trainer: Option<Trainer>,
+    error: Option<String>,
+    env_view: EnvView,
+    maps: GridMaps,
+    maps_at: Option<Instant>,
+    phases: VecDeque<PhaseRecord>,
+    pending_steps: u64,
+    last_frame: Option<Instant>,
+    fps: Rate,
+    steps_rate: Rate,
+    updates_rate: Rate,
+    layout: FourRoomsLayout,
+    hash_error: Option<String>,
+    last_hash: String,
+    webgpu: bool,
+}
+
+impl Default for PlaygroundApp {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl PlaygroundApp {
+    /// Reads the controls from the URL hash (parse errors are shown, defaults used) and
+    /// builds the run.
+    pub fn new() -> Self {
+        let hash = platform::url_hash();
+        let (controls, hash_error) = match Controls::from_hash(&hash) {
+            Ok(c) => (c, None),
+            Err(e) => (Controls::default(), Some(e.to_string())),
+        };
+        let mut app = Self {
+            controls,
+            trainer: None,
+            error: None,
+            env_view: EnvView::default(),
+            maps: GridMaps::empty(),
+            maps_at: None,
+            phases: VecDeque::new(),
+            pending_steps: 0,
+            last_frame: None,
+            fps: Rate::default(),
+            steps_rate: Rate::default(),
+            updates_rate: Rate::default(),
+            layout: FourRoomsLayout::paper(),
+            hash_error,
+            last_hash: String::new(),
+            webgpu: platform::webgpu_exposed(),
+        };
+        app.reset();
+        app
+    }
+
+    /// Rebuilds the run from the controls.
+    pub fn reset(&mut self) {
+        self.env_view.clear();
+        self.phases.clear();
+        self.pending_steps = 0;
+        self.maps = GridMaps::empty();
+        self.maps_at = None;
+        match self.controls.to_config() {
+            Ok(cfg) => {
+                let mut t = Trainer::new(cfg);
+                self.maps = GridMaps::from_trainer(&mut t);
+                self.trainer = Some(t);
+                self.error = None;
+            }
+            Err(e) => {
+                self.trainer = None;
+                self.error = Some(e.to_string());
+            }
+        }
+    }
+
+    /// The controls.
+    pub fn controls(&self) -> &Controls {
+        &self.controls
+    }
+
+    /// Why the URL hash was ignored, if it was.
+    pub fn hash_error(&self) -> Option<&str> {
+        self.hash_error.as_deref()
+    }
+
+    /// The run (None when the controls do not give a valid config).
+    pub fn trainer(&self) -> Option<&Trainer> {
+        self.trainer.as_ref()
+    }
+
+    /// Runs up to `max` train steps within the frame budget; returns the steps taken.
+    pub fn train(&mut self, max: u64, budget_ms: f64) -> u64 {
+        let Some(t) = self.trainer.as_mut() else {
+            return 0;
+        };
+        let start = Instant::now();
+        let updates0 = t.counters().updates;
+        let mut done = 0;
+        while done < max {
+            let d = t.phase().direction;
+            let report = t.step();
+            let cell = t.agent_cell();
+            self.env_view.record_step(cell, d);
+            if let Some(p) = report.phase_end {
+                self.env_view.record_phase_end(cell, p.end);
+                if self.phases.len() == PHASES_KEPT {
+                    self.phases.pop_front();
+                }
+                self.phases.push_back(p);
+            }
+            done += 1;
+            if done % 4 == 0 && start.elapsed().as_secs_f64() * 1000.0 > budget_ms {
+                break;
+            }
+        }
+        let secs = start.elapsed().as_secs_f64();
+        if done > 0 {
+            self.steps_rate.add(done as f64, secs);
+            self.updates_rate
+                .add((t.counters().updates - updates0) as f64, secs);
+        }
+        let stale = self
+            .maps_at
+            .is_none_or(|at| at.elapsed().as_secs_f64() * 1000.0 > MAPS_EVERY_MS);
+        if done > 0 && stale {
+            self.maps = GridMaps::from_trainer(t);
+            self.maps_at = Some(Instant::now());
+        }
+        done
+    }
+
+    fn status_json(&self) -> String {
+        let t = self.trainer.as_ref();
+        let (step, evals, last) = t.map_or((0, 0, None), |t| {
+            (t.steps_done(), t.evals().len(), t.evals().last().copied())
+        });
+        let q_sum: f64 = self
+            .maps
+            .q_forward
+            .iter()
+            .filter(|v| v.is_finite())
+            .map(|&v| f64::from(v))
+            .sum();
+        serde_json::json!({
+            "step": step,
+            "evals": evals,
+            "last_eval_success": last.map(|e| e.1),
+            "last_eval_step": last.map(|e| e.0),
+            "best_eval_success": t.map(|t| t.evals().iter().map(|e| e.1).fold(0.0, f64::max)),
+            "q_forward_sum": q_sum,
+            "maps_step": self.maps.step,
+            "fps": self.fps.per_second,
+            "env_steps_per_s": self.steps_rate.per_second,
+            "updates_per_s": self.updates_rate.per_second,
+            "playing": self.controls.playing,
+            "error": self.error,
+            "preset": self.controls.preset,
+        })
+        .to_string()
+    }
+
+    fn controls_ui(&mut self, ui: &mut Ui) {
+        ui.heading("RISC playground");
+        ui.label(
+            "Reset-free RL with an intelligently switching controller (Patil et al., ICLR 2024).",
+        );
+        if !self.webgpu {
+            ui.colored_label(
+                Color32::from_rgb(200, 120, 0),
+                "WebGPU is not available in this browser: drawing uses WebGL and training runs on the CPU path.",
+            );
+        }
+        if let Some(e) = &self.hash_error {
+            ui.colored_label(Color32::RED, format!("Ignored the link's settings: {e}"));
+        }
+        ui.separator();
+        let before = self.controls.clone();
+        let r = self.controls.run_buttons(ui);
+        ui.separator();
+        self.controls.setup_ui(ui);
+        if r.reset || !self.controls.same_run(&before) {
+            self.reset();
+        }
+        self.pending_steps += r.steps;
+        if let Some(e) = &self.error {
+            ui.colored_label(Color32::RED, e);
+        }
+    }
+
+    fn counters_ui(&self, ui: &mut Ui) {
+        let Some(t) = self.trainer.as_ref() else {
+            return;
+        };
+        let c = t.counters();
+        let p = t.phase();
+        let last = t
+            .evals()
+            .last()
+            .map_or("-".to_string(), |e| format!("{:.2} @ {}", e.1, e.0));
+        egui::Grid::new("counters")
+            .num_columns(4)
+            .striped(true)
+            .show(ui, |ui| {
+                let cell = |ui: &mut Ui, k: &str, v: String| {
+                    ui.label(k);
+                    ui.label(RichText::new(v).monospace());
+                };
+                cell(ui, "env steps", t.steps_done().to_string());
+                cell(ui, "phases", c.phases.to_string());
+                ui.end_row();
+                cell(ui, "switches", c.switches.to_string());
+                cell(ui, "phase limits", c.phase_limits.to_string());
+                ui.end_row();
+                cell(ui, "fwd successes", c.forward_successes.to_string());
+                cell(ui, "bwd successes", c.backward_successes.to_string());
+                ui.end_row();
+                cell(ui, "interventions", c.resets.to_string());
+                cell(ui, "updates", c.updates.to_string());
+                ui.end_row();
+                cell(
+                    ui,
+                    "env steps/s",
+                    format!("{:.0}", self.steps_rate.per_second),
+                );
+                cell(
+                    ui,
+                    "updates/s",
+                    format!("{:.0}", self.updates_rate.per_second),
+                );
+                ui.end_row();
+                cell(ui, "fps", format!("{:.0}", self.fps.per_second));
+                cell(ui, "last eval", last);
+                ui.end_row();
+                cell(
+                    ui,
+                    "phase",
+                    format!("{} ({} steps)", p.direction.as_str(), p.steps),
+                );
+                ui.end_row();
+            });
+    }
+
+    fn maps_ui(&self, ui: &mut Ui) {
+        let walls = self.layout.walls();
+        let side = 150.0;
+        let t = self.trainer.as_ref();
+        ui.horizontal_wrapped(|ui| {
+            ui.vertical(|ui| {
+                ui.label(RichText::new("Environment").strong());
+                if let Some(t) = t {
+                    let p = t.phase();
+                    self.env_view.ui(
+                        ui,
+                        &self.layout,
+                        t.agent_cell(),
+                        p.goal.map(|g| (g, p.direction)),
+                        side,
+                    );
+                }
+                ui.horizontal(|ui| {
+                    ui.colored_label(FORWARD, "forward");
+                    ui.colored_label(BACKWARD, "backward");
+                    ui.small("dot: success, cross: switch, square: phase limit");
+                });
+            });
+            let q = ValueRange::Fixed(0.0, 1.0);
+            HeatmapPanel::new("Q forward (goal G)", q, side).ui(
+                ui,
+                &self.maps.q_forward,
+                walls,
+                SIDE,
+            );
+            HeatmapPanel::new("Q backward (goal S)", q, side).ui(
+                ui,
+                &self.maps.q_backward,
+                walls,
+                SIDE,
+            );
+            HeatmapPanel::new("Success critic (forward)", q, side).ui(
+                ui,
+                &self.maps.success_forward,
+                walls,
+                SIDE,
+            );
+            HeatmapPanel::new("Local visitation", ValueRange::Fixed(0.0, 25.0), side).ui(
+                ui,
+                &self.maps.visitation_local,
+                walls,
+                SIDE,
+            );
+            HeatmapPanel::new("Global visitation", ValueRange::Auto, side).ui(
+                ui,
+                &self.maps.visitation_global,
+                walls,
+                SIDE,
+            );
+        });
+    }
+
+    fn curves_ui(&self, ui: &mut Ui) {
+        let Some(t) = self.trainer.as_ref() else {
+            return;
+        };
+        let size = vec2(330.0, 180.0);
+        let evals = t.evals();
+        let success = Series {
+            label: "success".into(),
+            colour: FORWARD,
+            points: evals.iter().map(|e| (e.0 as f64, e.1)).collect(),
+        };
+        let ret = Series {
+            label: "return".into(),
+            colour: FORWARD,
+            points: evals.iter().map(|e| (e.0 as f64, e.2)).collect(),
+        };
+        let by_dir = |d: Direction| -> Vec<(f64, f64)> {
+            let pts: Vec<(f64, f64)> = self
+                .phases
+                .iter()
+                .filter(|p| p.direction == d)
+                .map(|p| (p.step as f64, f64::from(p.length)))
+                .collect();
+            let ys: Vec<f64> = pts.iter().map(|p| p.1).collect();
+            pts.iter().map(|p| p.0).zip(smooth(&ys, 25)).collect()
+        };
+        let switch_rate: Vec<(f64, f64)> = {
+            let flags: Vec<f64> = self
+                .phases
+                .iter()
+                .map(|p| f64::from(u8::from(p.end == EpisodeEnd::Truncated(Truncation::Switch))))
+                .collect();
+            self.phases
+                .iter()
+                .map(|p| p.step as f64)
+                .zip(smooth(&flags, 50))
+                .collect()
+        };
+        let p_switch: Vec<(f64, f64)> = self
+            .phases
+            .iter()
+            .filter_map(|p| p.success_prob.map(|s| (p.step as f64, f64::from(s))))
+            .collect();
+        ui.horizontal_wrapped(|ui| {
+            LinePlot::new("Eval success", "step", "success")
+                .y_range(0.0, 1.05)
+                .ui(ui, &[success], size);
+            LinePlot::new("Eval return", "step", "return").ui(ui, &[ret], size);
+            LinePlot::new("Phase length (smoothed)", "step", "steps").ui(
+                ui,
+                &[
+                    Series {
+                        label: "forward".into(),
+                        colour: FORWARD,
+                        points: by_dir(Direction::Forward),
+                    },
+                    Series {
+                        label: "backward".into(),
+                        colour: BACKWARD,
+                        points: by_dir(Direction::Backward),
+                    },
+                ],
+                size,
+            );
+            LinePlot::new("Switching", "step", "fraction / prob.")
+                .y_range(0.0, 1.05)
+                .ui(
+                    ui,
+                    &[
+                        Series {
+                            label: "phases ended by switch".into(),
+                            colour: Color32::from_rgb(214, 39, 40),
+                            points: switch_rate,
+                        },
+                        Series {
+                            label: "success prob. at phase end".into(),
+                            colour: Color32::from_rgb(44, 160, 44),
+                            points: p_switch,
+                        },
+                    ],
+                    size,
+                );
+        });
+    }
+
+    /// One frame: train within the budget, then draw everything.
+    pub fn frame(&mut self, ui: &mut Ui) {
+        let now = Instant::now();
+        if let Some(prev) = self.last_frame {
+            self.fps.add(1.0, now.duration_since(prev).as_secs_f64());
+        }
+        self.last_frame = Some(now);
+        if platform::take_play_request() {
+            self.controls.playing = true;
+        }
+        let start = Instant::now();
+        if self.controls.playing {
+            self.train(u64::from(self.controls.speed.max(1)), FRAME_BUDGET_MS);
+        }
+        if self.pending_steps > 0 {
+            let left = FRAME_BUDGET_MS - start.elapsed().as_secs_f64() * 1000.0;
+            let done = self.train(self.pending_steps, left.max(1.0));
+            self.pending_steps -= done.min(self.pending_steps);
+        }
+        egui::Panel::left("controls")
+            .resizable(false)
+            .default_size(260.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    self.controls_ui(ui);
+                    ui.separator();
+                    self.counters_ui(ui);
+                });
+            });
+        egui::CentralPanel::default().show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                self.maps_ui(ui);
+                ui.separator();
+                self.curves_ui(ui);
+            });
+        });
+        let hash = self.controls.to_hash();
+        if hash != self.last_hash {
+            platform::set_url_hash(&hash);
+            self.last_hash = hash;
+        }
+        platform::publish_status(self.status_json());
+        if self.controls.playing || self.pending_steps > 0 {
+            ui.ctx().request_repaint();
+        }
+    }
+}
+
+impl eframe::App for PlaygroundApp {
+    fn ui(&mut self, ui: &mut Ui, _frame: &mut eframe::Frame) {
+        self.frame(ui);
+    }
+}

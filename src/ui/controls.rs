@@ -1,0 +1,343 @@
+//! [`Controls`]: everything the playground's panel edits, as plain serde data. It turns
+//! into an [`ExperimentConfig`] through the same resolution as the CLI (preset ← overrides)
+//! and round-trips through the URL hash, so a link reproduces a setup.
+
+use crate::config::{
+    Bootstrap, ConfigSources, EnvName, ExperimentConfig, Method, PRESETS, ZetaGate,
+};
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// The playground's default network preset (small enough to train live in a browser).
+pub const DEFAULT_PRESET: &str = "interactive";
+
+/// Every control of the playground.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Controls {
+    /// Task (default `four-rooms`).
+    pub env: EnvName,
+    /// Method (default `risc`).
+    pub method: Method,
+    /// Network / hyperparameter preset (default [`DEFAULT_PRESET`]).
+    pub preset: String,
+    /// Master seed (default 0).
+    pub seed: u64,
+    /// β, the conservative factor (default 0.95).
+    pub beta: f64,
+    /// m, the minimum phase length before a switch (default 0).
+    pub min_steps: u32,
+    /// M, the phase step limit (default 100).
+    pub max_steps: u32,
+    /// ζ, the proportion of phases allowed to switch (default 1).
+    pub zeta: f64,
+    /// When ζ is drawn (default per phase).
+    pub zeta_gate: ZetaGate,
+    /// Q-target treatment of truncations (default timeout-nonterminal).
+    pub bootstrap: Bootstrap,
+    /// Train steps per frame while playing (default 50; the frame budget caps it).
+    pub speed: u32,
+    /// Whether training runs (default false).
+    pub playing: bool,
+}
+
+impl Default for Controls {
+    fn default() -> Self {
+        Self {
+            env: EnvName::FourRooms,
+            method: Method::Risc,
+            preset: DEFAULT_PRESET.to_string(),
+            seed: 0,
+            beta: 0.95,
+            min_steps: 0,
+            max_steps: 100,
+            zeta: 1.0,
+            zeta_gate: ZetaGate::PerPhase,
+            bootstrap: Bootstrap::Nonterminal,
+            speed: 50,
+            playing: false,
+        }
+    }
+}
+
+fn snake<T: Serialize>(v: &T) -> String {
+    serde_json::to_value(v)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
+}
+
+/// Percent-encodes everything but `A-Z a-z 0-9 - _ . ~`.
+fn encode(text: &str) -> String {
+    let mut out = String::with_capacity(text.len() * 2);
+    for b in text.bytes() {
+        if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) {
+            out.push(char::from(b));
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    out
+}
+
+fn decode(text: &str) -> Option<String> {
+    let bytes = text.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = text.get(i + 1..i + 3)?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+impl Controls {
+    /// The training config these controls select (runs without an end).
+    ///
+    /// # Errors
+    /// Unknown preset or out-of-range knobs, naming the key.
+    pub fn to_config(&self) -> Result<ExperimentConfig> {
+        let sets = vec![
+            format!("switcher.conservative_factor={}", self.beta),
+            format!("switcher.minimum_steps={}", self.min_steps),
+            format!("switcher.phase_step_limit={}", self.max_steps),
+            format!("switcher.trajectory_proportion={}", self.zeta),
+            format!("switcher.zeta_gate=\"{}\"", snake(&self.zeta_gate)),
+            format!("agent.bootstrap=\"{}\"", snake(&self.bootstrap)),
+            "checkpoint_frequency=0".to_string(),
+        ];
+        ExperimentConfig::resolve(&ConfigSources {
+            env: Some(self.env),
+            preset: Some(self.preset.clone()),
+            file: None,
+            sets,
+            method: Some(self.method),
+            seed: Some(self.seed),
+            train_steps: Some(u64::from(u32::MAX)),
+        })
+    }
+
+    /// The URL-hash form (percent-encoded JSON).
+    pub fn to_hash(&self) -> String {
+        encode(&serde_json::to_string(self).unwrap_or_default())
+    }
+
+    /// Parses a URL hash; an empty hash gives the defaults.
+    ///
+    /// # Errors
+    /// [`Error::ConfigParse`] naming what is wrong (bad encoding, unknown key, bad value).
+    pub fn from_hash(hash: &str) -> Result<Self> {
+        let hash = hash.strip_prefix('#').unwrap_or(hash);
+        if hash.is_empty() {
+            return Ok(Self::default());
+        }
+        let bad = |message: String| Error::ConfigParse {
+            source_name: "URL hash".into(),
+            message,
+        };
+        let json = decode(hash).ok_or_else(|| bad("bad percent-encoding".into()))?;
+        serde_json::from_str(&json).map_err(|e| bad(e.to_string()))
+    }
+
+    /// The presets of the selected task, as `(name, description)`.
+    pub fn presets(&self) -> Vec<(&'static str, &'static str)> {
+        PRESETS
+            .iter()
+            .filter(|p| p.env == self.env)
+            .map(|p| (p.name, p.description))
+            .collect()
+    }
+
+    /// Whether the fields that define the run (everything but speed and play state) differ.
+    pub fn same_run(&self, other: &Controls) -> bool {
+        let strip = |c: &Controls| Controls {
+            speed: 0,
+            playing: false,
+            ..c.clone()
+        };
+        strip(self) == strip(other)
+    }
+}
+
+/// What the run buttons asked for in one frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ControlActions {
+    /// Rebuild the run from the controls.
+    pub reset: bool,
+    /// Extra single steps to run (step, ×10, ×1000).
+    pub steps: u64,
+}
+
+impl Controls {
+    /// Play / pause, step, ×10, ×1000, the speed slider and reset.
+    pub fn run_buttons(&mut self, ui: &mut egui::Ui) -> ControlActions {
+        let mut out = ControlActions::default();
+        ui.horizontal(|ui| {
+            let label = if self.playing { "Pause" } else { "Play" };
+            if ui.button(label).clicked() {
+                self.playing = !self.playing;
+            }
+            if ui.button("Step").clicked() {
+                out.steps += 1;
+            }
+            if ui.button("x10").clicked() {
+                out.steps += 10;
+            }
+            if ui.button("x1000").clicked() {
+                out.steps += 1000;
+            }
+            if ui.button("Reset").clicked() {
+                out.reset = true;
+            }
+        });
+        ui.add(
+            egui::Slider::new(&mut self.speed, 1..=2000)
+                .logarithmic(true)
+                .text("steps / frame"),
+        );
+        out
+    }
+
+    /// Task, method, preset, seed and every RISC knob.
+    pub fn setup_ui(&mut self, ui: &mut egui::Ui) {
+        egui::Grid::new("setup").num_columns(2).show(ui, |ui| {
+            let l = ui.label("task");
+            egui::ComboBox::from_id_salt("task")
+                .selected_text(self.env.as_str())
+                .show_ui(ui, |ui| {
+                    for e in EnvName::ALL {
+                        ui.selectable_value(&mut self.env, e, e.as_str());
+                    }
+                })
+                .response
+                .labelled_by(l.id);
+            ui.end_row();
+            let l = ui.label("method");
+            egui::ComboBox::from_id_salt("method")
+                .selected_text(self.method.as_str())
+                .show_ui(ui, |ui| {
+                    for m in Method::ALL {
+                        ui.selectable_value(&mut self.method, m, m.as_str());
+                    }
+                })
+                .response
+                .labelled_by(l.id);
+            ui.end_row();
+            let l = ui.label("network preset");
+            egui::ComboBox::from_id_salt("preset")
+                .selected_text(self.preset.clone())
+                .show_ui(ui, |ui| {
+                    for (name, description) in self.presets() {
+                        ui.selectable_value(&mut self.preset, name.to_string(), name)
+                            .on_hover_text(description);
+                    }
+                })
+                .response
+                .labelled_by(l.id);
+            ui.end_row();
+            let l = ui.label("seed");
+            ui.add(egui::DragValue::new(&mut self.seed))
+                .labelled_by(l.id);
+            ui.end_row();
+            let l = ui.label("β (conservative)");
+            ui.add(egui::Slider::new(&mut self.beta, 0.0..=1.0))
+                .labelled_by(l.id);
+            ui.end_row();
+            let l = ui.label("m (min steps)");
+            ui.add(egui::Slider::new(&mut self.min_steps, 0..=self.max_steps))
+                .labelled_by(l.id);
+            ui.end_row();
+            let l = ui.label("M (phase limit)");
+            ui.add(egui::Slider::new(&mut self.max_steps, 1..=500))
+                .labelled_by(l.id);
+            ui.end_row();
+            let l = ui.label("ζ (switch share)");
+            ui.add(egui::Slider::new(&mut self.zeta, 0.0..=1.0))
+                .labelled_by(l.id);
+            ui.end_row();
+            ui.label("ζ gate");
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut self.zeta_gate, ZetaGate::PerPhase, "per phase")
+                    .on_hover_text("one draw per phase decides whether it may switch");
+                ui.selectable_value(&mut self.zeta_gate, ZetaGate::PerStep, "per step")
+                    .on_hover_text("a fresh draw at every step (the original code)");
+            });
+            ui.end_row();
+            ui.label("bootstrap");
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut self.bootstrap, Bootstrap::Nonterminal, "nonterminal")
+                    .on_hover_text("bootstrap through switches and limits (RISC)");
+                ui.selectable_value(&mut self.bootstrap, Bootstrap::Terminal, "terminal")
+                    .on_hover_text("truncations terminal in the Q target (ablation)");
+            });
+            ui.end_row();
+        });
+        self.min_steps = self.min_steps.min(self.max_steps);
+        if self.preset == DEFAULT_PRESET {
+            ui.small("The default preset is a small network for live training; `paper` is the paper's conv net (slow here).");
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hash_round_trips_and_empty_is_default() {
+        let c = Controls {
+            method: Method::Rc,
+            seed: 7,
+            beta: 0.5,
+            zeta_gate: ZetaGate::PerStep,
+            playing: true,
+            ..Controls::default()
+        };
+        let h = c.to_hash();
+        assert!(
+            h.bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b"-_.~%".contains(&b)),
+            "{h}"
+        );
+        assert_eq!(Controls::from_hash(&h).expect("parses"), c);
+        assert_eq!(
+            Controls::from_hash("#").expect("parses"),
+            Controls::default()
+        );
+    }
+
+    #[test]
+    fn bad_hashes_are_errors_not_panics() {
+        for h in ["%zz", "%7B", "notjson", "%7B%22nope%22%3A1%7D"] {
+            let e = Controls::from_hash(h).expect_err("rejected");
+            assert!(e.to_string().contains("URL hash"), "{e}");
+        }
+    }
+
+    #[test]
+    fn knobs_reach_the_config() {
+        let c = Controls {
+            preset: "paper".into(),
+            beta: 0.8,
+            min_steps: 5,
+            max_steps: 50,
+            zeta: 0.5,
+            bootstrap: Bootstrap::Terminal,
+            ..Controls::default()
+        };
+        let cfg = c.to_config().expect("valid");
+        assert_eq!(cfg.switcher.conservative_factor, 0.8);
+        assert_eq!(cfg.switcher.minimum_steps, 5);
+        assert_eq!(cfg.switcher.phase_step_limit, 50);
+        assert_eq!(cfg.switcher.trajectory_proportion, 0.5);
+        assert_eq!(cfg.agent.bootstrap, Bootstrap::Terminal);
+        let bad = Controls { beta: 2.0, ..c };
+        assert!(bad.to_config().is_err());
+    }
+}

@@ -1,0 +1,66 @@
+//! The playground app, driven headlessly through egui_kittest: the URL-hash controls are
+//! read, the test hook's "play" starts training, steps advance within the frame budget,
+//! the maps refresh, and the status JSON the browser test reads reflects all of it.
+#![cfg(not(target_arch = "wasm32"))]
+
+use egui_kittest::Harness;
+use risc::platform;
+use risc::ui::app::PlaygroundApp;
+use risc::ui::controls::Controls;
+
+// One test: the hook and the (native) URL hash are process-wide.
+#[test]
+fn hash_controls_and_play_through_the_test_hook() {
+    platform::set_url_hash("%7Bnot-json");
+    let app = PlaygroundApp::new();
+    assert_eq!(app.controls(), &Controls::default());
+    assert!(app.hash_error().is_some_and(|e| e.contains("URL hash")));
+    assert!(app.trainer().is_some(), "the default run exists");
+
+    let controls = Controls {
+        speed: 200,
+        ..Controls::default()
+    };
+    platform::set_url_hash(&controls.to_hash());
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1280.0, 900.0))
+        .build_ui_state(
+            |ui, app: &mut PlaygroundApp| app.frame(ui),
+            PlaygroundApp::new(),
+        );
+    harness.step();
+    assert_eq!(
+        harness.state().controls(),
+        &controls,
+        "controls come from the hash"
+    );
+    let status0: serde_json::Value =
+        serde_json::from_str(&platform::status()).expect("status is JSON");
+    assert_eq!(status0["step"], 0);
+    assert_eq!(status0["playing"], false);
+    platform::request_play();
+    let t0 = std::time::Instant::now();
+    while harness.state().trainer().map_or(0, |t| t.steps_done()) < 1500 {
+        harness.step();
+        assert!(t0.elapsed().as_secs() < 120, "training did not advance");
+    }
+    harness.step();
+    let status: serde_json::Value =
+        serde_json::from_str(&platform::status()).expect("status is JSON");
+    assert_eq!(status["playing"], true);
+    assert!(status["step"].as_u64().unwrap_or(0) >= 1500, "{status}");
+    assert!(status["evals"].as_u64().unwrap_or(0) >= 1, "{status}");
+    assert_ne!(
+        status["q_forward_sum"], status0["q_forward_sum"],
+        "maps refreshed"
+    );
+    assert!(
+        status["env_steps_per_s"].as_f64().unwrap_or(0.0) > 0.0,
+        "{status}"
+    );
+    assert!(
+        platform::url_hash().contains("playing%22%3Atrue"),
+        "the play state is in the hash: {}",
+        platform::url_hash()
+    );
+}
