@@ -1,0 +1,114 @@
+// End-to-end test of the built playground (dist/) in headless Chromium, driven by
+// playwright-core (npm) with Debian's /usr/bin/chromium; nothing is downloaded.
+//
+//   node web/e2e.mjs [--dist target/dist] [--seconds 20] [--until-success 0.9 --timeout 300]
+//                    [--screenshot e2e.png] [--webgpu]
+//
+// Serves dist/ on 127.0.0.1, opens the page, presses play through the page's test hook
+// (risc_test_play), waits, and asserts: the step counter advanced, the forward-Q heatmap
+// changed, no console error or page error was logged, and the screenshot is not blank.
+// With --until-success it also waits (up to --timeout s) for an eval success >= the value
+// and reports the wall time, fps and env steps/s while training.
+import http from 'node:http';
+import fs from 'node:fs';
+import path from 'node:path';
+import os from 'node:os';
+import { createRequire } from 'node:module';
+
+const require = createRequire(import.meta.url);
+const { chromium } = require('playwright-core');
+
+const args = process.argv.slice(2);
+const opt = (name, def) => {
+  const i = args.indexOf(`--${name}`);
+  return i >= 0 ? args[i + 1] : def;
+};
+const flag = name => args.includes(`--${name}`);
+const dist = path.resolve(opt('dist', 'target/dist'));
+const seconds = Number(opt('seconds', '20'));
+const untilSuccess = opt('until-success', null);
+const timeout = Number(opt('timeout', '300'));
+const shot = opt('screenshot', 'e2e.png');
+
+const types = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.png': 'image/png' };
+const server = http.createServer((req, res) => {
+  const url = new URL(req.url, 'http://127.0.0.1');
+  const file = path.join(dist, url.pathname === '/' ? 'index.html' : decodeURIComponent(url.pathname));
+  if (!file.startsWith(dist) || !fs.existsSync(file)) { res.writeHead(404); res.end(); return; }
+  res.writeHead(200, { 'Content-Type': types[path.extname(file)] || 'application/octet-stream' });
+  fs.createReadStream(file).pipe(res);
+});
+await new Promise(r => server.listen(0, '127.0.0.1', r));
+const base = `http://127.0.0.1:${server.address().port}/`;
+
+const flags = ['--no-sandbox', '--disable-background-networking', '--disable-component-update',
+  '--disable-sync', '--no-first-run', `--user-data-dir=${fs.mkdtempSync(path.join(os.tmpdir(), 'risc-e2e-'))}`];
+if (flag('webgpu')) {
+  flags.push('--enable-unsafe-webgpu', '--enable-features=Vulkan', '--use-vulkan=swiftshader', '--use-angle=swiftshader');
+}
+const browser = await chromium.launch({ executablePath: '/usr/bin/chromium', headless: true, args: flags });
+const failures = [];
+const fail = m => { failures.push(m); console.log('FAIL', m); };
+try {
+  const page = await browser.newPage({ viewport: { width: 1400, height: 900 } });
+  page.on('console', m => {
+    if (m.type() === 'error') fail(`console error: ${m.text()}`);
+    else console.log('[console]', m.text());
+  });
+  page.on('pageerror', e => fail(`page error: ${e}`));
+  await page.goto(base);
+  await page.waitForFunction(() => {
+    const h = window.risc || window.wasmBindings;
+    return h && h.risc_test_status && h.risc_test_status() !== '';
+  }, null, { timeout: 120000 });
+  const status = () => page.evaluate(() => JSON.parse((window.risc || window.wasmBindings).risc_test_status()));
+  const s0 = await status();
+  console.log('before play:', JSON.stringify(s0));
+  const panel = await page.evaluate(() => getComputedStyle(document.getElementById('error_panel')).display);
+  if (panel !== 'none') fail('the error panel is shown');
+  await page.evaluate(() => (window.risc || window.wasmBindings).risc_test_play());
+  const t0 = Date.now();
+  let s = s0;
+  let reached = null;
+  const limit = untilSuccess ? timeout : seconds;
+  while ((Date.now() - t0) / 1000 < limit) {
+    await page.waitForTimeout(5000);
+    s = await status();
+    const t = ((Date.now() - t0) / 1000).toFixed(0);
+    console.log(`t=${t}s step=${s.step} eval=${s.last_eval_success} best=${s.best_eval_success} ` +
+      `fps=${s.fps.toFixed(1)} env_steps/s=${s.env_steps_per_s.toFixed(0)} updates/s=${s.updates_per_s.toFixed(0)}`);
+    if (untilSuccess && s.best_eval_success >= Number(untilSuccess)) { reached = t; break; }
+  }
+  if (!(s.step > 0)) fail(`the step counter did not advance: ${s.step}`);
+  if (s.q_forward_sum === s0.q_forward_sum) fail('the forward-Q heatmap did not change');
+  if (s.error) fail(`app error: ${s.error}`);
+  if (untilSuccess) {
+    if (reached === null) fail(`eval success ${untilSuccess} not reached within ${timeout} s (best ${s.best_eval_success})`);
+    else console.log(`ACCEPTANCE: eval success >= ${untilSuccess} after ${reached} s of wall time, step ${s.step}`);
+  }
+  await page.screenshot({ path: shot });
+  // Not blank: count distinct colours of the screenshot in a 2D canvas.
+  const b64 = fs.readFileSync(shot).toString('base64');
+  const check = await browser.newPage();
+  const colours = await check.evaluate(async src => {
+    const img = new Image();
+    img.src = src;
+    await img.decode();
+    const c = document.createElement('canvas');
+    c.width = img.width; c.height = img.height;
+    const g = c.getContext('2d');
+    g.drawImage(img, 0, 0);
+    const d = g.getImageData(0, 0, c.width, c.height).data;
+    const seen = new Set();
+    for (let i = 0; i < d.length; i += 4 * 97) seen.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
+    return seen.size;
+  }, `data:image/png;base64,${b64}`);
+  console.log(`screenshot ${shot}: ${colours} distinct colours (sampled)`);
+  if (colours < 20) fail(`the screenshot looks blank (${colours} colours)`);
+  console.log('final:', JSON.stringify(s));
+} finally {
+  await browser.close();
+  server.close();
+}
+if (failures.length) { console.log(`e2e: ${failures.length} failure(s)`); process.exit(1); }
+console.log('e2e: ok');
