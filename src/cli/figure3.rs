@@ -76,7 +76,8 @@ pub fn gap_path(out: &Path) -> PathBuf {
     out.with_file_name(format!("{stem}_gap.png"))
 }
 
-/// Writes the sheet to `out` and the gap plot beside it; returns both paths.
+/// Writes the sheet to `out` and the gap plot (over the steps both runs cover) beside it;
+/// returns both paths.
 pub fn run(runs: &[PathBuf], steps: &[u64], out: &Path) -> Result<Vec<PathBuf>> {
     let [a, b] = runs else {
         bail!("--runs takes exactly two run directories (RC first, then RISC)");
@@ -95,7 +96,14 @@ pub fn run(runs: &[PathBuf], steps: &[u64], out: &Path) -> Result<Vec<PathBuf>> 
     render_png(out, sheet.size() + Vec2::splat(16.0), |ui| {
         sheet.ui(ui, &walls)
     })?;
-    let series = gap_series(&[(&la, BACKWARD, &ra), (&lb, FORWARD, &rb)], 5);
+    // The gap plot covers the steps both runs have (a 100k run beside a 50k one is cut).
+    let last = |recs: &[Fig3Record]| recs.iter().map(|r| r.step).max().unwrap_or(0);
+    let common = last(&ra).min(last(&rb));
+    let upto = |recs: &[Fig3Record]| -> Vec<Fig3Record> {
+        recs.iter().filter(|r| r.step <= common).cloned().collect()
+    };
+    let (ga, gb) = (upto(&ra), upto(&rb));
+    let series = gap_series(&[(&la, BACKWARD, &ga), (&lb, FORWARD, &gb)], 5);
     let plot = gap_plot();
     let size = egui::vec2(640.0, 320.0);
     let gap = gap_path(out);
