@@ -23,10 +23,12 @@ pub mod env;
 pub mod error;
 pub mod metrics;
 pub mod nn;
+pub mod platform;
 pub mod replay;
 pub mod report;
 pub mod run;
 pub mod seed;
 pub mod switcher;
+pub mod ui;
 
 pub use error::{Error, Result};

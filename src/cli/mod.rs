@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_gpu;
+pub mod figure3;
 pub mod figures;
 pub mod report;
 pub mod sweep;
