@@ -187,12 +187,13 @@ pub fn prelude() -> String {
          @group(0) @binding(2) var<uniform> op: Op;\n\
          @group(0) @binding(3) var<storage, read> inputs: array<u32>;\n\
          @group(0) @binding(4) var<storage, read_write> outputs: array<f32>;\n\
+         {MATH}\
          fn activate(x: f32, act: u32) -> f32 {{\n\
          \x20   switch act {{\n\
          \x20       case {relu}u: {{ return max(x, 0.0); }}\n\
-         \x20       case {tanh}u: {{ return tanh(clamp(x, -15.0, 15.0)); }}\n\
+         \x20       case {tanh}u: {{ return tanh_accurate(x); }}\n\
          \x20       case {sig}u: {{ return 1.0 / (1.0 + exp(-(x - op.f0))); }}\n\
-         \x20       case {cos}u: {{ return 0.5 * (1.0 - cos(x)); }}\n\
+         \x20       case {cos}u: {{ return half_cosine(x); }}\n\
          \x20       default: {{ return x; }}\n\
          \x20   }}\n\
          }}\n",
@@ -202,6 +203,35 @@ pub fn prelude() -> String {
         cos = act(Act::HalfCosine),
     )
 }
+
+/// Accurate replacements for WGSL built-ins whose required precision is too loose for
+/// parity with the CPU: `cos` needs only an absolute error of 2⁻¹¹ on [−π, π] (SwiftShader
+/// uses that freedom, 1 % off at the small values the success head produces), and `tanh`
+/// is specified through `sinh`/`cosh`.
+///
+/// `half_cosine(x) = (1 − cos x)/2 = sin²(x/2)`: reduce `x/2` by the nearest multiple of π
+/// (two-part Cody–Waite constant; the square removes the sign), then an odd degree-11
+/// Taylor polynomial on [−π/2, π/2] (truncation below 6·10⁻⁸). `tanh_accurate` uses
+/// `exp(−2|x|)`, and `x − x³/3` below 2⁻⁸ where that form would cancel.
+const MATH: &str = "fn half_cosine(x: f32) -> f32 {
+    let y = 0.5 * x;
+    let k = round(y * 0.31830988618379067);
+    let r = (y - k * 3.140625) - k * 9.676535897932e-4;
+    let r2 = r * r;
+    let s = r * (1.0 + r2 * (-1.6666666666666666e-1 + r2 * (8.333333333333333e-3
+        + r2 * (-1.984126984126984e-4 + r2 * (2.7557319223985893e-6
+        + r2 * -2.505210838544172e-8)))));
+    return s * s;
+}
+fn tanh_accurate(x: f32) -> f32 {
+    let a = abs(x);
+    if (a < 0.00390625) {
+        return x - x * x * x / 3.0;
+    }
+    let e = exp(-2.0 * min(a, 20.0));
+    return sign(x) * (1.0 - e) / (1.0 + e);
+}
+";
 
 /// The prelude followed by `file`'s source: what is compiled.
 pub fn full_source(file: &ShaderFile) -> String {
