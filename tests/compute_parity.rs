@@ -558,3 +558,27 @@ fn success_critic_map_over_a_state_slice() {
         assert!(out[0].iter().all(|p| (0.0..=1.0).contains(p)));
     });
 }
+
+#[test]
+fn trainer_maps_through_the_gpu_match_its_cpu_networks() {
+    with_gpu(|gpu| {
+        let config = risc::config::ExperimentConfig::default();
+        let mut trainer = risc::run::Trainer::new(config);
+        for _ in 0..700 {
+            trainer.step(); // past the first update (call 513), so the nets have moved
+        }
+        let (qf, sf, qb) = trainer.value_maps();
+        // Asynchronous path (what the browser playground does), then the blocking one.
+        trainer.submit_value_maps(gpu).unwrap();
+        let (gqf, gsf, gqb) = loop {
+            if let Some(r) = trainer.collect_value_maps(gpu) {
+                break r.unwrap();
+            }
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        };
+        assert_close("trainer q forward", &gqf, &qf);
+        assert_close("trainer success forward", &gsf, &sf);
+        assert_close("trainer q backward", &gqb, &qb);
+        assert_eq!(qf.len(), 260);
+    });
+}

@@ -18,6 +18,7 @@ pub struct CpuEvaluator {
     tmp: Vec<f32>,
     xhat: Vec<f32>,
     rstd: Vec<f32>,
+    ready: Option<Result<Vec<Vec<f32>>, ComputeError>>,
 }
 
 impl CpuEvaluator {
@@ -203,5 +204,18 @@ impl QEvaluator for CpuEvaluator {
 
     fn evaluate(&mut self, jobs: &[Job<'_>]) -> Result<Vec<Vec<f32>>, ComputeError> {
         jobs.iter().map(|j| self.run(j)).collect()
+    }
+
+    fn submit(&mut self, jobs: &[Job<'_>]) -> Result<(), ComputeError> {
+        if self.ready.is_some() {
+            return Err(ComputeError::NotReady);
+        }
+        let out = self.evaluate(jobs);
+        self.ready = Some(out);
+        Ok(())
+    }
+
+    fn try_collect(&mut self) -> Option<Result<Vec<Vec<f32>>, ComputeError>> {
+        self.ready.take()
     }
 }

@@ -507,6 +507,14 @@ impl QEvaluator for GpuEvaluator {
     fn evaluate(&mut self, jobs: &[Job<'_>]) -> Result<Vec<Vec<f32>>, ComputeError> {
         self.evaluate_blocking(jobs)
     }
+
+    fn submit(&mut self, jobs: &[Job<'_>]) -> Result<(), ComputeError> {
+        GpuEvaluator::submit(self, jobs)
+    }
+
+    fn try_collect(&mut self) -> Option<Result<Vec<Vec<f32>>, ComputeError>> {
+        GpuEvaluator::try_collect(self)
+    }
 }
 
 fn entry(binding: u32, resource: wgpu::BindingResource<'_>) -> wgpu::BindGroupEntry<'_> {

@@ -135,6 +135,17 @@ pub trait QEvaluator {
     /// # Errors
     /// A [`ComputeError`] on mismatched inputs or a failed device.
     fn evaluate(&mut self, jobs: &[Job<'_>]) -> Result<Vec<Vec<f32>>, ComputeError>;
+
+    /// Starts evaluating `jobs` without waiting (inputs and weights are copied before it
+    /// returns); fetch the result with [`QEvaluator::try_collect`]. The CPU computes at
+    /// once; the GPU returns after submitting, which is what a browser frame needs.
+    ///
+    /// # Errors
+    /// [`ComputeError::NotReady`] while an earlier result is pending; mismatched inputs.
+    fn submit(&mut self, jobs: &[Job<'_>]) -> Result<(), ComputeError>;
+
+    /// The result of the last [`QEvaluator::submit`], if it is ready; never blocks.
+    fn try_collect(&mut self) -> Option<Result<Vec<Vec<f32>>, ComputeError>>;
 }
 
 /// Which evaluator to use (`--device`, the playground's toggle).

@@ -524,9 +524,61 @@ impl Trainer {
         }
     }
 
-    /// The three maps of [`Trainer::value_maps`] from the evaluator, in one submission.
+    /// The three maps of [`Trainer::value_maps`] from the evaluator, in one submission
+    /// (waiting for it: native only; the browser uses [`Trainer::submit_value_maps`]).
     fn evaluator_maps(&mut self) -> Option<(Vec<f32>, Vec<f32>, Vec<f32>)> {
-        let evaluator = self.evaluator.0.as_mut()?;
+        let mut evaluator = self.evaluator.0.take()?;
+        match self.with_value_map_jobs(|jobs| evaluator.evaluate(jobs)) {
+            Ok(out) => {
+                self.evaluator.0 = Some(evaluator);
+                Some(self.split_maps(out))
+            }
+            Err(e) => self.evaluator_failed(&e),
+        }
+    }
+
+    /// Starts computing the maps of [`Trainer::value_maps`] on `evaluator` without waiting
+    /// (the playground in a browser submits in one frame and collects in a later one with
+    /// [`Trainer::collect_value_maps`]). The maps are of the parameters at this call.
+    ///
+    /// # Errors
+    /// The evaluator's error (e.g. [`crate::compute::ComputeError::NotReady`] while an
+    /// earlier submission is pending).
+    pub fn submit_value_maps(
+        &self,
+        evaluator: &mut dyn QEvaluator,
+    ) -> Result<(), crate::compute::ComputeError> {
+        self.with_value_map_jobs(|jobs| evaluator.submit(jobs))
+    }
+
+    /// The maps of the last [`Trainer::submit_value_maps`] if `evaluator` has them:
+    /// forward `max_a Q`, forward success probability, backward `max_a Q`.
+    pub fn collect_value_maps(
+        &self,
+        evaluator: &mut dyn QEvaluator,
+    ) -> Option<Result<(Vec<f32>, Vec<f32>, Vec<f32>), crate::compute::ComputeError>> {
+        evaluator
+            .try_collect()
+            .map(|r| r.map(|out| self.split_maps(out)))
+    }
+
+    fn split_maps(&self, mut out: Vec<Vec<f32>>) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+        let q_backward = if out.len() == 3 {
+            out.pop().unwrap_or_default()
+        } else {
+            Vec::new()
+        };
+        let success_forward = out.pop().unwrap_or_default();
+        let q_forward = out.pop().unwrap_or_default();
+        (q_forward, success_forward, q_backward)
+    }
+
+    /// Calls `f` with the jobs of the three maps: all free cells, forward Q and success
+    /// nets towards the task goal, backward Q net towards the start.
+    fn with_value_map_jobs<T>(
+        &self,
+        f: impl FnOnce(&[Job<'_>]) -> Result<T, crate::compute::ComputeError>,
+    ) -> Result<T, crate::compute::ComputeError> {
         let layout = self.env.layout();
         let cells = |goal: Cell| -> Vec<[u32; 2]> {
             layout
@@ -536,14 +588,11 @@ impl Trainer {
                 .collect()
         };
         let (fwd, bwd) = (cells(layout.goal()), cells(layout.start()));
-        let programs = (
-            self.forward.q_net().program("q", QOutput::Max),
-            self.forward.success_net().program("success", QOutput::Max),
-        );
-        let (q, success) = match programs {
-            (Ok(q), Ok(s)) => (q, s),
-            (Err(e), _) | (_, Err(e)) => return self.evaluator_failed(&e),
-        };
+        let q = self.forward.q_net().program("q", QOutput::Max)?;
+        let success = self
+            .forward
+            .success_net()
+            .program("success", QOutput::Max)?;
         let (fq, fs) = (self.forward.q_params(), self.forward.success_params());
         let mut jobs = vec![
             Job {
@@ -565,15 +614,7 @@ impl Trainer {
                 input: Input::Grid(&bwd),
             });
         }
-        match evaluator.evaluate(&jobs) {
-            Ok(mut out) => {
-                let q_backward = if bq.is_some() { out.pop()? } else { Vec::new() };
-                let success_forward = out.pop()?;
-                let q_forward = out.pop()?;
-                Some((q_forward, success_forward, q_backward))
-            }
-            Err(e) => self.evaluator_failed(&e),
-        }
+        f(&jobs)
     }
 
     fn evaluator_failed<T>(&mut self, e: &dyn std::fmt::Display) -> Option<T> {
