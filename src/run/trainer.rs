@@ -26,6 +26,10 @@ use crate::switcher::{GoalGenerator, ReverseCurriculumSwitcher, RiscSwitcher};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
+/// Forward `max_a Q`, forward success probability and backward `max_a Q` over the free
+/// cells (see [`Trainer::value_maps`]).
+pub type ValueMaps = (Vec<f32>, Vec<f32>, Vec<f32>);
+
 /// The current phase (`GCAgentState` of the original, without the logging fields).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Phase {
@@ -556,7 +560,7 @@ impl Trainer {
     pub fn collect_value_maps(
         &self,
         evaluator: &mut dyn QEvaluator,
-    ) -> Option<Result<(Vec<f32>, Vec<f32>, Vec<f32>), crate::compute::ComputeError>> {
+    ) -> Option<Result<ValueMaps, crate::compute::ComputeError>> {
         evaluator
             .try_collect()
             .map(|r| r.map(|out| self.split_maps(out)))
