@@ -25,6 +25,20 @@ pub enum Error {
         message: String,
     },
 
+    // === Data files ===
+    /// A data file (demonstrations, recorded actions) has a malformed line.
+    #[error("{source_name}:{line}: field `{field}`: {message}")]
+    Data {
+        /// The file (or embedded asset) name.
+        source_name: String,
+        /// 1-based line number.
+        line: usize,
+        /// The field that could not be read.
+        field: String,
+        /// What is wrong with it.
+        message: String,
+    },
+
     // === Checkpoints and run directories ===
     /// A checkpoint file is missing, truncated or corrupt.
     #[error("checkpoint {path}: {reason}")]

@@ -5,8 +5,10 @@
 //! relabelled with the goal of the phase it belongs to (the reset-free controller gives
 //! the forward and the backward agent different goals in the same world).
 
+pub mod demos;
 mod four_rooms;
 pub mod point_mass;
+pub mod tabletop;
 
 pub use four_rooms::{Action, Cell, FourRooms, FourRoomsLayout};
 
