@@ -9,6 +9,7 @@ pub mod demos;
 mod four_rooms;
 pub mod point_mass;
 pub mod tabletop;
+pub mod tabletop_physics;
 
 pub use four_rooms::{Action, Cell, FourRooms, FourRoomsLayout};
 
