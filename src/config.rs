@@ -7,6 +7,9 @@
 //! value and what is allowed.
 
 use crate::agent::DqnConfig;
+use crate::agent::sac::SacConfig;
+use crate::env::TaskKind;
+use crate::env::tabletop::RewardType;
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -16,16 +19,40 @@ use serde::{Deserialize, Serialize};
 pub enum EnvName {
     /// The 4rooms gridworld (spec §6.1).
     FourRooms,
+    /// EARL's tabletop, exactly (earl-envs §A.1).
+    Tabletop,
+    /// The rapier2d tabletop (earl-envs §B.1).
+    TabletopPhysics,
+    /// The point-mass sanity task.
+    PointMass,
 }
 
 impl EnvName {
     /// Every task.
-    pub const ALL: [EnvName; 1] = [EnvName::FourRooms];
+    pub const ALL: [EnvName; 4] = [
+        EnvName::FourRooms,
+        EnvName::Tabletop,
+        EnvName::TabletopPhysics,
+        EnvName::PointMass,
+    ];
 
     /// The CLI name.
     pub fn as_str(self) -> &'static str {
         match self {
             EnvName::FourRooms => "four-rooms",
+            EnvName::Tabletop => "tabletop",
+            EnvName::TabletopPhysics => "tabletop-physics",
+            EnvName::PointMass => "point-mass",
+        }
+    }
+
+    /// The continuous task, for the tasks the continuous (SAC) trainer runs.
+    pub fn task_kind(self) -> Option<TaskKind> {
+        match self {
+            EnvName::FourRooms => None,
+            EnvName::Tabletop => Some(TaskKind::Tabletop),
+            EnvName::TabletopPhysics => Some(TaskKind::TabletopPhysics),
+            EnvName::PointMass => Some(TaskKind::PointMass),
         }
     }
 }
@@ -46,16 +73,27 @@ pub enum Method {
     /// The episodic oracle: forward only, the env is reset at the start after every phase
     /// (success or `phase_step_limit` steps).
     Episodic,
+    /// "RISC w/o switching" (Fig. 6, `gc_fb_sac_trunk`): forward/backward phases that end
+    /// only on success or at `phase_step_limit`, bootstrapping through truncations, no
+    /// success critic. On the continuous tasks `fbrl` differs from it only in treating
+    /// truncations as terminal (EARL's FBRL, `buggy_gc_fb_sac`).
+    RiscNoSwitching,
+    /// "RISC w/o timeout-aware bootstrapping" (Fig. 6, `gc_fb_sac_term_is_*` = the released
+    /// EARL yamls): RISC with truncations terminal in the Q target (continuous tasks only;
+    /// for 4rooms use `agent.bootstrap = "terminal"`).
+    RiscNoBootstrap,
 }
 
 impl Method {
     /// Every method.
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 7] = [
         Method::Risc,
         Method::Fbrl,
         Method::Naive,
         Method::Rc,
         Method::Episodic,
+        Method::RiscNoSwitching,
+        Method::RiscNoBootstrap,
     ];
 
     /// The CLI name.
@@ -66,12 +104,33 @@ impl Method {
             Method::Naive => "naive",
             Method::Rc => "rc",
             Method::Episodic => "episodic",
+            Method::RiscNoSwitching => "risc_no_switching",
+            Method::RiscNoBootstrap => "risc_no_bootstrap",
         }
     }
 
     /// Whether a backward controller exists.
     pub fn has_backward(self) -> bool {
-        matches!(self, Method::Risc | Method::Fbrl | Method::Rc)
+        matches!(
+            self,
+            Method::Risc
+                | Method::Fbrl
+                | Method::Rc
+                | Method::RiscNoSwitching
+                | Method::RiscNoBootstrap
+        )
+    }
+
+    /// Whether the RISC success-probability switcher decides early switches.
+    pub fn uses_risc_switcher(self) -> bool {
+        matches!(self, Method::Risc | Method::RiscNoBootstrap)
+    }
+
+    /// The SAC `trunc_as_terminal` a continuous run of this method uses: `fbrl` (EARL's
+    /// FBRL) and `risc_no_bootstrap` force `true`; every other method keeps `configured`
+    /// (`sac.trunc_as_terminal`, default false).
+    pub fn trunc_as_terminal(self, configured: bool) -> bool {
+        matches!(self, Method::Fbrl | Method::RiscNoBootstrap) || configured
     }
 }
 
@@ -170,6 +229,18 @@ pub struct ExperimentConfig {
     pub agent: DqnConfig,
     /// The switcher.
     pub switcher: SwitcherConfig,
+    /// The goal-conditioned SAC of the continuous tasks (one agent shared by both
+    /// directions; ignored by 4rooms).
+    pub sac: SacConfig,
+    /// Steps between interventions (the train env is reset to its initial state and the
+    /// next phase is forward): EARL's `train_horizon`, 200 000 for tabletop; 0 = never
+    /// (default 0; continuous tasks only).
+    pub train_horizon: u64,
+    /// Load the task's forward and backward demonstrations into the replay at the start
+    /// (default true, `use_demo`; continuous tasks only).
+    pub use_demo: bool,
+    /// Reward of the tabletops, `sparse` (default, as RISC runs them) or `dense`.
+    pub reward_type: RewardType,
 }
 
 impl Default for ExperimentConfig {
@@ -189,6 +260,10 @@ impl Default for ExperimentConfig {
             separate_agents: true,
             agent: DqnConfig::default(),
             switcher: SwitcherConfig::default(),
+            sac: SacConfig::default(),
+            train_horizon: 0,
+            use_demo: true,
+            reward_type: RewardType::Sparse,
         }
     }
 }
@@ -219,6 +294,24 @@ pub const PRESETS: &[Preset] = &[
         name: "tuned",
         description: "a documented variant that solves 4rooms reliably (see README)",
         toml: include_str!("../assets/configs/four-rooms.tuned.toml"),
+    },
+    Preset {
+        env: EnvName::Tabletop,
+        name: "paper",
+        description: "the paper's / risc_tm.yaml settings with timeout-aware bootstrapping (default)",
+        toml: include_str!("../assets/configs/tabletop.paper.toml"),
+    },
+    Preset {
+        env: EnvName::TabletopPhysics,
+        name: "paper",
+        description: "the tabletop paper settings on the rapier2d variant, scripted demos",
+        toml: include_str!("../assets/configs/tabletop-physics.paper.toml"),
+    },
+    Preset {
+        env: EnvName::PointMass,
+        name: "paper",
+        description: "sanity task (no paper counterpart): small SAC, short phases, learns in seconds",
+        toml: include_str!("../assets/configs/tabletop-point-mass.toml"),
     },
 ];
 
@@ -418,6 +511,24 @@ impl ExperimentConfig {
                 "switcher.minimum_steps",
                 s.minimum_steps,
                 &format!("at most phase_step_limit ({})", s.phase_step_limit),
+            ));
+        }
+        if let Some(kind) = self.env.task_kind() {
+            self.sac.validate()?;
+            if self.method == Method::Rc {
+                return Err(Error::config(
+                    "method",
+                    self.method.as_str(),
+                    &format!(
+                        "one of risc, fbrl, naive, episodic, risc_no_switching, risc_no_bootstrap for {kind:?}"
+                    ),
+                ));
+            }
+        } else if self.method == Method::RiscNoBootstrap {
+            return Err(Error::config(
+                "method",
+                self.method.as_str(),
+                "a continuous task (for four-rooms use agent.bootstrap = \"terminal\")",
             ));
         }
         positive("train_steps", self.train_steps)?;

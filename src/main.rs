@@ -24,6 +24,33 @@ struct Cli {
 #[derive(Clone, Copy, ValueEnum)]
 enum EnvArg {
     FourRooms,
+    Tabletop,
+    TabletopPhysics,
+    PointMass,
+}
+
+impl From<EnvArg> for EnvName {
+    fn from(e: EnvArg) -> Self {
+        match e {
+            EnvArg::FourRooms => EnvName::FourRooms,
+            EnvArg::Tabletop => EnvName::Tabletop,
+            EnvArg::TabletopPhysics => EnvName::TabletopPhysics,
+            EnvArg::PointMass => EnvName::PointMass,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ContinuousEnvArg {
+    Tabletop,
+    TabletopPhysics,
+    PointMass,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum RewardArg {
+    Sparse,
+    Dense,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -33,6 +60,8 @@ enum MethodArg {
     Naive,
     Rc,
     Episodic,
+    RiscNoSwitching,
+    RiscNoBootstrap,
 }
 
 impl From<MethodArg> for Method {
@@ -43,6 +72,8 @@ impl From<MethodArg> for Method {
             MethodArg::Naive => Method::Naive,
             MethodArg::Rc => Method::Rc,
             MethodArg::Episodic => Method::Episodic,
+            MethodArg::RiscNoSwitching => Method::RiscNoSwitching,
+            MethodArg::RiscNoBootstrap => Method::RiscNoBootstrap,
         }
     }
 }
@@ -92,6 +123,28 @@ enum Command {
         /// 2 runs the Q and success-critic steps concurrently, with identical results).
         #[arg(long, default_value_t = 1)]
         threads: usize,
+    },
+    /// Step a continuous task with recorded actions; one CSV row per step
+    /// (observation s' ⊕ g, reward, success).
+    Rollout {
+        /// Task.
+        #[arg(long, value_enum)]
+        env: ContinuousEnvArg,
+        /// Which goal state (forward goal) the observation carries.
+        #[arg(long, default_value_t = 0)]
+        goal_index: usize,
+        /// Start state (numbers separated by spaces; default: the task's initial state).
+        #[arg(long, allow_hyphen_values = true)]
+        start_state: Option<String>,
+        /// Actions: one per line, numbers separated by spaces.
+        #[arg(long)]
+        actions: PathBuf,
+        /// Output CSV.
+        #[arg(long)]
+        out: PathBuf,
+        /// Reward column.
+        #[arg(long, value_enum, default_value = "sparse")]
+        reward: RewardArg,
     },
     /// List every task × method × preset with its resolved settings.
     Presets {
@@ -205,9 +258,7 @@ fn main() -> Result<()> {
                     None => None,
                 };
                 let src = ConfigSources {
-                    env: Some(match env {
-                        EnvArg::FourRooms => EnvName::FourRooms,
-                    }),
+                    env: Some(env.into()),
                     preset: Some(preset),
                     file,
                     sets,
@@ -234,6 +285,34 @@ fn main() -> Result<()> {
                 Outcome::Interrupted => std::process::exit(130),
             }
         }
+        Command::Rollout {
+            env,
+            goal_index,
+            start_state,
+            actions,
+            out,
+            reward,
+        } => {
+            let task = match env {
+                ContinuousEnvArg::Tabletop => risc::env::TaskKind::Tabletop,
+                ContinuousEnvArg::TabletopPhysics => risc::env::TaskKind::TabletopPhysics,
+                ContinuousEnvArg::PointMass => risc::env::TaskKind::PointMass,
+            };
+            let reward_type = match reward {
+                RewardArg::Sparse => risc::env::tabletop::RewardType::Sparse,
+                RewardArg::Dense => risc::env::tabletop::RewardType::Dense,
+            };
+            let n = cli::rollout::run(&cli::rollout::RolloutArgs {
+                task,
+                goal_index,
+                start_state: start_state.as_deref(),
+                actions: &actions,
+                out: &out,
+                reward_type,
+            })?;
+            eprintln!("wrote {} ({n} steps)", out.display());
+            Ok(())
+        }
         Command::Presets { full } => {
             for p in PRESETS {
                 for m in Method::ALL {
@@ -243,7 +322,10 @@ fn main() -> Result<()> {
                         method: Some(m),
                         ..Default::default()
                     };
-                    let c = ExperimentConfig::resolve(&src)?;
+                    // Methods that do not apply to a task (e.g. rc on tabletop) are skipped.
+                    let Ok(c) = ExperimentConfig::resolve(&src) else {
+                        continue;
+                    };
                     println!(
                         "{:<11} {:<9} {:<6} M={} beta={} m={} zeta={} ({:?}) bootstrap={:?} net={:?}/{:?} steps={}  -- {}",
                         p.env.as_str(),

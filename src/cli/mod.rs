@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod figures;
 pub mod report;
+pub mod rollout;
 pub mod sweep;
 pub mod sys;
 pub mod train;

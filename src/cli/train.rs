@@ -5,7 +5,7 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use risc::config::ExperimentConfig;
 use risc::metrics::{RunFiles, Summary, Timing};
-use risc::run::{Trainer, load_checkpoint, save_checkpoint};
+use risc::run::{ContinuousTrainer, RunTrainer, Trainer, load_checkpoint_as, save_checkpoint};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -82,6 +82,11 @@ pub fn start(
     );
     write_atomic(&dir.join("config.toml"), &(header + &config.to_toml()))?;
     let files = RunFiles::create(dir)?;
+    if config.env.task_kind().is_some() {
+        let mut trainer = ContinuousTrainer::new(config)?;
+        trainer.set_threads(threads);
+        return run(trainer, files, dir, stop);
+    }
     let mut trainer = Trainer::new(config);
     trainer.set_threads(threads);
     run(trainer, files, dir, stop)
@@ -94,7 +99,25 @@ pub fn resume(dir: &Path, stop: Arc<AtomicBool>, threads: usize) -> Result<Outco
         anyhow::bail!("{}: no such run directory", dir.display());
     }
     let _lock = RunLock::acquire(dir)?;
-    let mut ckpt = load_checkpoint(&path)?;
+    // The run's config.toml says which trainer its checkpoint holds.
+    let continuous = std::fs::read_to_string(dir.join("config.toml"))
+        .ok()
+        .and_then(|t| ExperimentConfig::from_toml(&t, "config.toml").ok())
+        .is_some_and(|c| c.env.task_kind().is_some());
+    if continuous {
+        resume_as::<ContinuousTrainer>(dir, &path, stop, threads)
+    } else {
+        resume_as::<Trainer>(dir, &path, stop, threads)
+    }
+}
+
+fn resume_as<T: RunTrainer>(
+    dir: &Path,
+    path: &Path,
+    stop: Arc<AtomicBool>,
+    threads: usize,
+) -> Result<Outcome> {
+    let mut ckpt = load_checkpoint_as::<T>(path)?;
     ckpt.trainer.set_threads(threads);
     if ckpt.trainer.finished() && dir.join("summary.json").exists() {
         eprintln!("{} is already finished", dir.display());
@@ -109,14 +132,14 @@ pub fn resume(dir: &Path, stop: Arc<AtomicBool>, threads: usize) -> Result<Outco
     run(ckpt.trainer, files, dir, stop)
 }
 
-fn checkpoint(trainer: &Trainer, files: &mut RunFiles, dir: &Path) -> Result<()> {
+fn checkpoint<T: RunTrainer>(trainer: &T, files: &mut RunFiles, dir: &Path) -> Result<()> {
     files.sync()?;
     save_checkpoint(&dir.join(CHECKPOINT), trainer, files.offsets())?;
     Ok(())
 }
 
-fn run(
-    mut trainer: Trainer,
+fn run<T: RunTrainer>(
+    mut trainer: T,
     mut files: RunFiles,
     dir: &Path,
     stop: Arc<AtomicBool>,
@@ -197,7 +220,7 @@ fn run(
 }
 
 /// The run's summary from its evaluations and counters.
-pub fn summarise(trainer: &Trainer, timing: Timing) -> Summary {
+pub fn summarise<T: RunTrainer>(trainer: &T, timing: Timing) -> Summary {
     let cfg = trainer.config();
     let evals = trainer.evals();
     let last = evals.last().copied().unwrap_or((0, 0.0, 0.0));

@@ -5,12 +5,14 @@
 //! relabelled with the goal of the phase it belongs to (the reset-free controller gives
 //! the forward and the backward agent different goals in the same world).
 
+pub mod continuous;
 pub mod demos;
 mod four_rooms;
 pub mod point_mass;
 pub mod tabletop;
 pub mod tabletop_physics;
 
+pub use continuous::{ContinuousTask, TaskKind};
 pub use four_rooms::{Action, Cell, FourRooms, FourRoomsLayout};
 
 use serde::{Deserialize, Serialize};

@@ -4,7 +4,7 @@
 //! Format: `RISCCKPT` · format version (u32 LE) · payload length (u64 LE) · CRC-32 of the
 //! payload (u32 LE) · payload (bincode of [`Checkpoint`]).
 
-use super::Trainer;
+use super::{RunTrainer, Trainer};
 use crate::error::{Error, Result};
 use crate::metrics::FileOffsets;
 use serde::{Deserialize, Serialize};
@@ -14,11 +14,12 @@ use std::path::Path;
 const MAGIC: &[u8; 8] = b"RISCCKPT";
 const FORMAT: u32 = 1;
 
-/// Everything needed to continue a run byte for byte.
+/// Everything needed to continue a run byte for byte (`T` is the 4rooms [`Trainer`] or
+/// the [`super::ContinuousTrainer`]).
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Checkpoint {
+pub struct Checkpoint<T = Trainer> {
     /// The trainer (networks, optimisers, replays, schedules, RNG streams, controller).
-    pub trainer: Trainer,
+    pub trainer: T,
     /// Lengths of the metric files when the checkpoint was taken.
     pub offsets: FileOffsets,
     /// Crate version that wrote it.
@@ -40,8 +41,8 @@ impl std::io::Write for CrcWriter {
 
 /// Borrowed form of [`Checkpoint`] for writing without a copy of the trainer.
 #[derive(Serialize)]
-struct CheckpointRef<'a> {
-    trainer: &'a Trainer,
+struct CheckpointRef<'a, T> {
+    trainer: &'a T,
     offsets: FileOffsets,
     version: &'a str,
 }
@@ -50,7 +51,7 @@ struct CheckpointRef<'a> {
 ///
 /// # Errors
 /// I/O errors with the path.
-pub fn save_checkpoint(path: &Path, trainer: &Trainer, offsets: FileOffsets) -> Result<()> {
+pub fn save_checkpoint<T: Serialize>(path: &Path, trainer: &T, offsets: FileOffsets) -> Result<()> {
     let ckpt = CheckpointRef {
         trainer,
         offsets,
@@ -84,11 +85,20 @@ pub fn save_checkpoint(path: &Path, trainer: &Trainer, offsets: FileOffsets) -> 
     Ok(())
 }
 
-/// Reads and verifies a checkpoint.
+/// Reads and verifies a 4rooms checkpoint.
 ///
 /// # Errors
 /// [`Error::Checkpoint`] if it is missing, truncated, of another format or corrupt.
 pub fn load_checkpoint(path: &Path) -> Result<Checkpoint> {
+    load_checkpoint_as::<Trainer>(path)
+}
+
+/// Reads and verifies a checkpoint of trainer type `T`.
+///
+/// # Errors
+/// [`Error::Checkpoint`] if it is missing, truncated, of another format or corrupt (or
+/// holds another trainer type).
+pub fn load_checkpoint_as<T: RunTrainer>(path: &Path) -> Result<Checkpoint<T>> {
     let bad = |reason: String| Error::Checkpoint {
         path: path.to_path_buf(),
         reason,
@@ -115,7 +125,7 @@ pub fn load_checkpoint(path: &Path) -> Result<Checkpoint> {
     if crc32fast::hash(payload) != crc {
         return Err(bad("corrupt: checksum mismatch".into()));
     }
-    let mut ckpt: Checkpoint =
+    let mut ckpt: Checkpoint<T> =
         bincode::deserialize(payload).map_err(|e| bad(format!("cannot decode: {e}")))?;
     ckpt.trainer.after_load();
     Ok(ckpt)

@@ -101,7 +101,7 @@ impl SacConfig {
     /// Checks every value's range.
     ///
     /// # Errors
-    /// [`Error::Config`] naming the first offending key (`agent.<field>`).
+    /// [`Error::Config`] naming the first offending key (`sac.<field>`).
     pub fn validate(&self) -> Result<()> {
         let unit = |key: &str, v: f32| {
             if (0.0..=1.0).contains(&v) {
@@ -110,8 +110,8 @@ impl SacConfig {
                 Err(Error::config(key, v, "a number in [0, 1]"))
             }
         };
-        unit("agent.discount_rate", self.discount_rate)?;
-        unit("agent.soft_update_fraction", self.soft_update_fraction)?;
+        unit("sac.discount_rate", self.discount_rate)?;
+        unit("sac.soft_update_fraction", self.soft_update_fraction)?;
         let positive_int = |key: &str, v: usize| {
             if v > 0 {
                 Ok(())
@@ -119,36 +119,36 @@ impl SacConfig {
                 Err(Error::config(key, v, "a positive integer"))
             }
         };
-        positive_int("agent.batch_size", self.batch_size)?;
-        positive_int("agent.replay_capacity", self.replay_capacity)?;
-        positive_int("agent.n_critics", self.n_critics)?;
-        positive_int("agent.trunk_dim", self.trunk_dim)?;
+        positive_int("sac.batch_size", self.batch_size)?;
+        positive_int("sac.replay_capacity", self.replay_capacity)?;
+        positive_int("sac.n_critics", self.n_critics)?;
+        positive_int("sac.trunk_dim", self.trunk_dim)?;
         positive_int(
-            "agent.num_actions_value_computation",
+            "sac.num_actions_value_computation",
             self.num_actions_value_computation,
         )?;
         if let Some(&w) = self.hidden_units.iter().find(|&&w| w == 0) {
             return Err(Error::config(
-                "agent.hidden_units",
+                "sac.hidden_units",
                 w,
                 "positive layer widths",
             ));
         }
         for (key, v) in [
-            ("agent.actor_lr", self.actor_lr),
-            ("agent.critic_lr", self.critic_lr),
-            ("agent.success_critic_lr", self.success_critic_lr),
-            ("agent.alpha_lr", self.alpha_lr),
+            ("sac.actor_lr", self.actor_lr),
+            ("sac.critic_lr", self.critic_lr),
+            ("sac.success_critic_lr", self.success_critic_lr),
+            ("sac.alpha_lr", self.alpha_lr),
         ] {
             if !(v > 0.0 && v.is_finite()) {
                 return Err(Error::config(key, v, "a positive number"));
             }
         }
         for (key, v) in [
-            ("agent.reward_scale_factor", self.reward_scale_factor),
-            ("agent.critic_loss_weight", self.critic_loss_weight),
-            ("agent.target_entropy_scale", self.target_entropy_scale),
-            ("agent.log_alpha_init", self.log_alpha_init),
+            ("sac.reward_scale_factor", self.reward_scale_factor),
+            ("sac.critic_loss_weight", self.critic_loss_weight),
+            ("sac.target_entropy_scale", self.target_entropy_scale),
+            ("sac.log_alpha_init", self.log_alpha_init),
         ] {
             if !v.is_finite() {
                 return Err(Error::config(key, v, "a finite number"));
@@ -300,7 +300,7 @@ impl SacAgent {
         config.validate()?;
         if dims.obs + dims.goal == 0 || dims.action == 0 {
             return Err(Error::config(
-                "agent.dims",
+                "sac.dims",
                 format!("{dims:?}"),
                 "observation-and-goal and action widths above 0",
             ));
@@ -541,6 +541,12 @@ impl SacAgent {
         let p = s.min_values(n, &mut sc.critic_cache).iter().sum::<f32>() / n as f32;
         self.scratch = sc;
         Some(p)
+    }
+
+    /// Writes a demonstration transition into the replay without counting it as an update
+    /// call (demos do not advance `min_replay_history`, spec §1.6).
+    pub fn add_demo(&mut self, tr: SacTransition) {
+        self.replay.add(tr);
     }
 
     /// Adds a transition and, once learning, takes one gradient step of every network (see

@@ -1,0 +1,166 @@
+//! [`ContinuousTask`]: the continuous goal-conditioned tasks behind one interface (the
+//! reset-free trainer and `risc rollout` drive them through it).
+//!
+//! Every task keeps its state and goal apart and exposes `success(s', g)` and
+//! `reward(s', g)` as pure functions of the vectors (earl-envs §A.0), its goal states
+//! (forward goals), its initial states (backward goals and the reset state) and its
+//! demonstrations.
+
+use super::demos::{self, DemoSet};
+use super::point_mass::{self, PointMass};
+use super::tabletop::{self, GOAL_STATES, INITIAL_STATE, RewardType, Tabletop};
+use super::tabletop_physics::{self, TabletopPhysics};
+use crate::agent::sac::SacDims;
+use crate::error::Result;
+use serde::{Deserialize, Serialize};
+
+/// Which continuous task.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TaskKind {
+    /// EARL's tabletop, exactly ([`Tabletop`]).
+    Tabletop,
+    /// The rapier2d tabletop ([`TabletopPhysics`]).
+    TabletopPhysics,
+    /// The point-mass sanity task ([`PointMass`]).
+    PointMass,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+enum World {
+    Tabletop(Tabletop),
+    TabletopPhysics(TabletopPhysics),
+    PointMass(PointMass),
+}
+
+/// A continuous task instance: the world plus the reward kind.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContinuousTask {
+    kind: TaskKind,
+    reward_type: RewardType,
+    world: World,
+}
+
+impl ContinuousTask {
+    /// A task at its initial state. `reward_type` only matters for the tabletops (the
+    /// point mass is always sparse).
+    pub fn new(kind: TaskKind, reward_type: RewardType) -> Self {
+        let world = match kind {
+            TaskKind::Tabletop => World::Tabletop(Tabletop::default()),
+            TaskKind::TabletopPhysics => World::TabletopPhysics(TabletopPhysics::default()),
+            TaskKind::PointMass => World::PointMass(PointMass::default()),
+        };
+        Self {
+            kind,
+            reward_type,
+            world,
+        }
+    }
+
+    /// The task.
+    pub fn kind(&self) -> TaskKind {
+        self.kind
+    }
+
+    /// State, goal and action widths.
+    pub fn dims(&self) -> SacDims {
+        match self.kind {
+            TaskKind::Tabletop | TaskKind::TabletopPhysics => SacDims {
+                obs: tabletop::STATE_DIM,
+                goal: tabletop::GOAL_DIM,
+                action: tabletop::ACTION_DIM,
+            },
+            TaskKind::PointMass => SacDims {
+                obs: point_mass::DIM,
+                goal: point_mass::DIM,
+                action: point_mass::DIM,
+            },
+        }
+    }
+
+    /// The current state (without the goal).
+    pub fn state(&self) -> Vec<f32> {
+        match &self.world {
+            World::Tabletop(t) => t.state().to_vec(),
+            World::TabletopPhysics(t) => t.state().to_vec(),
+            World::PointMass(p) => p.position().to_vec(),
+        }
+    }
+
+    /// Places the task at `state` (see each task's `set_state`).
+    ///
+    /// # Panics
+    /// If `state` is shorter than the state width.
+    pub fn set_state(&mut self, state: &[f32]) {
+        match &mut self.world {
+            World::Tabletop(t) => t.set_state(state),
+            World::TabletopPhysics(t) => t.set_state(state),
+            World::PointMass(p) => p.set_position([state[0], state[1]]),
+        }
+    }
+
+    /// Back to the (first) initial state; returns it.
+    pub fn reset(&mut self) -> Vec<f32> {
+        let s = self.initial_states()[0].clone();
+        self.set_state(&s);
+        s
+    }
+
+    /// Applies `action` and returns the next state.
+    pub fn step(&mut self, action: &[f32]) -> Vec<f32> {
+        match &mut self.world {
+            World::Tabletop(t) => t.step(action)[..tabletop::STATE_DIM].to_vec(),
+            World::TabletopPhysics(t) => t.step(action)[..tabletop::STATE_DIM].to_vec(),
+            World::PointMass(p) => p.step(action).to_vec(),
+        }
+    }
+
+    /// `success(s', g)`.
+    pub fn success(&self, state: &[f32], goal: &[f32]) -> bool {
+        match self.kind {
+            TaskKind::Tabletop | TaskKind::TabletopPhysics => tabletop::success(state, goal),
+            TaskKind::PointMass => point_mass::success(state, goal),
+        }
+    }
+
+    /// `reward(s', g)`.
+    pub fn reward(&self, state: &[f32], goal: &[f32]) -> f32 {
+        match self.kind {
+            TaskKind::Tabletop | TaskKind::TabletopPhysics => {
+                tabletop::reward(self.reward_type, state, goal)
+            }
+            TaskKind::PointMass => point_mass::reward(state, goal),
+        }
+    }
+
+    /// Forward goals.
+    pub fn goal_states(&self) -> Vec<Vec<f32>> {
+        match &self.world {
+            World::Tabletop(_) | World::TabletopPhysics(_) => {
+                GOAL_STATES.iter().map(|g| g.to_vec()).collect()
+            }
+            World::PointMass(p) => p.goals().iter().map(|g| g.to_vec()).collect(),
+        }
+    }
+
+    /// Initial states (backward goals); the first is the reset state.
+    pub fn initial_states(&self) -> Vec<Vec<f32>> {
+        match &self.world {
+            World::Tabletop(_) | World::TabletopPhysics(_) => vec![INITIAL_STATE.to_vec()],
+            World::PointMass(p) => vec![p.start().to_vec()],
+        }
+    }
+
+    /// The task's demonstrations: EARL's recorded ones for `tabletop`, the seeded scripted
+    /// ones (seed 0) for `tabletop-physics`, none for the point mass.
+    ///
+    /// # Errors
+    /// As [`demos::earl_tabletop`] and [`tabletop_physics::scripted_demos`].
+    pub fn demos(&self) -> Result<Option<DemoSet>> {
+        Ok(match self.kind {
+            TaskKind::Tabletop => Some(demos::earl_tabletop()?),
+            TaskKind::TabletopPhysics => Some(tabletop_physics::scripted_demos(0)?),
+            TaskKind::PointMass => None,
+        })
+    }
+}
