@@ -257,6 +257,7 @@ pub fn summarise<T: RunTrainer>(trainer: &T, timing: Timing) -> Summary {
         forward_successes: c.forward_successes,
         backward_successes: c.backward_successes,
         resets: c.resets,
+        num_interventions: trainer.num_interventions(),
         updates: c.updates,
         timing,
     }

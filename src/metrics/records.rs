@@ -134,6 +134,10 @@ pub struct Summary {
     pub backward_successes: u64,
     /// Env resets during training (episodic oracle; EARL interventions).
     pub resets: u64,
+    /// Interventions: env resets at the `train_horizon` (EARL's `num_interventions`;
+    /// 0 for 4rooms).
+    #[serde(default)]
+    pub num_interventions: u64,
     /// Gradient steps taken (summed over agents).
     pub updates: u64,
     /// Wall-clock fields; excluded from determinism checks.

@@ -73,6 +73,7 @@ pub struct ContinuousTrainer {
     step: u64,
     since_intervention: u64,
     counters: Counters,
+    interventions: u64,
     demo_transitions: u64,
     evals: Vec<(u64, f64, f64)>,
 }
@@ -151,6 +152,7 @@ impl ContinuousTrainer {
             step: 0,
             since_intervention: 0,
             counters: Counters::default(),
+            interventions: 0,
             demo_transitions,
             evals: Vec::new(),
             config,
@@ -198,6 +200,11 @@ impl ContinuousTrainer {
     /// The forward (or shared) agent.
     pub fn agent(&self) -> &SacAgent {
         &self.forward
+    }
+
+    /// Interventions so far (`num_interventions`): env resets at the `train_horizon`.
+    pub fn num_interventions(&self) -> u64 {
+        self.interventions
     }
 
     /// Demonstration transitions loaded into the replay at the start.
@@ -323,6 +330,12 @@ impl ContinuousTrainer {
                 self.counters.resets += 1;
                 if horizon {
                     self.since_intervention = 0;
+                    self.interventions += 1;
+                    tracing::info!(
+                        step = self.step,
+                        num_interventions = self.interventions,
+                        "intervention: train env reset"
+                    );
                 }
             }
         }

@@ -28,10 +28,14 @@ pub trait RunTrainer: Serialize + DeserializeOwned {
     fn set_threads(&mut self, threads: usize);
     /// Re-creates scratch state after deserialisation.
     fn after_load(&mut self);
+    /// Env resets at the intervention horizon so far (none by default).
+    fn num_interventions(&self) -> u64 {
+        0
+    }
 }
 
 macro_rules! forward_run_trainer {
-    ($t:ty) => {
+    ($t:ty, { $($extra:item)* }) => {
         impl RunTrainer for $t {
             fn config(&self) -> &ExperimentConfig {
                 <$t>::config(self)
@@ -60,9 +64,14 @@ macro_rules! forward_run_trainer {
             fn after_load(&mut self) {
                 <$t>::after_load(self)
             }
+            $($extra)*
         }
     };
 }
 
-forward_run_trainer!(Trainer);
-forward_run_trainer!(ContinuousTrainer);
+forward_run_trainer!(Trainer, {});
+forward_run_trainer!(ContinuousTrainer, {
+    fn num_interventions(&self) -> u64 {
+        ContinuousTrainer::num_interventions(self)
+    }
+});
