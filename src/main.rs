@@ -336,9 +336,23 @@ fn main() -> Result<()> {
                         c.switcher.minimum_steps,
                         c.switcher.trajectory_proportion,
                         c.switcher.zeta_gate,
-                        c.agent.bootstrap,
-                        c.agent.representation_net.channels,
-                        c.agent.representation_net.mlp_layers,
+                        if c.env.task_kind().is_none() {
+                            c.agent.bootstrap
+                        } else if m.trunc_as_terminal(c.sac.trunc_as_terminal) {
+                            risc::config::Bootstrap::Terminal
+                        } else {
+                            risc::config::Bootstrap::Nonterminal
+                        },
+                        if c.env.task_kind().is_none() {
+                            c.agent.representation_net.channels.clone()
+                        } else {
+                            vec![c.sac.trunk_dim]
+                        },
+                        if c.env.task_kind().is_none() {
+                            c.agent.representation_net.mlp_layers.clone()
+                        } else {
+                            c.sac.hidden_units.clone()
+                        },
                         c.train_steps,
                         p.description
                     );

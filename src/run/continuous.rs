@@ -251,16 +251,16 @@ impl ContinuousTrainer {
         let s2 = self.env.step(&action);
         self.since_intervention += 1;
         let terminated = self.env.success(&s2, &goal);
-        let (switch, p) = match self.switcher.is_some() {
-            true => {
-                let p = self.agent_mut(d).success_prob(&s, &goal);
-                let sw = self
-                    .switcher
-                    .as_mut()
-                    .is_some_and(|sw| sw.should_switch(d, t, p.unwrap_or(0.0)));
-                (sw, p)
-            }
-            false => (false, None),
+        // RISC: p(s, g) on the pre-action state, computed every step (as the original).
+        let (switch, p) = if self.switcher.is_some() {
+            let p = self.agent_mut(d).success_prob(&s, &goal);
+            let sw = self
+                .switcher
+                .as_mut()
+                .is_some_and(|sw| sw.should_switch(d, t, p.unwrap_or(0.0)));
+            (sw, p)
+        } else {
+            (false, None)
         };
         let failure = t >= self.config.switcher.phase_step_limit;
         let horizon =
