@@ -90,17 +90,18 @@ pub fn sparse_reward(state: &[f32], goal: &[f32]) -> f32 {
     f32::from(u8::from(success(state, goal)))
 }
 
-/// EARL's dense reward with `m` the mug, `g_m` its goal and `p` the gripper:
-/// `−‖m − g_m‖ + 2·exp(−‖m − g_m‖²/0.01) − ‖p − m‖ + 0.5·exp(−‖p − m‖²/0.01)`
-/// (`tabletop_manipulation.py: compute_reward`, task `rc_o`).
+/// EARL's dense reward with `m` the mug, `g_m` its goal, `p` the gripper and
+/// `d = ½‖p − m‖`: `−‖m − g_m‖ + 2·exp(−‖m − g_m‖²/0.01) − d + 0.5·exp(−d²/0.01)`
+/// (earl-envs §A.1; `tabletop_manipulation.py: compute_reward`, task `rc_o`, at the EARL
+/// commit RISC pins).
 ///
 /// # Panics
 /// As [`success`].
 pub fn dense_reward(state: &[f32], goal: &[f32]) -> f32 {
     let to_goal = f64::from(norm_f32(&state[2..4], &goal[2..4]));
-    let grip_to_mug = f64::from(norm_f32(&state[0..2], &state[2..4]));
-    let r = -to_goal + 2.0 * (-(to_goal * to_goal) / 0.01).exp() - grip_to_mug
-        + 0.5 * (-(grip_to_mug * grip_to_mug) / 0.01).exp();
+    let d = 0.5 * f64::from(norm_f32(&state[0..2], &state[2..4]));
+    let r =
+        -to_goal + 2.0 * (-(to_goal * to_goal) / 0.01).exp() - d + 0.5 * (-(d * d) / 0.01).exp();
     r as f32
 }
 
@@ -265,5 +266,8 @@ mod tests {
         assert_eq!(sparse_reward(&INITIAL_STATE, &g), 0.0);
         let at_goal = dense_reward(&[0.0, 2.0, 0.0, 2.0, 0.0, 0.0], &g);
         assert!((at_goal - 2.5).abs() < 1e-6, "{at_goal}");
+        // Gripper home, 2 m from the placed mug: the gripper term is −½·2.
+        let home = dense_reward(&[0.0, 0.0, 0.0, 2.0, -1.0, -1.0], &g);
+        assert!((home - 1.0).abs() < 1e-6, "{home}");
     }
 }
