@@ -29,6 +29,33 @@ struct Cli {
 #[derive(Clone, Copy, ValueEnum)]
 enum EnvArg {
     FourRooms,
+    Tabletop,
+    TabletopPhysics,
+    PointMass,
+}
+
+impl From<EnvArg> for EnvName {
+    fn from(e: EnvArg) -> Self {
+        match e {
+            EnvArg::FourRooms => EnvName::FourRooms,
+            EnvArg::Tabletop => EnvName::Tabletop,
+            EnvArg::TabletopPhysics => EnvName::TabletopPhysics,
+            EnvArg::PointMass => EnvName::PointMass,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ContinuousEnvArg {
+    Tabletop,
+    TabletopPhysics,
+    PointMass,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum RewardArg {
+    Sparse,
+    Dense,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -38,6 +65,8 @@ enum MethodArg {
     Naive,
     Rc,
     Episodic,
+    RiscNoSwitching,
+    RiscNoBootstrap,
 }
 
 impl From<MethodArg> for Method {
@@ -48,6 +77,8 @@ impl From<MethodArg> for Method {
             MethodArg::Naive => Method::Naive,
             MethodArg::Rc => Method::Rc,
             MethodArg::Episodic => Method::Episodic,
+            MethodArg::RiscNoSwitching => Method::RiscNoSwitching,
+            MethodArg::RiscNoBootstrap => Method::RiscNoBootstrap,
         }
     }
 }
@@ -121,6 +152,28 @@ enum Command {
         /// the agents' own networks. Training itself always runs on the CPU.
         #[arg(long, value_enum, default_value = "auto")]
         device: DeviceArg,
+    },
+    /// Step a continuous task with recorded actions; one CSV row per step
+    /// (observation s' ⊕ g, reward, success).
+    Rollout {
+        /// Task.
+        #[arg(long, value_enum)]
+        env: ContinuousEnvArg,
+        /// Which goal state (forward goal) the observation carries.
+        #[arg(long, default_value_t = 0)]
+        goal_index: usize,
+        /// Start state (numbers separated by spaces; default: the task's initial state).
+        #[arg(long, allow_hyphen_values = true)]
+        start_state: Option<String>,
+        /// Actions: one per line, numbers separated by spaces.
+        #[arg(long)]
+        actions: PathBuf,
+        /// Output CSV.
+        #[arg(long)]
+        out: PathBuf,
+        /// Reward column.
+        #[arg(long, value_enum, default_value = "sparse")]
+        reward: RewardArg,
     },
     /// List every task × method × preset with its resolved settings.
     Presets {
@@ -261,9 +314,7 @@ fn main() -> Result<()> {
                     None => None,
                 };
                 let src = ConfigSources {
-                    env: Some(match env {
-                        EnvArg::FourRooms => EnvName::FourRooms,
-                    }),
+                    env: Some(env.into()),
                     preset: Some(preset),
                     file,
                     sets,
@@ -290,6 +341,34 @@ fn main() -> Result<()> {
                 Outcome::Interrupted => std::process::exit(130),
             }
         }
+        Command::Rollout {
+            env,
+            goal_index,
+            start_state,
+            actions,
+            out,
+            reward,
+        } => {
+            let task = match env {
+                ContinuousEnvArg::Tabletop => risc::env::TaskKind::Tabletop,
+                ContinuousEnvArg::TabletopPhysics => risc::env::TaskKind::TabletopPhysics,
+                ContinuousEnvArg::PointMass => risc::env::TaskKind::PointMass,
+            };
+            let reward_type = match reward {
+                RewardArg::Sparse => risc::env::tabletop::RewardType::Sparse,
+                RewardArg::Dense => risc::env::tabletop::RewardType::Dense,
+            };
+            let n = cli::rollout::run(&cli::rollout::RolloutArgs {
+                task,
+                goal_index,
+                start_state: start_state.as_deref(),
+                actions: &actions,
+                out: &out,
+                reward_type,
+            })?;
+            eprintln!("wrote {} ({n} steps)", out.display());
+            Ok(())
+        }
         Command::Presets { full } => {
             for p in PRESETS {
                 for m in Method::ALL {
@@ -299,7 +378,10 @@ fn main() -> Result<()> {
                         method: Some(m),
                         ..Default::default()
                     };
-                    let c = ExperimentConfig::resolve(&src)?;
+                    // Methods that do not apply to a task (e.g. rc on tabletop) are skipped.
+                    let Ok(c) = ExperimentConfig::resolve(&src) else {
+                        continue;
+                    };
                     println!(
                         "{:<11} {:<9} {:<6} M={} beta={} m={} zeta={} ({:?}) bootstrap={:?} net={:?}/{:?} steps={}  -- {}",
                         p.env.as_str(),
@@ -310,9 +392,23 @@ fn main() -> Result<()> {
                         c.switcher.minimum_steps,
                         c.switcher.trajectory_proportion,
                         c.switcher.zeta_gate,
-                        c.agent.bootstrap,
-                        c.agent.representation_net.channels,
-                        c.agent.representation_net.mlp_layers,
+                        if c.env.task_kind().is_none() {
+                            c.agent.bootstrap
+                        } else if m.trunc_as_terminal(c.sac.trunc_as_terminal) {
+                            risc::config::Bootstrap::Terminal
+                        } else {
+                            risc::config::Bootstrap::Nonterminal
+                        },
+                        if c.env.task_kind().is_none() {
+                            c.agent.representation_net.channels.clone()
+                        } else {
+                            vec![c.sac.trunk_dim]
+                        },
+                        if c.env.task_kind().is_none() {
+                            c.agent.representation_net.mlp_layers.clone()
+                        } else {
+                            c.sac.hidden_units.clone()
+                        },
                         c.train_steps,
                         p.description
                     );

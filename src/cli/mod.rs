@@ -5,6 +5,7 @@ pub mod bench_gpu;
 pub mod figure3;
 pub mod figures;
 pub mod report;
+pub mod rollout;
 pub mod sweep;
 pub mod sys;
 pub mod train;
