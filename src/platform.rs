@@ -13,10 +13,11 @@ use std::sync::Mutex;
 pub use web_time::Instant;
 
 /// Shared state of the test hook (single-threaded on the web; a mutex natively).
-#[derive(Default)]
 struct Hook {
     play_requested: bool,
     status: String,
+    /// The native stand-in for the URL hash (the web reads the real one).
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     hash: String,
 }
 

@@ -24,7 +24,7 @@ wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
 /// (float results may differ in the last bit between native libm and wasm's).
 const REFERENCE_NATIVE: u64 = 0x5cbe_4894_e34a_55ee;
 /// The same on wasm32 (produced in headless Chromium).
-const REFERENCE_WASM32: u64 = 0;
+const REFERENCE_WASM32: u64 = 0x7d30_283f_64f3_7481;
 
 #[cfg_attr(target_arch = "wasm32", wasm_bindgen_test)]
 #[cfg_attr(not(target_arch = "wasm32"), test)]

@@ -18,8 +18,8 @@ wasm-bindgen --target web --no-typescript --out-dir "$DIST" --out-name playgroun
   "$TARGET_DIR/wasm32-unknown-unknown/release/playground.wasm"
 loader='<script type="module">
     import init, * as risc from "./playground.js";
-    window.risc = risc;  // test hook: risc.risc_test_play(), risc.risc_test_status()
-    init().catch(e => window.rischowError(String(e)));
+    // Test hook once the module is ready: risc.risc_test_play(), risc.risc_test_status().
+    init().then(() => { window.risc = risc; }).catch(e => window.rischowError(String(e)));
   </script>'
 # Drop the trunk link, insert the loader.
 python3 - "$DIST/index.html" "$loader" <<'PY'

@@ -14,28 +14,40 @@ use crate::run::Trainer;
 use egui::{Color32, RichText, Ui, vec2};
 use std::collections::VecDeque;
 
-/// Wall-clock budget for training inside one frame (ms); the rest of the frame draws.
+/// Least wall-clock budget for training inside one frame (ms); the rest of the frame draws.
 const FRAME_BUDGET_MS: f64 = 25.0;
 /// Phase records kept for the curves.
 const PHASES_KEPT: usize = 4000;
 /// Maps are refreshed at most this often while training (ms).
 const MAPS_EVERY_MS: f64 = 500.0;
 
-/// Exponentially smoothed rate of events per second.
-#[derive(Clone, Copy, Debug, Default)]
+/// Events per wall-clock second over windows of about one second.
+#[derive(Clone, Copy, Debug)]
 struct Rate {
     per_second: f64,
+    count: f64,
+    since: Option<Instant>,
+}
+
+impl Default for Rate {
+    fn default() -> Self {
+        Self {
+            per_second: 0.0,
+            count: 0.0,
+            since: None,
+        }
+    }
 }
 
 impl Rate {
-    fn add(&mut self, events: f64, seconds: f64) {
-        if seconds > 0.0 {
-            let now = events / seconds;
-            self.per_second = if self.per_second == 0.0 {
-                now
-            } else {
-                0.9 * self.per_second + 0.1 * now
-            };
+    fn add(&mut self, events: f64) {
+        let since = *self.since.get_or_insert_with(Instant::now);
+        self.count += events;
+        let dt = since.elapsed().as_secs_f64();
+        if dt >= 1.0 {
+            self.per_second = self.count / dt;
+            self.count = 0.0;
+            self.since = Some(Instant::now());
         }
     }
 }
@@ -158,12 +170,9 @@ impl PlaygroundApp {
                 break;
             }
         }
-        let secs = start.elapsed().as_secs_f64();
-        if done > 0 {
-            self.steps_rate.add(done as f64, secs);
-            self.updates_rate
-                .add((t.counters().updates - updates0) as f64, secs);
-        }
+        self.steps_rate.add(done as f64);
+        self.updates_rate
+            .add((t.counters().updates - updates0) as f64);
         let stale = self
             .maps_at
             .is_none_or(|at| at.elapsed().as_secs_f64() * 1000.0 > MAPS_EVERY_MS);
@@ -430,19 +439,22 @@ impl PlaygroundApp {
     /// One frame: train within the budget, then draw everything.
     pub fn frame(&mut self, ui: &mut Ui) {
         let now = Instant::now();
-        if let Some(prev) = self.last_frame {
-            self.fps.add(1.0, now.duration_since(prev).as_secs_f64());
-        }
+        // Training may take about half of the frame (at least FRAME_BUDGET_MS): on a slow
+        // renderer the page keeps drawing while training keeps pace with it.
+        let budget = self.last_frame.map_or(FRAME_BUDGET_MS, |prev| {
+            (0.5 * now.duration_since(prev).as_secs_f64() * 1000.0).clamp(FRAME_BUDGET_MS, 250.0)
+        });
+        self.fps.add(1.0);
         self.last_frame = Some(now);
         if platform::take_play_request() {
             self.controls.playing = true;
         }
         let start = Instant::now();
         if self.controls.playing {
-            self.train(u64::from(self.controls.speed.max(1)), FRAME_BUDGET_MS);
+            self.train(u64::from(self.controls.speed.max(1)), budget);
         }
         if self.pending_steps > 0 {
-            let left = FRAME_BUDGET_MS - start.elapsed().as_secs_f64() * 1000.0;
+            let left = budget - start.elapsed().as_secs_f64() * 1000.0;
             let done = self.train(self.pending_steps, left.max(1.0));
             self.pending_steps -= done.min(self.pending_steps);
         }
@@ -471,6 +483,10 @@ impl PlaygroundApp {
         platform::publish_status(self.status_json());
         if self.controls.playing || self.pending_steps > 0 {
             ui.ctx().request_repaint();
+        } else {
+            // Idle: look at the test hook a few times a second.
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(250));
         }
     }
 }

@@ -35,7 +35,7 @@ pub struct Controls {
     pub zeta_gate: ZetaGate,
     /// Q-target treatment of truncations (default timeout-nonterminal).
     pub bootstrap: Bootstrap,
-    /// Train steps per frame while playing (default 50; the frame budget caps it).
+    /// Train steps per frame while playing (default 1000; the frame budget caps it).
     pub speed: u32,
     /// Whether training runs (default false).
     pub playing: bool,
@@ -54,7 +54,7 @@ impl Default for Controls {
             zeta: 1.0,
             zeta_gate: ZetaGate::PerPhase,
             bootstrap: Bootstrap::Nonterminal,
-            speed: 50,
+            speed: 1000,
             playing: false,
         }
     }
