@@ -298,7 +298,8 @@ impl PlaygroundApp {
         let walls = self.layout.walls();
         let side = 150.0;
         let t = self.trainer.as_ref();
-        ui.horizontal_wrapped(|ui| {
+        // Two fixed rows (wrapping would squeeze a panel into a narrow column).
+        ui.horizontal(|ui| {
             ui.vertical(|ui| {
                 ui.label(RichText::new("Environment").strong());
                 if let Some(t) = t {
@@ -314,8 +315,8 @@ impl PlaygroundApp {
                 ui.horizontal(|ui| {
                     ui.colored_label(FORWARD, "forward");
                     ui.colored_label(BACKWARD, "backward");
-                    ui.small("dot: success, cross: switch, square: phase limit");
                 });
+                ui.small("dot: success, cross: switch,\nsquare: phase limit");
             });
             let q = ValueRange::Fixed(0.0, 1.0);
             HeatmapPanel::new("Q forward (goal G)", q, side).ui(
@@ -330,6 +331,9 @@ impl PlaygroundApp {
                 walls,
                 SIDE,
             );
+        });
+        ui.horizontal(|ui| {
+            let q = ValueRange::Fixed(0.0, 1.0);
             HeatmapPanel::new("Success critic (forward)", q, side).ui(
                 ui,
                 &self.maps.success_forward,
@@ -394,11 +398,13 @@ impl PlaygroundApp {
             .iter()
             .filter_map(|p| p.success_prob.map(|s| (p.step as f64, f64::from(s))))
             .collect();
-        ui.horizontal_wrapped(|ui| {
+        ui.horizontal(|ui| {
             LinePlot::new("Eval success", "step", "success")
                 .y_range(0.0, 1.05)
                 .ui(ui, &[success], size);
             LinePlot::new("Eval return", "step", "return").ui(ui, &[ret], size);
+        });
+        ui.horizontal(|ui| {
             LinePlot::new("Phase length (smoothed)", "step", "steps").ui(
                 ui,
                 &[
