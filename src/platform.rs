@@ -34,6 +34,15 @@ fn with_hook<T>(f: impl FnOnce(&mut Hook) -> T) -> T {
     }
 }
 
+/// Runs `fut`: natively to completion right here (it is only adapter set-up), on the web
+/// on the browser's event loop, so nothing blocks a frame.
+pub fn spawn(fut: impl std::future::Future<Output = ()> + 'static) {
+    #[cfg(target_arch = "wasm32")]
+    wasm_bindgen_futures::spawn_local(fut);
+    #[cfg(not(target_arch = "wasm32"))]
+    pollster::block_on(fut);
+}
+
 /// Asks the running app to start playing (the browser test's "press play").
 pub fn request_play() {
     with_hook(|h| h.play_requested = true);

@@ -12,10 +12,18 @@ if [ "$have" != "$want" ]; then
   echo "wasm-bindgen $want is needed (found '${have:-none}'): cargo install wasm-bindgen-cli --version $want" >&2
   exit 1
 fi
-cargo build --locked --release --target wasm32-unknown-unknown --bin playground
+# WEB_PROFILE=dev reuses the wasm test build's artifacts (CI); the default is release.
+PROFILE=${WEB_PROFILE:-release}
+if [ "$PROFILE" = dev ]; then
+  cargo build --locked --target wasm32-unknown-unknown --bin playground
+  OUT_DIR=debug
+else
+  cargo build --locked --release --target wasm32-unknown-unknown --bin playground
+  OUT_DIR=release
+fi
 mkdir -p "$DIST"
 wasm-bindgen --target web --no-typescript --out-dir "$DIST" --out-name playground \
-  "$TARGET_DIR/wasm32-unknown-unknown/release/playground.wasm"
+  "$TARGET_DIR/wasm32-unknown-unknown/$OUT_DIR/playground.wasm"
 loader='<script type="module">
     import init, * as risc from "./playground.js";
     // Test hook once the module is ready: risc.risc_test_play(), risc.risc_test_status().

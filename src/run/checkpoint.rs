@@ -76,11 +76,13 @@ pub fn save_checkpoint<T: Serialize>(path: &Path, trainer: &T, offsets: FileOffs
     header.extend_from_slice(&crc.0.finalize().to_le_bytes());
     w.write_all(&header).map_err(|e| Error::io(&tmp, e))?;
     bincode::serialize_into(&mut w, &ckpt).map_err(ser_err)?;
-    let file = w
-        .into_inner()
-        .map_err(|e| Error::io(&tmp, e.into_error()))?;
-    file.sync_all().map_err(|e| Error::io(&tmp, e))?;
-    drop(file);
+    // The file is closed at the end of this block, before the rename.
+    {
+        let file = w
+            .into_inner()
+            .map_err(|e| Error::io(&tmp, e.into_error()))?;
+        file.sync_all().map_err(|e| Error::io(&tmp, e))?;
+    }
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))?;
     Ok(())
 }

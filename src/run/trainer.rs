@@ -629,8 +629,15 @@ impl Trainer {
 
     /// The Figure 3 record at the current step.
     pub fn fig3_record(&mut self) -> Fig3Record {
+        let maps = self.value_maps();
+        self.fig3_record_with(maps)
+    }
+
+    /// The Figure 3 record at the current step with maps computed elsewhere (e.g. by
+    /// [`Trainer::collect_value_maps`]).
+    pub fn fig3_record_with(&mut self, maps: ValueMaps) -> Fig3Record {
         let layout = self.env.layout().clone();
-        let (q_forward, success_forward, q_backward) = self.value_maps();
+        let (q_forward, success_forward, q_backward) = maps;
         let mut slot = vec![usize::MAX; 19 * 19];
         for (i, c) in layout.free_cells().iter().enumerate() {
             slot[c.index()] = i;

@@ -7,12 +7,15 @@ use super::curves::{LinePlot, Series, smooth};
 use super::env_view::{BACKWARD, EnvView, FORWARD};
 use super::grid_maps::{GridMaps, SIDE};
 use super::heatmap::{HeatmapPanel, ValueRange};
+use crate::compute::{DevicePref, GpuEvaluator, QEvaluator};
 use crate::env::{Direction, EpisodeEnd, FourRoomsLayout, Truncation};
 use crate::metrics::PhaseRecord;
 use crate::platform::{self, Instant};
 use crate::run::Trainer;
 use egui::{Color32, RichText, Ui, vec2};
+use std::cell::RefCell;
 use std::collections::VecDeque;
+use std::rc::Rc;
 
 /// Least wall-clock budget for training inside one frame (ms); the rest of the frame draws.
 const FRAME_BUDGET_MS: f64 = 25.0;
@@ -70,6 +73,22 @@ pub struct PlaygroundApp {
     hash_error: Option<String>,
     last_hash: String,
     webgpu: bool,
+    gpu: Rc<RefCell<GpuState>>,
+    /// The run generation a GPU map submission belongs to (`None`: nothing pending).
+    maps_pending: Option<u64>,
+    generation: u64,
+}
+
+/// The heatmaps' evaluator, set up asynchronously (WebGPU adapters arrive in a future).
+enum GpuState {
+    /// Maps from the agents' CPU networks.
+    Off,
+    /// Waiting for the adapter `DevicePref` asked for.
+    Requesting(DevicePref),
+    /// Maps through this evaluator.
+    Ready(DevicePref, Box<GpuEvaluator>),
+    /// No GPU for this preference; maps on the CPU, with the reason shown.
+    Unavailable(DevicePref, String),
 }
 
 impl Default for PlaygroundApp {
@@ -104,6 +123,9 @@ impl PlaygroundApp {
             hash_error,
             last_hash: String::new(),
             webgpu: platform::webgpu_exposed(),
+            gpu: Rc::new(RefCell::new(GpuState::Off)),
+            maps_pending: None,
+            generation: 0,
         };
         app.reset();
         app
@@ -111,6 +133,7 @@ impl PlaygroundApp {
 
     /// Rebuilds the run from the controls.
     pub fn reset(&mut self) {
+        self.generation += 1;
         self.env_view.clear();
         self.phases.clear();
         self.pending_steps = 0;
@@ -177,10 +200,82 @@ impl PlaygroundApp {
             .maps_at
             .is_none_or(|at| at.elapsed().as_secs_f64() * 1000.0 > MAPS_EVERY_MS);
         if done > 0 && stale {
-            self.maps = GridMaps::from_trainer(t);
             self.maps_at = Some(Instant::now());
+            let mut gpu = self.gpu.borrow_mut();
+            match &mut *gpu {
+                GpuState::Ready(_, evaluator) => {
+                    if self.maps_pending.is_none() {
+                        match t.submit_value_maps(evaluator.as_mut()) {
+                            Ok(()) => self.maps_pending = Some(self.generation),
+                            Err(e) => {
+                                *gpu = GpuState::Unavailable(self.controls.device, e.to_string())
+                            }
+                        }
+                    }
+                }
+                _ => self.maps = GridMaps::from_trainer(t),
+            }
         }
         done
+    }
+
+    /// Follows the device control: asks for an adapter when it changes (asynchronously),
+    /// and collects GPU maps that have arrived.
+    fn poll_device(&mut self) {
+        let want = self.controls.device;
+        let current = match &*self.gpu.borrow() {
+            GpuState::Off => Some(DevicePref::Cpu),
+            GpuState::Requesting(p) | GpuState::Ready(p, _) | GpuState::Unavailable(p, _) => {
+                Some(*p)
+            }
+        };
+        if current != Some(want) && self.maps_pending.is_none() {
+            if want == DevicePref::Cpu {
+                *self.gpu.borrow_mut() = GpuState::Off;
+            } else {
+                *self.gpu.borrow_mut() = GpuState::Requesting(want);
+                let slot = Rc::clone(&self.gpu);
+                platform::spawn(async move {
+                    let state = match crate::compute::gpu_for(want).await {
+                        Ok(Some(g)) => GpuState::Ready(want, Box::new(g)),
+                        Ok(None) => GpuState::Unavailable(want, "no hardware GPU".into()),
+                        Err(e) => GpuState::Unavailable(want, e.to_string()),
+                    };
+                    *slot.borrow_mut() = state;
+                });
+            }
+        }
+        let Some(generation) = self.maps_pending else {
+            return;
+        };
+        let mut gpu = self.gpu.borrow_mut();
+        let GpuState::Ready(_, evaluator) = &mut *gpu else {
+            self.maps_pending = None;
+            return;
+        };
+        let Some(t) = self.trainer.as_mut() else {
+            return;
+        };
+        if let Some(result) = t.collect_value_maps(evaluator.as_mut()) {
+            self.maps_pending = None;
+            match result {
+                Ok(maps) if generation == self.generation => {
+                    self.maps = GridMaps::from_fig3(&self.layout, &t.fig3_record_with(maps));
+                }
+                Ok(_) => {} // maps of a run that was reset since
+                Err(e) => *gpu = GpuState::Unavailable(self.controls.device, e.to_string()),
+            }
+        }
+    }
+
+    /// Where the heatmaps come from, for the counters panel.
+    fn device_text(&self) -> String {
+        match &*self.gpu.borrow() {
+            GpuState::Off => "maps: CPU networks".into(),
+            GpuState::Requesting(_) => "maps: asking for a GPU adapter…".into(),
+            GpuState::Ready(_, g) => format!("maps: {}", QEvaluator::name(g.as_ref())),
+            GpuState::Unavailable(_, why) => format!("maps: CPU networks ({why})"),
+        }
     }
 
     fn status_json(&self) -> String {
@@ -292,6 +387,7 @@ impl PlaygroundApp {
                 );
                 ui.end_row();
             });
+        ui.small(self.device_text());
     }
 
     fn maps_ui(&self, ui: &mut Ui) {
@@ -444,6 +540,7 @@ impl PlaygroundApp {
 
     /// One frame: train within the budget, then draw everything.
     pub fn frame(&mut self, ui: &mut Ui) {
+        self.poll_device();
         let now = Instant::now();
         // Training may take about half of the frame (at least FRAME_BUDGET_MS): on a slow
         // renderer the page keeps drawing while training keeps pace with it.

@@ -2,6 +2,7 @@
 //! into an [`ExperimentConfig`] through the same resolution as the CLI (preset ← overrides)
 //! and round-trips through the URL hash, so a link reproduces a setup.
 
+use crate::compute::DevicePref;
 use crate::config::{
     Bootstrap, ConfigSources, EnvName, ExperimentConfig, Method, PRESETS, ZetaGate,
 };
@@ -35,6 +36,10 @@ pub struct Controls {
     pub zeta_gate: ZetaGate,
     /// Q-target treatment of truncations (default timeout-nonterminal).
     pub bootstrap: Bootstrap,
+    /// Where the heatmaps are computed (default `auto`: a hardware GPU if there is one,
+    /// else the agents' CPU networks; `gpu` accepts software adapters such as SwiftShader).
+    /// Does not change the run.
+    pub device: DevicePref,
     /// Train steps per frame while playing (default 1000; the frame budget caps it).
     pub speed: u32,
     /// Whether training runs (default false).
@@ -56,6 +61,7 @@ impl Default for Controls {
             bootstrap: Bootstrap::Nonterminal,
             speed: 1000,
             playing: false,
+            device: DevicePref::Auto,
         }
     }
 }
@@ -159,6 +165,7 @@ impl Controls {
         let strip = |c: &Controls| Controls {
             speed: 0,
             playing: false,
+            device: DevicePref::Auto,
             ..c.clone()
         };
         strip(self) == strip(other)
@@ -201,6 +208,25 @@ impl Controls {
                 .logarithmic(true)
                 .text("steps / frame"),
         );
+        ui.horizontal(|ui| {
+            ui.label("maps on");
+            for (d, name, tip) in [
+                (
+                    DevicePref::Auto,
+                    "auto",
+                    "a hardware GPU if there is one, else the CPU",
+                ),
+                (DevicePref::Cpu, "cpu", "the agents' own CPU networks"),
+                (
+                    DevicePref::Gpu,
+                    "gpu",
+                    "any GPU adapter (WebGPU; software ones too)",
+                ),
+            ] {
+                ui.selectable_value(&mut self.device, d, name)
+                    .on_hover_text(tip);
+            }
+        });
         out
     }
 
