@@ -7,6 +7,7 @@
 
 pub mod continuous;
 pub mod demos;
+pub mod door;
 mod four_rooms;
 pub mod point_mass;
 pub mod tabletop;
