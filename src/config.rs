@@ -25,15 +25,18 @@ pub enum EnvName {
     TabletopPhysics,
     /// The point-mass sanity task.
     PointMass,
+    /// Door2D, the rapier2d door (earl-envs §B.2).
+    Door,
 }
 
 impl EnvName {
     /// Every task.
-    pub const ALL: [EnvName; 4] = [
+    pub const ALL: [EnvName; 5] = [
         EnvName::FourRooms,
         EnvName::Tabletop,
         EnvName::TabletopPhysics,
         EnvName::PointMass,
+        EnvName::Door,
     ];
 
     /// The CLI name.
@@ -43,6 +46,7 @@ impl EnvName {
             EnvName::Tabletop => "tabletop",
             EnvName::TabletopPhysics => "tabletop-physics",
             EnvName::PointMass => "point-mass",
+            EnvName::Door => "door",
         }
     }
 
@@ -53,6 +57,7 @@ impl EnvName {
             EnvName::Tabletop => Some(TaskKind::Tabletop),
             EnvName::TabletopPhysics => Some(TaskKind::TabletopPhysics),
             EnvName::PointMass => Some(TaskKind::PointMass),
+            EnvName::Door => Some(TaskKind::Door),
         }
     }
 }
@@ -318,6 +323,12 @@ pub const PRESETS: &[Preset] = &[
         name: "paper",
         description: "sanity task (no paper counterpart): small SAC, short phases, learns in seconds",
         toml: include_str!("../assets/configs/tabletop-point-mass.toml"),
+    },
+    Preset {
+        env: EnvName::Door,
+        name: "paper",
+        description: "risc_sd.yaml settings on Door2D (earl-envs §B.2), scripted demos",
+        toml: include_str!("../assets/configs/door.paper.toml"),
     },
 ];
 

@@ -32,6 +32,7 @@ enum EnvArg {
     Tabletop,
     TabletopPhysics,
     PointMass,
+    Door,
 }
 
 impl From<EnvArg> for EnvName {
@@ -41,6 +42,7 @@ impl From<EnvArg> for EnvName {
             EnvArg::Tabletop => EnvName::Tabletop,
             EnvArg::TabletopPhysics => EnvName::TabletopPhysics,
             EnvArg::PointMass => EnvName::PointMass,
+            EnvArg::Door => EnvName::Door,
         }
     }
 }
@@ -50,6 +52,7 @@ enum ContinuousEnvArg {
     Tabletop,
     TabletopPhysics,
     PointMass,
+    Door,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -353,6 +356,7 @@ fn main() -> Result<()> {
                 ContinuousEnvArg::Tabletop => risc::env::TaskKind::Tabletop,
                 ContinuousEnvArg::TabletopPhysics => risc::env::TaskKind::TabletopPhysics,
                 ContinuousEnvArg::PointMass => risc::env::TaskKind::PointMass,
+                ContinuousEnvArg::Door => risc::env::TaskKind::Door,
             };
             let reward_type = match reward {
                 RewardArg::Sparse => risc::env::tabletop::RewardType::Sparse,

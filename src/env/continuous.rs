@@ -7,6 +7,7 @@
 //! demonstrations.
 
 use super::demos::{self, DemoSet};
+use super::door::{self, Door};
 use super::point_mass::{self, PointMass};
 use super::tabletop::{self, GOAL_STATES, INITIAL_STATE, RewardType, Tabletop};
 use super::tabletop_physics::{self, TabletopPhysics};
@@ -24,6 +25,8 @@ pub enum TaskKind {
     TabletopPhysics,
     /// The point-mass sanity task ([`PointMass`]).
     PointMass,
+    /// Door2D, the rapier2d door ([`Door`]).
+    Door,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -31,6 +34,7 @@ enum World {
     Tabletop(Tabletop),
     TabletopPhysics(TabletopPhysics),
     PointMass(PointMass),
+    Door(Door),
 }
 
 /// A continuous task instance: the world plus the reward kind.
@@ -49,6 +53,7 @@ impl ContinuousTask {
             TaskKind::Tabletop => World::Tabletop(Tabletop::default()),
             TaskKind::TabletopPhysics => World::TabletopPhysics(TabletopPhysics::default()),
             TaskKind::PointMass => World::PointMass(PointMass::default()),
+            TaskKind::Door => World::Door(Door::default()),
         };
         Self {
             kind,
@@ -75,6 +80,11 @@ impl ContinuousTask {
                 goal: point_mass::DIM,
                 action: point_mass::DIM,
             },
+            TaskKind::Door => SacDims {
+                obs: door::STATE_DIM,
+                goal: door::GOAL_DIM,
+                action: door::ACTION_DIM,
+            },
         }
     }
 
@@ -84,6 +94,7 @@ impl ContinuousTask {
             World::Tabletop(t) => t.state().to_vec(),
             World::TabletopPhysics(t) => t.state().to_vec(),
             World::PointMass(p) => p.position().to_vec(),
+            World::Door(d) => d.state().to_vec(),
         }
     }
 
@@ -96,11 +107,16 @@ impl ContinuousTask {
             World::Tabletop(t) => t.set_state(state),
             World::TabletopPhysics(t) => t.set_state(state),
             World::PointMass(p) => p.set_position([state[0], state[1]]),
+            World::Door(d) => d.set_state(state),
         }
     }
 
-    /// Back to the (first) initial state; returns it.
+    /// Back to the (first) initial state; returns it. The door draws its angle from ρ0
+    /// (its own seeded stream, [`Door::reset_random`]).
     pub fn reset(&mut self) -> Vec<f32> {
+        if let World::Door(d) = &mut self.world {
+            return d.reset_random().to_vec();
+        }
         let s = self.initial_states()[0].clone();
         self.set_state(&s);
         s
@@ -112,6 +128,7 @@ impl ContinuousTask {
             World::Tabletop(t) => t.step(action)[..tabletop::STATE_DIM].to_vec(),
             World::TabletopPhysics(t) => t.step(action)[..tabletop::STATE_DIM].to_vec(),
             World::PointMass(p) => p.step(action).to_vec(),
+            World::Door(d) => d.step(action)[..door::STATE_DIM].to_vec(),
         }
     }
 
@@ -120,6 +137,7 @@ impl ContinuousTask {
         match self.kind {
             TaskKind::Tabletop | TaskKind::TabletopPhysics => tabletop::success(state, goal),
             TaskKind::PointMass => point_mass::success(state, goal),
+            TaskKind::Door => door::success(state, goal),
         }
     }
 
@@ -130,6 +148,7 @@ impl ContinuousTask {
                 tabletop::reward(self.reward_type, state, goal)
             }
             TaskKind::PointMass => point_mass::reward(state, goal),
+            TaskKind::Door => door::reward(self.reward_type, state, goal),
         }
     }
 
@@ -140,6 +159,7 @@ impl ContinuousTask {
                 GOAL_STATES.iter().map(|g| g.to_vec()).collect()
             }
             World::PointMass(p) => p.goals().iter().map(|g| g.to_vec()).collect(),
+            World::Door(_) => vec![door::GOAL_STATE.to_vec()],
         }
     }
 
@@ -148,19 +168,22 @@ impl ContinuousTask {
         match &self.world {
             World::Tabletop(_) | World::TabletopPhysics(_) => vec![INITIAL_STATE.to_vec()],
             World::PointMass(p) => vec![p.start().to_vec()],
+            World::Door(_) => vec![door::INITIAL_STATE.to_vec()],
         }
     }
 
     /// The task's demonstrations: EARL's recorded ones for `tabletop`, the seeded scripted
-    /// ones (seed 0) for `tabletop-physics`, none for the point mass.
+    /// ones (seed 0) for `tabletop-physics` and `door`, none for the point mass.
     ///
     /// # Errors
-    /// As [`demos::earl_tabletop`] and [`tabletop_physics::scripted_demos`].
+    /// As [`demos::earl_tabletop`], [`tabletop_physics::scripted_demos`] and
+    /// [`door::scripted_demos`].
     pub fn demos(&self) -> Result<Option<DemoSet>> {
         Ok(match self.kind {
             TaskKind::Tabletop => Some(demos::earl_tabletop()?),
             TaskKind::TabletopPhysics => Some(tabletop_physics::scripted_demos(0)?),
             TaskKind::PointMass => None,
+            TaskKind::Door => Some(door::scripted_demos(0)?),
         })
     }
 }

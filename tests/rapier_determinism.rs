@@ -1,0 +1,70 @@
+//! The rapier2d tasks simulate the same physics bit for bit on every target: a short
+//! scripted rollout of each task hashes its full dynamic state after every step, and the
+//! digest equals a committed golden produced natively (rapier2d's `enhanced-determinism`
+//! routes its trigonometry through `libm`, as do the tasks' own angles). The same test runs
+//! natively under `cargo test` and in headless Chromium:
+//!
+//! ```text
+//! CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner \
+//! CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test rapier_determinism
+//! ```
+
+use risc::env::Direction;
+use risc::env::door::{self, Door, Script, scripted_episode, scripted_start};
+
+#[cfg(target_arch = "wasm32")]
+wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
+
+/// FNV-1a over the bits of `values`, continuing from `h`.
+fn fnv(mut h: u64, values: &[f32]) -> u64 {
+    for v in values {
+        for b in v.to_bits().to_le_bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// Door2D: the first scripted close and open demos (seed 0), then 120 open-loop steps
+/// that sweep the hand through the door's swing, hashing every transition's next
+/// observation and the full dynamic state at each open-loop step.
+fn door_digest() -> (u64, f32) {
+    let mut h = FNV_OFFSET;
+    for (direction, script, goal) in [
+        (Direction::Forward, Script::Close, door::GOAL_STATE),
+        (Direction::Backward, Script::Open, door::INITIAL_STATE),
+    ] {
+        let (mut env, mut rng) = scripted_start(0, direction, 0);
+        let episode = scripted_episode(&mut env, script, goal, &mut rng, "digest")
+            .expect("the demo succeeds");
+        for t in &episode {
+            h = fnv(h, &t.next_obs);
+        }
+    }
+    let mut env = Door::default();
+    env.reset_random();
+    for k in 0..120u16 {
+        let phase = f32::from(k % 40) / 40.0;
+        let a = [1.0 - 2.0 * phase, if k < 60 { 1.0 } else { -1.0 }, 0.5];
+        env.step(&a);
+        h = fnv(h, &env.raw_state());
+    }
+    (h, env.angle())
+}
+
+/// Golden digest of [`door_digest`] (native, `enhanced-determinism`).
+const DOOR_DIGEST: u64 = 0x88fd_e591_e690_1024;
+
+#[cfg_attr(target_arch = "wasm32", wasm_bindgen_test::wasm_bindgen_test)]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn door_rollout_matches_the_golden_digest() {
+    let (digest, angle) = door_digest();
+    assert_eq!(door_digest().0, digest, "reproducible within a run");
+    assert_eq!(
+        digest, DOOR_DIGEST,
+        "door digest {digest:#018x} (final angle {angle})"
+    );
+}
