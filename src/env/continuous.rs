@@ -34,7 +34,7 @@ enum World {
     Tabletop(Tabletop),
     TabletopPhysics(TabletopPhysics),
     PointMass(PointMass),
-    Door(Door),
+    Door(Box<Door>),
 }
 
 /// A continuous task instance: the world plus the reward kind.
@@ -53,7 +53,7 @@ impl ContinuousTask {
             TaskKind::Tabletop => World::Tabletop(Tabletop::default()),
             TaskKind::TabletopPhysics => World::TabletopPhysics(TabletopPhysics::default()),
             TaskKind::PointMass => World::PointMass(PointMass::default()),
-            TaskKind::Door => World::Door(Door::default()),
+            TaskKind::Door => World::Door(Box::default()),
         };
         Self {
             kind,
