@@ -495,6 +495,10 @@ fn main() -> Result<()> {
                     "## 4rooms env\n| env steps/s | {:.3e} |",
                     cli::bench::env_steps_per_second()
                 );
+                println!(
+                    "## door env (rapier2d)\n| env steps/s | {:.3e} |",
+                    door_steps_per_second()
+                );
             }
             if matches!(what, BenchWhat::All | BenchWhat::Dqn) {
                 cli::bench::paths(peak);
@@ -508,4 +512,25 @@ fn main() -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// Door2D control steps per second (5 rapier substeps each) under a sweeping open-loop
+/// action that keeps the hand in contact with the door part of the time.
+fn door_steps_per_second() -> f64 {
+    let mut env = risc::env::door::Door::default();
+    let n = 20_000u32;
+    let t = std::time::Instant::now();
+    for k in 0..n {
+        if k % 300 == 0 {
+            env.reset_random();
+        }
+        let phase = (k % 40) as f32 / 40.0;
+        let a = [
+            1.0 - 2.0 * phase,
+            if k % 300 < 150 { 1.0 } else { -1.0 },
+            0.5,
+        ];
+        std::hint::black_box(env.step(&a));
+    }
+    f64::from(n) / t.elapsed().as_secs_f64()
 }
