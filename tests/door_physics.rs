@@ -28,23 +28,29 @@ fn the_door_stays_where_it_is_left() {
         }
         assert!((d.angle() - theta).abs() < 1e-4, "{theta} → {}", d.angle());
     }
-    // Given a swing, the damping stops it where it is, with no pull back.
+    // Push the bar part way, back off, and wait: the door keeps the angle it was left
+    // at (the damping stops the swing; nothing pulls it back).
     let mut d = Door::default();
     d.place(HOME, -0.8, 1.0);
-    // Push the bar a little, then retreat and wait.
-    let contact = door_point(-0.8, [0.376, -0.16]);
-    for _ in 0..60 {
-        let a = toward(&d, contact, -1.0);
+    for k in 0..95 {
+        let theta = d.angle();
+        let w = match k {
+            0..50 => door_point(theta, [0.376, -0.20]),
+            50..65 => door_point(theta + 0.03, [0.376, -0.13]),
+            _ => door_point(theta, [0.376, -0.26]),
+        };
+        let a = toward(&d, w, -1.0);
         d.step(&a);
     }
-    for _ in 0..30 {
+    let left = d.angle();
+    assert!(
+        left > -0.75 && left < -0.1,
+        "the push moved the door: {left}"
+    );
+    for _ in 0..300 {
         d.step(&[0.0, 0.0, -1.0]);
     }
-    let left = d.angle();
-    for _ in 0..300 {
-        d.step(&[-1.0, -1.0, -1.0]);
-    }
-    assert!((d.angle() - left).abs() < 0.02, "{left} → {}", d.angle());
+    assert!((d.angle() - left).abs() < 1e-3, "{left} → {}", d.angle());
 }
 
 #[test]
