@@ -13,6 +13,7 @@ use super::tabletop::{self, GOAL_STATES, INITIAL_STATE, RewardType, Tabletop};
 use super::tabletop_physics::{self, TabletopPhysics};
 use crate::agent::sac::SacDims;
 use crate::error::Result;
+use crate::seed::{Rng, SeedStream};
 use serde::{Deserialize, Serialize};
 
 /// Which continuous task.
@@ -49,11 +50,17 @@ impl ContinuousTask {
     /// A task at its initial state. `reward_type` only matters for the tabletops (the
     /// point mass is always sparse).
     pub fn new(kind: TaskKind, reward_type: RewardType) -> Self {
+        Self::with_seeds(kind, reward_type, &SeedStream::new(0))
+    }
+
+    /// [`ContinuousTask::new`] with the task's own random streams (the door's ρ0) derived
+    /// from `seeds`, so each run seed sees its own initial states.
+    pub fn with_seeds(kind: TaskKind, reward_type: RewardType, seeds: &SeedStream) -> Self {
         let world = match kind {
             TaskKind::Tabletop => World::Tabletop(Tabletop::default()),
             TaskKind::TabletopPhysics => World::TabletopPhysics(TabletopPhysics::default()),
             TaskKind::PointMass => World::PointMass(PointMass::default()),
-            TaskKind::Door => World::Door(Box::default()),
+            TaskKind::Door => World::Door(Box::new(Door::new(seeds))),
         };
         Self {
             kind,
@@ -120,6 +127,15 @@ impl ContinuousTask {
         let s = self.initial_states()[0].clone();
         self.set_state(&s);
         s
+    }
+
+    /// [`ContinuousTask::reset`] with any ρ0 draw taken from `rng` (the tasks with a single
+    /// initial state draw nothing, so `rng` is untouched for them).
+    pub fn reset_with(&mut self, rng: &mut Rng) -> Vec<f32> {
+        if let World::Door(d) = &mut self.world {
+            return d.reset_with(rng).to_vec();
+        }
+        self.reset()
     }
 
     /// Applies `action` and returns the next state.

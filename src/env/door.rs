@@ -239,6 +239,14 @@ impl Door {
         self.state()
     }
 
+    /// A ρ0 draw from `rng` instead of the door's own stream (evaluation episodes draw
+    /// from the run's `eval` stream, so each episode and each seed gets its own angle).
+    pub fn reset_with(&mut self, rng: &mut Rng) -> [f32; STATE_DIM] {
+        let u: f32 = rng.random();
+        self.place(HOME, RHO0_ANGLE + RHO0_SPREAD * u, 1.0);
+        self.state()
+    }
+
     /// Places the hand (clipped to the workspace, mocap on it), the door at the angle
     /// whose handle is nearest `state[4..6]`, and `grip_open = state[3]`, all at rest.
     ///

@@ -112,7 +112,7 @@ impl ContinuousTrainer {
             )
         })?;
         let seeds = SeedStream::new(config.seed);
-        let mut env = ContinuousTask::new(kind, config.reward_type);
+        let mut env = ContinuousTask::with_seeds(kind, config.reward_type, &seeds);
         env.reset();
         let dims = env.dims();
         let method = config.method;
@@ -362,7 +362,7 @@ impl ContinuousTrainer {
         let mut goals = Vec::with_capacity(n * dims.goal);
         for _ in 0..n {
             let mut e = ContinuousTask::new(self.env.kind(), self.config.reward_type);
-            e.reset();
+            e.reset_with(&mut self.eval_rng);
             envs.push(e);
             let i = self.eval_rng.random_range(0..goals_pool.len());
             goals.extend_from_slice(&goals_pool[i]);
