@@ -7,14 +7,17 @@
 //! Data flow, one module per stage:
 //!
 //! ```text
-//! env ──► replay ──► agent ──► switcher ──► run ──► metrics
-//!  (4rooms)  (circular)  (DQN + success   (RISC, RC,   (Trainer,     (eval.csv, phases.csv,
-//!                         critic; nn)      goals)       checkpoints)  fig3.jsonl, summary)
+//! env ──► replay ──► agent ──► switcher ──► run ──► metrics ──► ui
+//!  (4rooms, tabletop,  (circular)  (DQN, SAC +   (RISC, RC,   (Trainer,      (eval.csv,   (egui views,
+//!   rapier2d tasks)                success       goals)       continuous,    phases.csv,   Figure 3,
+//!                                  critics)                   checkpoints)   fig3.jsonl)   playground)
 //! ```
 //!
-//! `nn` (layers on flat parameter vectors, GEMM through `matrixmultiply`) is a leaf used by
-//! `agent`; `config` builds everything from typed, validated TOML; `seed` derives every
-//! random stream from one master seed; `report` holds the paper's statistics.
+//! `nn` (layers on flat parameter vectors, GEMM through `matrixmultiply`) and `compute`
+//! (the same networks as programs for batched evaluation: a CPU reference and WGSL kernels
+//! through wgpu) are leaves used by `agent` and `run`; `config` builds everything from typed,
+//! validated TOML; `seed` derives every random stream from one master seed; `report` holds
+//! the paper's statistics; `platform` is the one file that knows native from web.
 
 pub mod agent;
 pub mod compute;
