@@ -73,5 +73,23 @@ fn sweep_runs_skips_finished_and_records_failures() {
         mtime,
         "finished runs are skipped"
     );
+
+    // `risc report SWEEP_DIR` reads every run of the sweep (not its logs or status file).
+    let report = risc()
+        .arg("report")
+        .arg(&out)
+        .arg("--out")
+        .arg(root.join("report"))
+        .output()
+        .expect("runs");
+    assert!(
+        report.status.success(),
+        "{}",
+        String::from_utf8_lossy(&report.stderr)
+    );
+    let long = std::fs::read_to_string(root.join("report/runs_long.csv")).expect("long csv");
+    for run in ["risc", "fbrl"] {
+        assert!(long.contains(&format!("four-rooms,{run}")), "{run} missing");
+    }
     let _ = std::fs::remove_dir_all(&root);
 }

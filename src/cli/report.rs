@@ -37,6 +37,26 @@ fn ci_text(c: ConfidenceInterval, digits: usize) -> String {
     format!("[{:.digits$}, {:.digits$}]", c.low, c.high)
 }
 
+/// Run directories, with every sweep directory (one holding `sweep_status.json`) replaced
+/// by its run directories (the subdirectories with a `config.toml`), in name order.
+fn expand_sweeps(dirs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for d in dirs {
+        if !d.join("sweep_status.json").is_file() {
+            out.push(d.clone());
+            continue;
+        }
+        let mut runs: Vec<PathBuf> = std::fs::read_dir(d)
+            .with_context(|| format!("reading sweep directory {}", d.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.join("config.toml").is_file())
+            .collect();
+        runs.sort();
+        out.extend(runs);
+    }
+    Ok(out)
+}
+
 fn load_run(dir: &Path) -> Result<RunData> {
     let cfg_text = std::fs::read_to_string(dir.join("config.toml"))
         .with_context(|| format!("{}: not a run directory (no config.toml)", dir.display()))?;
@@ -89,6 +109,7 @@ pub fn runs(
     upto: u64,
     base: Option<&str>,
 ) -> Result<()> {
+    let dirs = expand_sweeps(dirs)?;
     let runs: Vec<RunData> = dirs.iter().map(|d| load_run(d)).collect::<Result<_>>()?;
     std::fs::create_dir_all(out)?;
     let mut long = String::from("task,method,preset_dir,seed,step,metric,value\n");
