@@ -322,10 +322,8 @@ fn layer_norm_map_heads() {
 
 fn four_rooms_net(head: Head, seed: u64) -> (ConvQNet, Vec<f32>) {
     let layout = FourRoomsLayout::paper();
-    let walls: Vec<bool> = (0..19 * 19)
-        .map(|i| layout.is_wall(Cell::from_index(i)))
-        .collect();
-    let net = ConvQNet::new(&ConvQNetConfig::default(), 19, &walls, 4, head);
+    let walls = layout.walls();
+    let net = ConvQNet::new(&ConvQNetConfig::default(), 19, walls, 4, head);
     let mut rng = risc::seed::SeedStream::new(seed).rng("net");
     let params = net.init_params(&mut rng);
     (net, params)

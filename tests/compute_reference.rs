@@ -9,7 +9,7 @@ use risc::agent::sac::{
 };
 use risc::agent::{ConvQNet, ConvQNetConfig, DenseCache, GridInput, Head, QOutput};
 use risc::compute::{CpuEvaluator, Input, Job};
-use risc::env::{Cell, FourRoomsLayout};
+use risc::env::FourRoomsLayout;
 use risc::seed::SeedStream;
 
 fn close(a: &[f32], b: &[f32], tol: f32) {
@@ -32,9 +32,7 @@ fn grid_inputs(layout: &FourRoomsLayout, n: usize) -> Vec<GridInput> {
 #[test]
 fn conv_qnet_program_matches_the_dense_path() {
     let layout = FourRoomsLayout::paper();
-    let walls: Vec<bool> = (0..19 * 19)
-        .map(|i| layout.is_wall(Cell::from_index(i)))
-        .collect();
+    let walls = layout.walls();
     let mut rng = SeedStream::new(3).rng("net");
     for (config, head) in [
         (ConvQNetConfig::default(), Head::Linear),
@@ -48,7 +46,7 @@ fn conv_qnet_program_matches_the_dense_path() {
             Head::Linear,
         ),
     ] {
-        let net = ConvQNet::new(&config, 19, &walls, 4, head);
+        let net = ConvQNet::new(&config, 19, walls, 4, head);
         let params = net.init_params(&mut rng);
         let inputs = grid_inputs(&layout, 70);
         let mut cache = DenseCache::default();

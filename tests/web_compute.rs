@@ -14,7 +14,7 @@ use risc::agent::sac::program::{CriticOutput, policy_value_program};
 use risc::agent::sac::{GaussianActor, HeadOutput, TrunkPlacement, TwinCritic};
 use risc::agent::{ConvQNet, ConvQNetConfig, GridInput, Head, QOutput};
 use risc::compute::{CpuEvaluator, GpuEvaluator, GpuOptions, Input, Job, QEvaluator};
-use risc::env::{Cell, FourRoomsLayout};
+use risc::env::FourRoomsLayout;
 use risc::seed::SeedStream;
 use wasm_bindgen::JsCast;
 use wasm_bindgen_test::{wasm_bindgen_test, wasm_bindgen_test_configure};
@@ -57,15 +57,13 @@ async fn webgpu_matches_the_cpu_reference() {
     web_sys::console::log_1(&format!("adapter: {:?}", gpu.adapter_info()).into());
 
     let layout = FourRoomsLayout::paper();
-    let walls: Vec<bool> = (0..19 * 19)
-        .map(|i| layout.is_wall(Cell::from_index(i)))
-        .collect();
+    let walls = layout.walls();
     let mut rng = SeedStream::new(7).rng("web");
-    let q_net = ConvQNet::new(&ConvQNetConfig::default(), 19, &walls, 4, Head::Linear);
+    let q_net = ConvQNet::new(&ConvQNetConfig::default(), 19, walls, 4, Head::Linear);
     let s_net = ConvQNet::new(
         &ConvQNetConfig::default(),
         19,
-        &walls,
+        walls,
         4,
         Head::ShiftedSigmoid(2.0),
     );

@@ -42,10 +42,8 @@ const MAX_BATCH: usize = 65_536;
 
 fn four_rooms() -> Result<(Net, GridDqn)> {
     let layout = FourRoomsLayout::paper();
-    let walls: Vec<bool> = (0..19 * 19)
-        .map(|i| layout.is_wall(Cell::from_index(i)))
-        .collect();
-    let net = ConvQNet::new(&ConvQNetConfig::default(), 19, &walls, 4, Head::Linear);
+    let walls = layout.walls();
+    let net = ConvQNet::new(&ConvQNetConfig::default(), 19, walls, 4, Head::Linear);
     let seeds = SeedStream::new(0);
     let mut init = seeds.rng("init");
     let dqn = GridDqn::new(
