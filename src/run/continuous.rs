@@ -294,20 +294,7 @@ impl ContinuousTrainer {
             } else {
                 EpisodeEnd::Truncated(Truncation::Switch)
             };
-            self.counters.phases += 1;
-            match (end, d) {
-                (EpisodeEnd::Terminated, Direction::Forward) => {
-                    self.counters.forward_successes += 1
-                }
-                (EpisodeEnd::Terminated, Direction::Backward) => {
-                    self.counters.backward_successes += 1
-                }
-                (EpisodeEnd::Truncated(Truncation::Switch), _) => self.counters.switches += 1,
-                (EpisodeEnd::Truncated(Truncation::PhaseLimit), _) => {
-                    self.counters.phase_limits += 1
-                }
-                (EpisodeEnd::Truncated(Truncation::EnvHorizon), _) => {}
-            }
+            self.counters.record(end, d);
             report.phase_end = Some(PhaseRecord {
                 step: self.step,
                 direction: d,

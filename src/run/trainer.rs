@@ -70,6 +70,21 @@ pub struct Counters {
     pub updates: u64,
 }
 
+impl Counters {
+    /// Counts one phase that ended with `end` in `direction`. An env-horizon truncation
+    /// (an intervention) counts as a phase but as neither a switch nor a phase limit.
+    pub fn record(&mut self, end: EpisodeEnd, direction: Direction) {
+        self.phases += 1;
+        match (end, direction) {
+            (EpisodeEnd::Terminated, Direction::Forward) => self.forward_successes += 1,
+            (EpisodeEnd::Terminated, Direction::Backward) => self.backward_successes += 1,
+            (EpisodeEnd::Truncated(Truncation::Switch), _) => self.switches += 1,
+            (EpisodeEnd::Truncated(Truncation::PhaseLimit), _) => self.phase_limits += 1,
+            (EpisodeEnd::Truncated(Truncation::EnvHorizon), _) => {}
+        }
+    }
+}
+
 /// What one [`Trainer::step`] produced.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct StepReport {
@@ -364,17 +379,7 @@ impl Trainer {
             } else {
                 EpisodeEnd::Truncated(Truncation::Switch)
             };
-            self.counters.phases += 1;
-            match (end, d) {
-                (EpisodeEnd::Terminated, Direction::Forward) => {
-                    self.counters.forward_successes += 1
-                }
-                (EpisodeEnd::Terminated, Direction::Backward) => {
-                    self.counters.backward_successes += 1
-                }
-                (EpisodeEnd::Truncated(Truncation::Switch), _) => self.counters.switches += 1,
-                _ => self.counters.phase_limits += 1,
-            }
+            self.counters.record(end, d);
             report.phase_end = Some(PhaseRecord {
                 step: self.step,
                 direction: d,
