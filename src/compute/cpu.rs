@@ -108,7 +108,7 @@ impl CpuEvaluator {
                 self.tmp.resize(b * layer.out_dim, 0.0);
                 layer.forward(w, x, b, &mut self.tmp);
                 apply(&mut self.tmp, *act);
-                let (d0, dw) = (base(dst.region) + dst.col, width(dst.region));
+                let (d0, dw) = p.locate(*dst, b);
                 for (i, row) in self.tmp.chunks_exact(layer.out_dim).enumerate() {
                     self.arena[d0 + i * dw..d0 + i * dw + layer.out_dim].copy_from_slice(row);
                 }
@@ -135,8 +135,8 @@ impl CpuEvaluator {
                 width: n,
                 act,
             } => {
-                let (s0, sw) = (base(src.region) + src.col, width(src.region));
-                let (d0, dw) = (base(dst.region) + dst.col, width(dst.region));
+                let (s0, sw) = p.locate(*src, b);
+                let (d0, dw) = p.locate(*dst, b);
                 for i in 0..b {
                     self.tmp.clear();
                     self.tmp
@@ -147,7 +147,7 @@ impl CpuEvaluator {
             }
             Op::RowMax { src, dst } => {
                 let (s0, sw) = (base(*src), width(*src));
-                let (d0, dw) = (base(dst.region) + dst.col, width(dst.region));
+                let (d0, dw) = p.locate(*dst, b);
                 for i in 0..b {
                     let row = &self.arena[s0 + i * sw..s0 + (i + 1) * sw];
                     let m = row.iter().copied().fold(row[0], f32::max);
@@ -160,8 +160,8 @@ impl CpuEvaluator {
                 dst,
                 width: n,
             } => {
-                let (s0, sw) = (base(src.region) + src.col, width(src.region));
-                let (d0, dw) = (base(dst.region) + dst.col, width(dst.region));
+                let (s0, sw) = p.locate(*src, b);
+                let (d0, dw) = p.locate(*dst, b);
                 for i in 0..b {
                     for j in 0..*n {
                         let a = self.arena[s0 + i * sw + j];
@@ -175,7 +175,7 @@ impl CpuEvaluator {
                 width: n,
                 out_col,
             } => {
-                let (s0, sw) = (base(src.region) + src.col, width(src.region));
+                let (s0, sw) = p.locate(*src, b);
                 let ow = p.out_width;
                 for i in 0..b {
                     let row = (start + i) * ow + out_col;

@@ -7,7 +7,7 @@
 //! into chunks whose arena fits the adapter's storage-binding limit; each dispatch reads
 //! its parameters from a 256-byte-aligned slot of one uniform buffer (dynamic offsets).
 
-use super::program::{InputKind, Op, Program};
+use super::program::{InputKind, Op, Program, Slice};
 use super::shaders::{self, Kernel, OpParams, WORKGROUP};
 use super::{ComputeError, Input, Job, QEvaluator};
 use std::collections::HashMap;
@@ -558,6 +558,10 @@ fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
 fn lower(p: &Program, op: &Op, b: usize) -> (Kernel, OpParams, [u32; 3]) {
     let base = |r: usize| p.region_base(r, b) as u32;
     let width = |r: usize| p.regions[r] as u32;
+    let at = |s: Slice| {
+        let (offset, stride) = p.locate(s, b);
+        (offset as u32, stride as u32)
+    };
     let groups = |n: usize| (n as u32).div_ceil(WORKGROUP);
     let b32 = b as u32;
     let mut q = OpParams::default();
@@ -611,8 +615,7 @@ fn lower(p: &Program, op: &Op, b: usize) -> (Kernel, OpParams, [u32; 3]) {
         } => {
             q.src = base(*src);
             q.src_stride = width(*src);
-            q.dst = base(dst.region) + dst.col as u32;
-            q.dst_stride = width(dst.region);
+            (q.dst, q.dst_stride) = at(*dst);
             q.in_dim = layer.in_dim as u32;
             q.out_dim = layer.out_dim as u32;
             q.w_off = layer.offset as u32;
@@ -642,10 +645,8 @@ fn lower(p: &Program, op: &Op, b: usize) -> (Kernel, OpParams, [u32; 3]) {
             width: n,
             act,
         } => {
-            q.src = base(src.region) + src.col as u32;
-            q.src_stride = width(src.region);
-            q.dst = base(dst.region) + dst.col as u32;
-            q.dst_stride = width(dst.region);
+            (q.src, q.src_stride) = at(*src);
+            (q.dst, q.dst_stride) = at(*dst);
             q.in_dim = *n as u32;
             q.act = act.code();
             q.f0 = act.constant();
@@ -655,8 +656,7 @@ fn lower(p: &Program, op: &Op, b: usize) -> (Kernel, OpParams, [u32; 3]) {
             q.src = base(*src);
             q.src_stride = width(*src);
             q.in_dim = width(*src);
-            q.dst = base(dst.region) + dst.col as u32;
-            q.dst_stride = width(dst.region);
+            (q.dst, q.dst_stride) = at(*dst);
             (Kernel::RowMax, q, [groups(b), 1, 1])
         }
         Op::TwinMin {
@@ -665,11 +665,9 @@ fn lower(p: &Program, op: &Op, b: usize) -> (Kernel, OpParams, [u32; 3]) {
             dst,
             width: n,
         } => {
-            q.src = base(src.region) + src.col as u32;
-            q.src_stride = width(src.region);
+            (q.src, q.src_stride) = at(*src);
             q.aux = *second as u32;
-            q.dst = base(dst.region) + dst.col as u32;
-            q.dst_stride = width(dst.region);
+            (q.dst, q.dst_stride) = at(*dst);
             q.in_dim = *n as u32;
             (Kernel::TwinMin, q, [groups(*n), b32, 1])
         }
@@ -678,8 +676,7 @@ fn lower(p: &Program, op: &Op, b: usize) -> (Kernel, OpParams, [u32; 3]) {
             width: n,
             out_col,
         } => {
-            q.src = base(src.region) + src.col as u32;
-            q.src_stride = width(src.region);
+            (q.src, q.src_stride) = at(*src);
             q.in_dim = *n as u32;
             q.dst_stride = p.out_width as u32;
             q.aux = *out_col as u32;

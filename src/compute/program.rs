@@ -210,6 +210,15 @@ impl Program {
         self.regions[..r].iter().sum::<usize>() * batch
     }
 
+    /// Where slice `s` starts for a chunk of `batch` samples, and the floats between
+    /// consecutive samples (its region's width).
+    pub fn locate(&self, s: Slice, batch: usize) -> (usize, usize) {
+        (
+            self.region_base(s.region, batch) + s.col,
+            self.regions[s.region],
+        )
+    }
+
     /// Multiply–adds per sample (convolutions and linear layers).
     pub fn macs_per_sample(&self) -> usize {
         self.ops
