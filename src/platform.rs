@@ -7,7 +7,12 @@
 //!   memory, so the same code runs in both.
 //! * The test hook lets a browser test press play and read the counters
 //!   (`risc_test_play()`, `risc_test_status()` on the page's wasm module).
+//! * [`TrainingWorker`] is the page's end of a web worker that trains the playground's run
+//!   (`web/worker.js`); natively there are none and the run trains in the frame loop.
 
+use std::cell::RefCell;
+use std::collections::VecDeque;
+use std::rc::Rc;
 use std::sync::Mutex;
 
 pub use web_time::Instant;
@@ -115,6 +120,123 @@ pub fn webgpu_exposed() -> bool {
     #[cfg(not(target_arch = "wasm32"))]
     {
         true
+    }
+}
+
+/// What a [`TrainingWorker`] said.
+#[derive(Clone, Debug, PartialEq)]
+pub enum WorkerMessage {
+    /// A message it posted (bytes).
+    Bytes(Vec<u8>),
+    /// It failed (a script error, or a message that could not be read).
+    Failed(String),
+}
+
+/// The page's end of the training worker: a module worker running `script`, which loads
+/// the same wasm module as the page and drives a `TrainWorker` (see `web/worker.js`).
+/// Messages are bytes both ways; replies queue until [`TrainingWorker::drain`].
+pub struct TrainingWorker {
+    inbox: Rc<RefCell<VecDeque<WorkerMessage>>>,
+    #[cfg(target_arch = "wasm32")]
+    worker: web_sys::Worker,
+    #[cfg(target_arch = "wasm32")]
+    _handlers: [wasm_bindgen::closure::Closure<dyn FnMut(web_sys::Event)>; 3],
+}
+
+impl TrainingWorker {
+    /// Whether this platform has web workers (the browser: yes; natively: no).
+    pub fn available() -> bool {
+        cfg!(target_arch = "wasm32")
+    }
+
+    /// Starts the worker.
+    ///
+    /// # Errors
+    /// Natively always; on the web, when the browser refuses the script.
+    pub fn spawn(script: &str) -> Result<Self, String> {
+        let inbox: Rc<RefCell<VecDeque<WorkerMessage>>> = Rc::new(RefCell::new(VecDeque::new()));
+        #[cfg(target_arch = "wasm32")]
+        {
+            use wasm_bindgen::JsCast;
+            use wasm_bindgen::closure::Closure;
+            let options = web_sys::WorkerOptions::new();
+            options.set_type(web_sys::WorkerType::Module);
+            let worker = web_sys::Worker::new_with_options(script, &options)
+                .map_err(|e| format!("cannot start the training worker {script}: {e:?}"))?;
+            let push = |inbox: &Rc<RefCell<VecDeque<WorkerMessage>>>, m| {
+                inbox.borrow_mut().push_back(m);
+            };
+            let q = Rc::clone(&inbox);
+            let on_message = Closure::<dyn FnMut(web_sys::Event)>::new(move |e: web_sys::Event| {
+                let m = match e.dyn_ref::<web_sys::MessageEvent>() {
+                    Some(m) => match m.data().dyn_into::<js_sys::Uint8Array>() {
+                        Ok(bytes) => WorkerMessage::Bytes(bytes.to_vec()),
+                        Err(v) => WorkerMessage::Failed(format!("the worker said {v:?}")),
+                    },
+                    None => WorkerMessage::Failed("a message that is not a MessageEvent".into()),
+                };
+                push(&q, m);
+            });
+            let q = Rc::clone(&inbox);
+            let on_error = Closure::<dyn FnMut(web_sys::Event)>::new(move |e: web_sys::Event| {
+                let text = e
+                    .dyn_ref::<web_sys::ErrorEvent>()
+                    .map_or_else(|| "the training worker failed".to_string(), |e| e.message());
+                push(&q, WorkerMessage::Failed(text));
+            });
+            let q = Rc::clone(&inbox);
+            let on_message_error =
+                Closure::<dyn FnMut(web_sys::Event)>::new(move |_e: web_sys::Event| {
+                    push(
+                        &q,
+                        WorkerMessage::Failed("a worker message could not be read".into()),
+                    );
+                });
+            worker.set_onmessage(Some(on_message.as_ref().unchecked_ref()));
+            worker.set_onerror(Some(on_error.as_ref().unchecked_ref()));
+            worker.set_onmessageerror(Some(on_message_error.as_ref().unchecked_ref()));
+            Ok(Self {
+                inbox,
+                worker,
+                _handlers: [on_message, on_error, on_message_error],
+            })
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            drop(inbox);
+            Err(format!(
+                "no web workers outside the browser (asked for {script})"
+            ))
+        }
+    }
+
+    /// Sends bytes to the worker.
+    pub fn post(&self, bytes: &[u8]) {
+        #[cfg(target_arch = "wasm32")]
+        {
+            let array = js_sys::Uint8Array::from(bytes);
+            if let Err(e) = self.worker.post_message(&array) {
+                self.inbox
+                    .borrow_mut()
+                    .push_back(WorkerMessage::Failed(format!(
+                        "posting to the worker: {e:?}"
+                    )));
+            }
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        let _ = bytes;
+    }
+
+    /// Everything the worker said since the last call, oldest first.
+    pub fn drain(&self) -> Vec<WorkerMessage> {
+        self.inbox.borrow_mut().drain(..).collect()
+    }
+}
+
+impl Drop for TrainingWorker {
+    fn drop(&mut self) {
+        #[cfg(target_arch = "wasm32")]
+        self.worker.terminate();
     }
 }
 

@@ -2,10 +2,18 @@
 //! seconds, and the success critic's estimate at the start approaches the discounted
 //! success probability of the optimal policy, γ^(d−1) for d = 4 steps to the goal (the
 //! reward-1 transition into the goal is terminal, so the state next to the goal has p = 1).
+//!
+//! Runs natively under `cargo test` and, unchanged, in headless Chromium
+//! (`cargo test --target wasm32-unknown-unknown --test dqn_learns_chain`, see `tests/web.rs`).
 
 use risc::agent::{ConvQNetConfig, DqnConfig, EpsilonSchedule, GridDqn, GridInput, GridTransition};
 use risc::env::{FourRooms, FourRoomsLayout};
 use risc::seed::SeedStream;
+#[cfg(target_arch = "wasm32")]
+use wasm_bindgen_test::wasm_bindgen_test;
+
+#[cfg(target_arch = "wasm32")]
+wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
 
 fn chain() -> FourRoomsLayout {
     let mut rows = vec!["###################"; 19];
@@ -13,7 +21,8 @@ fn chain() -> FourRoomsLayout {
     FourRoomsLayout::from_ascii(&rows).expect("valid layout")
 }
 
-#[test]
+#[cfg_attr(target_arch = "wasm32", wasm_bindgen_test)]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
 fn dqn_and_success_critic_solve_a_five_state_chain() {
     let layout = chain();
     assert_eq!(layout.free_cells().len(), 5);

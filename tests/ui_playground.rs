@@ -15,7 +15,11 @@ fn hash_controls_and_play_through_the_test_hook() {
     let app = PlaygroundApp::new();
     assert_eq!(app.controls(), &Controls::default());
     assert!(app.hash_error().is_some_and(|e| e.contains("URL hash")));
-    assert!(app.trainer().is_some(), "the default run exists");
+    assert!(app.error().is_none(), "the default run exists");
+    assert!(
+        !app.in_worker(),
+        "natively the run trains in the frame loop"
+    );
 
     let controls = Controls {
         speed: 200,
@@ -40,7 +44,7 @@ fn hash_controls_and_play_through_the_test_hook() {
     assert_eq!(status0["playing"], false);
     platform::request_play();
     let t0 = std::time::Instant::now();
-    while harness.state().trainer().map_or(0, |t| t.steps_done()) < 1500 {
+    while harness.state().steps_done() < 1500 {
         harness.step();
         assert!(t0.elapsed().as_secs() < 120, "training did not advance");
     }

@@ -1,14 +1,14 @@
 //! Core behaviour compiled to wasm and run in a real browser (headless Chromium through
 //! `wasm-bindgen-test-runner`); the same tests run natively under `cargo test`:
-//! the 4rooms dynamics, the RISC switcher's decision table, a DQN learning a toy MDP, and
-//! a short seeded training run whose digest equals a committed reference of its target.
+//! the 4rooms dynamics, the RISC switcher's decision table, and a short seeded training run
+//! whose digest equals a committed reference of its target. The DQN toy MDP runs in the
+//! browser from its own file, `tests/dqn_learns_chain.rs`.
 //!
 //! ```text
 //! CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner \
 //! CHROMEDRIVER=/usr/bin/chromedriver cargo test --target wasm32-unknown-unknown --test web
 //! ```
 
-use risc::agent::{ConvQNetConfig, DqnConfig, EpsilonSchedule, GridDqn, GridInput, GridTransition};
 use risc::config::{ConfigSources, EnvName, ExperimentConfig, Method, SwitcherConfig};
 use risc::env::{Cell, Direction, FourRooms, FourRoomsLayout};
 use risc::run::Trainer;
@@ -89,71 +89,6 @@ fn switcher_decision_table() {
     );
     let s = make(&|_| {});
     assert!((s.hazard(10, 1.0) - (1.0 - 0.95f64.powi(10))).abs() < 1e-12);
-}
-
-#[cfg_attr(target_arch = "wasm32", wasm_bindgen_test)]
-#[cfg_attr(not(target_arch = "wasm32"), test)]
-fn dqn_learns_a_chain() {
-    let mut rows = vec!["###################"; 19];
-    rows[9] = "#A...G#############";
-    let layout = FourRoomsLayout::from_ascii(&rows).expect("valid layout");
-    let cfg = DqnConfig {
-        batch_size: 32,
-        min_replay_history: 200,
-        target_net_update_period: 100,
-        epsilon_schedule: EpsilonSchedule {
-            init_value: 1.0,
-            end_value: 0.1,
-            steps: 1_000,
-        },
-        representation_net: ConvQNetConfig {
-            channels: vec![8],
-            mlp_layers: vec![32],
-            ..Default::default()
-        },
-        ..DqnConfig::default()
-    };
-    let seeds = SeedStream::new(3);
-    let mut agent = GridDqn::new(
-        &cfg,
-        layout.walls(),
-        true,
-        &mut seeds.rng("init"),
-        seeds.rng("act"),
-        seeds.rng("replay"),
-    );
-    let mut env = FourRooms::new(layout.clone());
-    let goal = layout.goal();
-    let mut t = 0;
-    for _ in 0..5_000 {
-        let s = env.agent();
-        let a = agent.act(GridInput { agent: s, goal });
-        let (s2, _) = env.step(a);
-        t += 1;
-        let terminated = FourRooms::success(s2, goal);
-        let truncated = !terminated && t >= 20;
-        agent.update(GridTransition {
-            obs: s,
-            action: a as u8,
-            reward: FourRooms::reward(s2, goal),
-            next_obs: s2,
-            goal,
-            terminated,
-            truncated,
-        });
-        if terminated || truncated {
-            env.reset();
-            t = 0;
-        }
-    }
-    for c in layout.free_cells().iter().copied().filter(|&c| c != goal) {
-        let q = agent.q_values(&[GridInput { agent: c, goal }]);
-        assert_eq!(
-            risc::agent::dqn_argmax(&q),
-            0,
-            "greedy action at {c:?} is right: {q:?}"
-        );
-    }
 }
 
 /// FNV-1a over bytes.

@@ -22,6 +22,7 @@ else
   OUT_DIR=release
 fi
 mkdir -p "$DIST"
+cp web/worker.js "$DIST/worker.js"   # the training worker (loads playground.js)
 wasm-bindgen --target web --no-typescript --out-dir "$DIST" --out-name playground \
   "$TARGET_DIR/wasm32-unknown-unknown/$OUT_DIR/playground.wasm"
 loader='<script type="module">

@@ -2,13 +2,15 @@
 // playwright-core (npm) with Debian's /usr/bin/chromium; nothing is downloaded.
 //
 //   node web/e2e.mjs [--dist target/dist] [--seconds 20] [--until-success 0.9 --timeout 300]
-//                    [--screenshot e2e.png] [--webgpu]
+//                    [--screenshot e2e.png] [--webgpu] [--train-in worker|page]
 //
 // Serves dist/ on 127.0.0.1, opens the page, presses play through the page's test hook
 // (risc_test_play), waits, and asserts: the step counter advanced, the forward-Q heatmap
 // changed, no console error or page error was logged, and the screenshot is not blank.
 // With --until-success it also waits (up to --timeout s) for an eval success >= the value
-// and reports the wall time, fps and env steps/s while training.
+// and reports the wall time, fps and env steps/s while training. --train-in picks where the
+// run trains (through the URL hash; default: the page's default, a web worker) and the test
+// asserts that the page reports it.
 import http from 'node:http';
 import fs from 'node:fs';
 import path from 'node:path';
@@ -28,6 +30,7 @@ const seconds = Number(opt('seconds', '20'));
 const untilSuccess = opt('until-success', null);
 const timeout = Number(opt('timeout', '300'));
 const shot = opt('screenshot', 'e2e.png');
+const trainIn = opt('train-in', 'worker');
 
 const types = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.png': 'image/png' };
 const server = http.createServer((req, res) => {
@@ -55,7 +58,9 @@ try {
     else console.log('[console]', m.text());
   });
   page.on('pageerror', e => fail(`page error: ${e}`));
-  await page.goto(base);
+  // The default (worker) needs no hash; `page` goes through the URL-hash controls.
+  const hash = trainIn === 'worker' ? '' : '#' + encodeURIComponent(JSON.stringify({ train_in: trainIn }));
+  await page.goto(base + hash);
   await page.waitForFunction(() => {
     const h = window.risc || window.wasmBindings;
     return h && h.risc_test_status && h.risc_test_status() !== '';
@@ -65,6 +70,7 @@ try {
   console.log('before play:', JSON.stringify(s0));
   const panel = await page.evaluate(() => getComputedStyle(document.getElementById('error_panel')).display);
   if (panel !== 'none') fail('the error panel is shown');
+  if (s0.train_in !== trainIn) fail(`the run trains in ${s0.train_in}, not ${trainIn}`);
   await page.evaluate(() => (window.risc || window.wasmBindings).risc_test_play());
   const t0 = Date.now();
   let s = s0;

@@ -56,3 +56,37 @@ fn main() {
         }
     });
 }
+
+/// The training worker's end (`web/worker.js` drives it): the page's run, in a
+/// [`risc::ui::session::Session`] that trains between the messages.
+#[cfg(target_arch = "wasm32")]
+#[wasm_bindgen::prelude::wasm_bindgen]
+#[derive(Default)]
+pub struct TrainWorker {
+    session: risc::ui::session::Session,
+}
+
+#[cfg(target_arch = "wasm32")]
+#[wasm_bindgen::prelude::wasm_bindgen]
+impl TrainWorker {
+    /// No run until the page's first reset command.
+    #[wasm_bindgen::prelude::wasm_bindgen(constructor)]
+    pub fn new() -> TrainWorker {
+        TrainWorker::default()
+    }
+
+    /// Carries out a command from the page; the error text if it is not one.
+    pub fn command(&mut self, bytes: &[u8]) -> Option<String> {
+        self.session.handle_bytes(bytes).err()
+    }
+
+    /// Trains for up to `budget_ms`; the update to post, if one is due.
+    pub fn tick(&mut self, budget_ms: f64) -> Option<Vec<u8>> {
+        self.session.tick_bytes(budget_ms)
+    }
+
+    /// Milliseconds to wait before the next tick.
+    pub fn wait_ms(&self) -> f64 {
+        self.session.wait_ms()
+    }
+}

@@ -1,17 +1,20 @@
 //! [`PlaygroundApp`]: the eframe app — a control panel, the live env view, the value and
-//! visitation heatmaps, the learning curves and the counters — training a
-//! [`Trainer`] a bounded number of steps per frame so the page keeps drawing.
+//! visitation heatmaps, the learning curves and the counters — for a run that trains in a
+//! web worker (the browser's default: the page only draws) or a bounded share of each
+//! frame (natively, and in the browser on request), always behind a [`Session`].
 
 use super::controls::Controls;
+use super::controls::TrainIn;
 use super::curves::{LinePlot, Series, smooth};
 use super::env_view::{BACKWARD, EnvView, FORWARD};
 use super::grid_maps::{GridMaps, SIDE};
 use super::heatmap::{HeatmapPanel, ValueRange};
+use super::session::{Command, Session, Update};
 use crate::compute::{DevicePref, GpuEvaluator, QEvaluator};
-use crate::env::{Direction, EpisodeEnd, FourRoomsLayout, Truncation};
+use crate::env::{Cell, Direction, EpisodeEnd, FourRoomsLayout, Truncation};
 use crate::metrics::PhaseRecord;
-use crate::platform::{self, Instant};
-use crate::run::Trainer;
+use crate::platform::{self, Instant, TrainingWorker, WorkerMessage};
+use crate::run::{Counters, Phase};
 use egui::{Color32, RichText, Ui, vec2};
 use std::cell::RefCell;
 use std::collections::VecDeque;
@@ -21,8 +24,10 @@ use std::rc::Rc;
 const FRAME_BUDGET_MS: f64 = 25.0;
 /// Phase records kept for the curves.
 const PHASES_KEPT: usize = 4000;
-/// Maps are refreshed at most this often while training (ms).
-const MAPS_EVERY_MS: f64 = 500.0;
+/// GPU maps are asked for at most this often while training (ms).
+const MAPS_EVERY_MS: f64 = super::session::MAPS_EVERY_MS;
+/// The training worker's script, next to the page.
+const WORKER_SCRIPT: &str = "./worker.js";
 
 /// Events per wall-clock second over windows of about one second.
 #[derive(Clone, Copy, Debug)]
@@ -55,16 +60,64 @@ impl Rate {
     }
 }
 
+/// Where the run lives.
+enum Engine {
+    /// In the page: it trains a bounded share of each frame.
+    Page(Box<Session>),
+    /// In a web worker: the page sends commands and draws the updates.
+    Worker(TrainingWorker),
+}
+
+impl Engine {
+    fn send(&mut self, command: Command) {
+        match self {
+            Engine::Page(s) => s.handle(command),
+            Engine::Worker(w) => w.post(&command.encode()),
+        }
+    }
+}
+
+/// What the page knows of the run, from its [`Update`]s.
+#[derive(Clone, Debug)]
+struct RunView {
+    steps_done: u64,
+    counters: Counters,
+    phase: Phase,
+    agent_cell: Cell,
+    evals: Vec<(u64, f64, f64)>,
+}
+
+impl Default for RunView {
+    fn default() -> Self {
+        Self {
+            steps_done: 0,
+            counters: Counters::default(),
+            phase: Phase {
+                direction: Direction::Forward,
+                goal: None,
+                steps: 0,
+            },
+            agent_cell: FourRoomsLayout::paper().start(),
+            evals: Vec::new(),
+        }
+    }
+}
+
 /// The playground.
 pub struct PlaygroundApp {
     controls: Controls,
-    trainer: Option<Trainer>,
+    /// The controls the run was last told (speed and play state follow the controls).
+    sent: Controls,
+    engine: Engine,
+    /// Why the run trains in the page although a worker was asked for.
+    worker_note: Option<String>,
+    run: RunView,
     error: Option<String>,
     env_view: EnvView,
     maps: GridMaps,
     maps_at: Option<Instant>,
+    maps_on_cpu: Option<bool>,
     phases: VecDeque<PhaseRecord>,
-    pending_steps: u64,
     last_frame: Option<Instant>,
     fps: Rate,
     steps_rate: Rate,
@@ -107,14 +160,17 @@ impl PlaygroundApp {
             Err(e) => (Controls::default(), Some(e.to_string())),
         };
         let mut app = Self {
+            sent: controls.clone(),
             controls,
-            trainer: None,
+            engine: Engine::Page(Box::default()),
+            worker_note: None,
+            run: RunView::default(),
             error: None,
             env_view: EnvView::default(),
             maps: GridMaps::empty(),
             maps_at: None,
+            maps_on_cpu: None,
             phases: VecDeque::new(),
-            pending_steps: 0,
             last_frame: None,
             fps: Rate::default(),
             steps_rate: Rate::default(),
@@ -131,25 +187,37 @@ impl PlaygroundApp {
         app
     }
 
-    /// Rebuilds the run from the controls.
+    /// Rebuilds the run from the controls, in a web worker when they ask for one and the
+    /// platform has workers (else in the page).
     pub fn reset(&mut self) {
         self.generation += 1;
         self.env_view.clear();
         self.phases.clear();
-        self.pending_steps = 0;
         self.maps = GridMaps::empty();
         self.maps_at = None;
-        match self.controls.to_config() {
-            Ok(cfg) => {
-                let mut t = Trainer::new(cfg);
-                self.maps = GridMaps::from_trainer(&mut t);
-                self.trainer = Some(t);
-                self.error = None;
-            }
-            Err(e) => {
-                self.trainer = None;
-                self.error = Some(e.to_string());
-            }
+        self.maps_on_cpu = None;
+        self.run = RunView::default();
+        self.error = self.controls.to_config().err().map(|e| e.to_string());
+        let want_worker = self.controls.train_in == TrainIn::Worker
+            && TrainingWorker::available()
+            && self.worker_note.is_none();
+        match (&self.engine, want_worker) {
+            (Engine::Page(_), true) => match TrainingWorker::spawn(WORKER_SCRIPT) {
+                Ok(w) => self.engine = Engine::Worker(w),
+                Err(e) => self.worker_note = Some(e),
+            },
+            (Engine::Worker(_), false) => self.engine = Engine::Page(Box::default()),
+            _ => {}
+        }
+        self.engine.send(Command::Reset {
+            generation: self.generation,
+            controls: self.controls.clone(),
+        });
+        self.sent = self.controls.clone();
+        if let Engine::Page(s) = &mut self.engine
+            && let Some(u) = s.take_update(true)
+        {
+            self.apply(u);
         }
     }
 
@@ -163,60 +231,126 @@ impl PlaygroundApp {
         self.hash_error.as_deref()
     }
 
-    /// The run (None when the controls do not give a valid config).
-    pub fn trainer(&self) -> Option<&Trainer> {
-        self.trainer.as_ref()
+    /// Why there is no run (controls that make no valid config), if there is none.
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
     }
 
-    /// Runs up to `max` train steps within the frame budget; returns the steps taken.
-    pub fn train(&mut self, max: u64, budget_ms: f64) -> u64 {
-        let Some(t) = self.trainer.as_mut() else {
-            return 0;
-        };
-        let start = Instant::now();
-        let updates0 = t.counters().updates;
-        let mut done = 0;
-        while done < max {
-            let d = t.phase().direction;
-            let report = t.step();
-            let cell = t.agent_cell();
-            self.env_view.record_step(cell, d);
-            if let Some(p) = report.phase_end {
-                self.env_view.record_phase_end(cell, p.end);
-                if self.phases.len() == PHASES_KEPT {
-                    self.phases.pop_front();
-                }
-                self.phases.push_back(p);
+    /// Train steps the run has done, as far as the page knows.
+    pub fn steps_done(&self) -> u64 {
+        self.run.steps_done
+    }
+
+    /// Whether the run trains in a web worker.
+    pub fn in_worker(&self) -> bool {
+        matches!(self.engine, Engine::Worker(_))
+    }
+
+    /// Takes in one update of the current run (older runs' updates are dropped).
+    fn apply(&mut self, u: Update) {
+        if u.generation != self.generation {
+            return;
+        }
+        self.run.steps_done = u.steps_done;
+        self.run.counters = u.counters;
+        self.run.phase = u.phase;
+        self.run.agent_cell = u.agent_cell;
+        self.run.evals.extend(u.evals);
+        self.env_view = u.env_view;
+        for p in u.phase_ends {
+            if self.phases.len() == PHASES_KEPT {
+                self.phases.pop_front();
             }
-            done += 1;
-            if done % 4 == 0 && start.elapsed().as_secs_f64() * 1000.0 > budget_ms {
-                break;
+            self.phases.push_back(p);
+        }
+        if let Some(m) = u.maps {
+            self.maps = m;
+        }
+        self.error = u.error;
+        self.steps_rate.add(u.steps_taken as f64);
+        self.updates_rate.add(u.updates_taken as f64);
+    }
+
+    /// Tells the run what changed in the controls (play state, speed), and where the maps
+    /// come from.
+    fn sync_controls(&mut self) {
+        if self.controls.playing != self.sent.playing {
+            self.engine.send(Command::Play(self.controls.playing));
+        }
+        if self.controls.speed != self.sent.speed {
+            self.engine.send(Command::Speed(self.controls.speed));
+        }
+        self.sent.playing = self.controls.playing;
+        self.sent.speed = self.controls.speed;
+        let on_cpu = !matches!(
+            (&self.engine, &*self.gpu.borrow()),
+            (Engine::Page(_), GpuState::Ready(..))
+        );
+        if self.maps_on_cpu != Some(on_cpu) {
+            self.engine.send(Command::MapsOnCpu(on_cpu));
+            self.maps_on_cpu = Some(on_cpu);
+        }
+    }
+
+    /// Trains (in the page) within `budget_ms`, or takes in what the worker sent.
+    fn advance(&mut self, budget_ms: f64) {
+        let mut updates = Vec::new();
+        let mut failed = None;
+        let trained = match &mut self.engine {
+            Engine::Page(s) => s.train(budget_ms),
+            Engine::Worker(_) => 0,
+        };
+        if trained > 0 {
+            self.submit_gpu_maps();
+        }
+        match &mut self.engine {
+            Engine::Page(s) => updates.extend(s.take_update(true)),
+            Engine::Worker(w) => {
+                for m in w.drain() {
+                    match m {
+                        WorkerMessage::Bytes(b) => match Update::decode(&b) {
+                            Ok(u) => updates.push(u),
+                            Err(e) => failed = Some(e),
+                        },
+                        WorkerMessage::Failed(e) => failed = Some(e),
+                    }
+                }
             }
         }
-        self.steps_rate.add(done as f64);
-        self.updates_rate
-            .add((t.counters().updates - updates0) as f64);
+        for u in updates {
+            self.apply(u);
+        }
+        self.steps_rate.add(0.0);
+        self.updates_rate.add(0.0);
+        if let Some(e) = failed {
+            // Train in the page from here on; the run starts over.
+            self.worker_note = Some(format!("the training worker failed ({e})"));
+            self.reset();
+        }
+    }
+
+    /// Asks the GPU for fresh maps of the page's run, if they are due.
+    fn submit_gpu_maps(&mut self) {
         let stale = self
             .maps_at
             .is_none_or(|at| at.elapsed().as_secs_f64() * 1000.0 > MAPS_EVERY_MS);
-        if done > 0 && stale {
+        let Engine::Page(s) = &mut self.engine else {
+            return;
+        };
+        let Some(t) = s.trainer_mut() else {
+            return;
+        };
+        let mut gpu = self.gpu.borrow_mut();
+        if let GpuState::Ready(_, evaluator) = &mut *gpu
+            && stale
+            && self.maps_pending.is_none()
+        {
             self.maps_at = Some(Instant::now());
-            let mut gpu = self.gpu.borrow_mut();
-            match &mut *gpu {
-                GpuState::Ready(_, evaluator) => {
-                    if self.maps_pending.is_none() {
-                        match t.submit_value_maps(evaluator.as_mut()) {
-                            Ok(()) => self.maps_pending = Some(self.generation),
-                            Err(e) => {
-                                *gpu = GpuState::Unavailable(self.controls.device, e.to_string())
-                            }
-                        }
-                    }
-                }
-                _ => self.maps = GridMaps::from_trainer(t),
+            match t.submit_value_maps(evaluator.as_mut()) {
+                Ok(()) => self.maps_pending = Some(self.generation),
+                Err(e) => *gpu = GpuState::Unavailable(self.controls.device, e.to_string()),
             }
         }
-        done
     }
 
     /// Follows the device control: asks for an adapter when it changes (asynchronously),
@@ -253,7 +387,11 @@ impl PlaygroundApp {
             self.maps_pending = None;
             return;
         };
-        let Some(t) = self.trainer.as_mut() else {
+        let Engine::Page(session) = &mut self.engine else {
+            self.maps_pending = None;
+            return;
+        };
+        let Some(t) = session.trainer_mut() else {
             return;
         };
         if let Some(result) = t.collect_value_maps(evaluator.as_mut()) {
@@ -270,6 +408,9 @@ impl PlaygroundApp {
 
     /// Where the heatmaps come from, for the counters panel.
     fn device_text(&self) -> String {
+        if self.in_worker() {
+            return "maps: CPU networks, in the training worker".into();
+        }
         match &*self.gpu.borrow() {
             GpuState::Off => "maps: CPU networks".into(),
             GpuState::Requesting(_) => "maps: asking for a GPU adapter…".into(),
@@ -279,10 +420,8 @@ impl PlaygroundApp {
     }
 
     fn status_json(&self) -> String {
-        let t = self.trainer.as_ref();
-        let (step, evals, last) = t.map_or((0, 0, None), |t| {
-            (t.steps_done(), t.evals().len(), t.evals().last().copied())
-        });
+        let evals = &self.run.evals;
+        let last = evals.last().copied();
         let q_sum: f64 = self
             .maps
             .q_forward
@@ -291,11 +430,11 @@ impl PlaygroundApp {
             .map(|&v| f64::from(v))
             .sum();
         serde_json::json!({
-            "step": step,
-            "evals": evals,
+            "step": self.run.steps_done,
+            "evals": evals.len(),
             "last_eval_success": last.map(|e| e.1),
             "last_eval_step": last.map(|e| e.0),
-            "best_eval_success": t.map(|t| t.evals().iter().map(|e| e.1).fold(0.0, f64::max)),
+            "best_eval_success": evals.iter().map(|e| e.1).fold(0.0, f64::max),
             "q_forward_sum": q_sum,
             "maps_step": self.maps.step,
             "fps": self.fps.per_second,
@@ -304,6 +443,7 @@ impl PlaygroundApp {
             "playing": self.controls.playing,
             "error": self.error,
             "preset": self.controls.preset,
+            "train_in": if self.in_worker() { "worker" } else { "page" },
         })
         .to_string()
     }
@@ -322,6 +462,12 @@ impl PlaygroundApp {
         if let Some(e) = &self.hash_error {
             ui.colored_label(Color32::RED, format!("Ignored the link's settings: {e}"));
         }
+        if let Some(note) = &self.worker_note {
+            ui.colored_label(
+                Color32::from_rgb(200, 120, 0),
+                format!("Training in the page: {note}."),
+            );
+        }
         ui.separator();
         let before = self.controls.clone();
         let r = self.controls.run_buttons(ui);
@@ -330,20 +476,20 @@ impl PlaygroundApp {
         if r.reset || !self.controls.same_run(&before) {
             self.reset();
         }
-        self.pending_steps += r.steps;
+        if r.steps > 0 {
+            self.engine.send(Command::Steps(r.steps));
+        }
         if let Some(e) = &self.error {
             ui.colored_label(Color32::RED, e);
         }
     }
 
     fn counters_ui(&self, ui: &mut Ui) {
-        let Some(t) = self.trainer.as_ref() else {
-            return;
-        };
-        let c = t.counters();
-        let p = t.phase();
-        let last = t
-            .evals()
+        let c = self.run.counters;
+        let p = self.run.phase;
+        let last = self
+            .run
+            .evals
             .last()
             .map_or("-".to_string(), |e| format!("{:.2} @ {}", e.1, e.0));
         egui::Grid::new("counters")
@@ -354,7 +500,7 @@ impl PlaygroundApp {
                     ui.label(k);
                     ui.label(RichText::new(v).monospace());
                 };
-                cell(ui, "env steps", t.steps_done().to_string());
+                cell(ui, "env steps", self.run.steps_done.to_string());
                 cell(ui, "phases", c.phases.to_string());
                 ui.end_row();
                 cell(ui, "switches", c.switches.to_string());
@@ -393,21 +539,18 @@ impl PlaygroundApp {
     fn maps_ui(&self, ui: &mut Ui) {
         let walls = self.layout.walls();
         let side = 150.0;
-        let t = self.trainer.as_ref();
         // Two fixed rows (wrapping would squeeze a panel into a narrow column).
         ui.horizontal(|ui| {
             ui.vertical(|ui| {
                 ui.label(RichText::new("Environment").strong());
-                if let Some(t) = t {
-                    let p = t.phase();
-                    self.env_view.ui(
-                        ui,
-                        &self.layout,
-                        t.agent_cell(),
-                        p.goal.map(|g| (g, p.direction)),
-                        side,
-                    );
-                }
+                let p = self.run.phase;
+                self.env_view.ui(
+                    ui,
+                    &self.layout,
+                    self.run.agent_cell,
+                    p.goal.map(|g| (g, p.direction)),
+                    side,
+                );
                 ui.horizontal(|ui| {
                     ui.colored_label(FORWARD, "forward");
                     ui.colored_label(BACKWARD, "backward");
@@ -452,11 +595,8 @@ impl PlaygroundApp {
     }
 
     fn curves_ui(&self, ui: &mut Ui) {
-        let Some(t) = self.trainer.as_ref() else {
-            return;
-        };
         let size = vec2(330.0, 180.0);
-        let evals = t.evals();
+        let evals = &self.run.evals;
         let success = Series {
             label: "success".into(),
             colour: FORWARD,
@@ -552,15 +692,8 @@ impl PlaygroundApp {
         if platform::take_play_request() {
             self.controls.playing = true;
         }
-        let start = Instant::now();
-        if self.controls.playing {
-            self.train(u64::from(self.controls.speed.max(1)), budget);
-        }
-        if self.pending_steps > 0 {
-            let left = budget - start.elapsed().as_secs_f64() * 1000.0;
-            let done = self.train(self.pending_steps, left.max(1.0));
-            self.pending_steps -= done.min(self.pending_steps);
-        }
+        self.sync_controls();
+        self.advance(budget);
         egui::Panel::left("controls")
             .resizable(false)
             .default_size(260.0)
@@ -584,7 +717,12 @@ impl PlaygroundApp {
             self.last_hash = hash;
         }
         platform::publish_status(self.status_json());
-        if self.controls.playing || self.pending_steps > 0 {
+        self.sync_controls();
+        let busy = match &self.engine {
+            Engine::Page(s) => !s.idle(),
+            Engine::Worker(_) => self.controls.playing,
+        };
+        if busy {
             ui.ctx().request_repaint();
         } else {
             // Idle: look at the test hook a few times a second.

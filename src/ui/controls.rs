@@ -40,8 +40,11 @@ pub struct Controls {
     /// else the agents' CPU networks; `gpu` accepts software adapters such as SwiftShader).
     /// Does not change the run.
     pub device: DevicePref,
-    /// Train steps per frame while playing (default 1000; the frame budget caps it).
+    /// Train steps per frame while playing (default 1000; the frame budget caps it). In a
+    /// worker: per 1/60 s.
     pub speed: u32,
+    /// Where the run trains (default `worker` where there are web workers: the browser).
+    pub train_in: TrainIn,
     /// Whether training runs (default false).
     pub playing: bool,
 }
@@ -60,6 +63,7 @@ impl Default for Controls {
             zeta_gate: ZetaGate::PerPhase,
             bootstrap: Bootstrap::Nonterminal,
             speed: 1000,
+            train_in: TrainIn::Worker,
             playing: false,
             device: DevicePref::Auto,
         }
@@ -172,6 +176,19 @@ impl Controls {
     }
 }
 
+/// Where the playground's run trains.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrainIn {
+    /// A web worker: training has a core of its own and the page only draws (the page
+    /// falls back to [`TrainIn::Page`] where there are no workers: natively).
+    #[default]
+    Worker,
+    /// The page's frame loop, a bounded share of each frame (GPU maps need this: they
+    /// read the networks of the run the page holds).
+    Page,
+}
+
 /// What the run buttons asked for in one frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ControlActions {
@@ -227,6 +244,17 @@ impl Controls {
                     .on_hover_text(tip);
             }
         });
+        if crate::platform::TrainingWorker::available() {
+            ui.horizontal(|ui| {
+                ui.label("train in");
+                ui.selectable_value(&mut self.train_in, TrainIn::Worker, "web worker")
+                    .on_hover_text(
+                        "a thread of its own: faster, the page only draws (maps on its CPU)",
+                    );
+                ui.selectable_value(&mut self.train_in, TrainIn::Page, "page")
+                    .on_hover_text("a share of each frame (needed for maps on a GPU)");
+            });
+        }
         out
     }
 

@@ -3,6 +3,7 @@
 
 use crate::env::{Cell, Direction, EpisodeEnd, FourRoomsLayout, Truncation};
 use egui::{Color32, Rect, Sense, Stroke, Ui, Vec2, vec2};
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
 /// Colour of the forward controller (trail, labels).
@@ -11,7 +12,7 @@ pub const FORWARD: Color32 = Color32::from_rgb(31, 119, 180);
 pub const BACKWARD: Color32 = Color32::from_rgb(255, 127, 14);
 
 /// Why a phase ended, as drawn.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum MarkerKind {
     /// The phase reached its goal (filled green circle).
     Success,
@@ -58,7 +59,7 @@ pub fn trail_colour(direction: Direction, age: usize, len: usize) -> Color32 {
 }
 
 /// Recent history of the agent for drawing.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EnvView {
     trail: VecDeque<(Cell, Direction)>,
     markers: VecDeque<(Cell, MarkerKind)>,

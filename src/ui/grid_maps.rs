@@ -8,12 +8,13 @@
 use crate::env::FourRoomsLayout;
 use crate::metrics::Fig3Record;
 use crate::run::Trainer;
+use serde::{Deserialize, Serialize};
 
 /// Grid side (4rooms).
 pub const SIDE: usize = 19;
 
 /// Per-cell maps over the full grid; walls and missing values are NaN.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GridMaps {
     /// Train step the maps were taken at.
     pub step: u64,

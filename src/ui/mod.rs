@@ -7,6 +7,8 @@
 //! * [`curves`]: line plots drawn with the `Painter` (ticks, labels, legend);
 //! * [`grid_maps`]: the per-cell maps and the one function that reads them off a run;
 //! * [`figure3`]: the paper's Figure 3 sheet and bottom plot;
+//! * [`session`]: the playground's run behind commands and updates, in the page or in a
+//!   web worker;
 //! * [`controls`] and [`app`]: the playground (an `eframe::App`).
 //!
 //! The UI only reads from [`crate::run`], [`crate::config`] and [`crate::metrics`].
@@ -18,3 +20,4 @@ pub mod env_view;
 pub mod figure3;
 pub mod grid_maps;
 pub mod heatmap;
+pub mod session;

@@ -1,0 +1,439 @@
+//! [`Session`]: the playground's run behind a message boundary. It takes [`Command`]s and
+//! reports what the views need as [`Update`]s, so the same code trains inside the page's
+//! frame loop (natively, and as the web fallback) and in a web worker, where training has
+//! a core of its own and the page only draws.
+//!
+//! Messages cross the worker boundary as bincode bytes ([`Command::encode`],
+//! [`Update::decode`], …): the maps hold NaN on walls, which JSON cannot carry.
+
+use super::controls::Controls;
+use super::env_view::EnvView;
+use super::grid_maps::GridMaps;
+use crate::env::Cell;
+use crate::metrics::PhaseRecord;
+use crate::platform::Instant;
+use crate::run::{Counters, Phase, Trainer};
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// Phase records one update carries at most (the curves keep about this many).
+pub const PHASES_PER_UPDATE: usize = 4000;
+/// The maps are refreshed at most this often while training (ms).
+pub const MAPS_EVERY_MS: f64 = 500.0;
+/// An update is produced at most this often while training (ms), however short the ticks.
+pub const UPDATE_EVERY_MS: f64 = 50.0;
+/// The wall-clock length of one "frame" for the speed control when no frames pace the
+/// session (a worker): `speed` steps per 1/60 s at most.
+pub const TICK_MS: f64 = 1000.0 / 60.0;
+
+/// What the page asks of the run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Command {
+    /// Rebuilds the run from these controls; its updates carry `generation`, so the page
+    /// can drop updates of a run it has replaced.
+    Reset {
+        /// Tag of the new run.
+        generation: u64,
+        /// The controls that define it (speed and play state included).
+        controls: Controls,
+    },
+    /// Starts or pauses training.
+    Play(bool),
+    /// At most this many train steps per tick (the speed slider; per frame in the page).
+    Speed(u32),
+    /// Train this many more steps even when paused (step, ×10, ×1000).
+    Steps(u64),
+    /// Whether the session computes the maps itself (off while the page evaluates them on
+    /// a GPU from the run it holds).
+    MapsOnCpu(bool),
+}
+
+impl Command {
+    /// The command as bytes (for a worker message).
+    pub fn encode(&self) -> Vec<u8> {
+        bincode::serialize(self).unwrap_or_default()
+    }
+
+    /// A command from bytes.
+    ///
+    /// # Errors
+    /// Bytes that are not a command.
+    pub fn decode(bytes: &[u8]) -> Result<Self, String> {
+        bincode::deserialize(bytes).map_err(|e| format!("bad playground command: {e}"))
+    }
+}
+
+/// What changed since the previous update.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Update {
+    /// The run this belongs to ([`Command::Reset`]).
+    pub generation: u64,
+    /// Train steps done by the run.
+    pub steps_done: u64,
+    /// Train steps taken since the previous update.
+    pub steps_taken: u64,
+    /// Gradient steps taken since the previous update.
+    pub updates_taken: u64,
+    /// Running totals.
+    pub counters: Counters,
+    /// The current phase.
+    pub phase: Phase,
+    /// Where the agent is.
+    pub agent_cell: Cell,
+    /// The recent trail and phase-end markers (the whole, small history).
+    pub env_view: EnvView,
+    /// Phases that ended since the previous update, oldest first.
+    pub phase_ends: Vec<PhaseRecord>,
+    /// Evaluations `(step, success, return)` since the previous update.
+    pub evals: Vec<(u64, f64, f64)>,
+    /// Fresh maps, when they were refreshed.
+    pub maps: Option<GridMaps>,
+    /// Why there is no run (a config the controls cannot make).
+    pub error: Option<String>,
+}
+
+impl Update {
+    /// The update as bytes (for a worker message).
+    pub fn encode(&self) -> Vec<u8> {
+        bincode::serialize(self).unwrap_or_default()
+    }
+
+    /// An update from bytes.
+    ///
+    /// # Errors
+    /// Bytes that are not an update.
+    pub fn decode(bytes: &[u8]) -> Result<Self, String> {
+        bincode::deserialize(bytes).map_err(|e| format!("bad playground update: {e}"))
+    }
+}
+
+/// A playground run that trains on request and reports [`Update`]s.
+pub struct Session {
+    trainer: Option<Trainer>,
+    error: Option<String>,
+    generation: u64,
+    playing: bool,
+    speed: u32,
+    pending_steps: u64,
+    maps_on_cpu: bool,
+    env_view: EnvView,
+    phase_ends: VecDeque<PhaseRecord>,
+    evals_sent: usize,
+    steps_taken: u64,
+    updates_taken: u64,
+    maps: Option<GridMaps>,
+    maps_at: Option<Instant>,
+    sent_at: Option<Instant>,
+    /// Something changed that the page has not been told.
+    dirty: bool,
+    /// How long the last worker tick trained, and whether it stopped before its budget.
+    last_tick: (f64, bool),
+}
+
+impl Default for Session {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Session {
+    /// No run until the first [`Command::Reset`].
+    pub fn new() -> Self {
+        Self {
+            trainer: None,
+            error: None,
+            generation: 0,
+            playing: false,
+            speed: 1,
+            pending_steps: 0,
+            maps_on_cpu: true,
+            env_view: EnvView::default(),
+            phase_ends: VecDeque::new(),
+            evals_sent: 0,
+            steps_taken: 0,
+            updates_taken: 0,
+            maps: None,
+            maps_at: None,
+            sent_at: None,
+            dirty: false,
+            last_tick: (0.0, false),
+        }
+    }
+
+    /// Carries out one command.
+    pub fn handle(&mut self, command: Command) {
+        match command {
+            Command::Reset {
+                generation,
+                controls,
+            } => {
+                self.generation = generation;
+                self.playing = controls.playing;
+                self.speed = controls.speed;
+                self.pending_steps = 0;
+                self.env_view.clear();
+                self.phase_ends.clear();
+                self.evals_sent = 0;
+                self.steps_taken = 0;
+                self.updates_taken = 0;
+                self.maps_at = None;
+                self.sent_at = None;
+                match controls.to_config() {
+                    Ok(cfg) => {
+                        let mut t = Trainer::new(cfg);
+                        self.maps = Some(GridMaps::from_trainer(&mut t));
+                        self.trainer = Some(t);
+                        self.error = None;
+                    }
+                    Err(e) => {
+                        self.trainer = None;
+                        self.maps = None;
+                        self.error = Some(e.to_string());
+                    }
+                }
+                self.dirty = true;
+            }
+            Command::Play(on) => self.playing = on,
+            Command::Speed(s) => self.speed = s,
+            Command::Steps(n) => self.pending_steps += n,
+            Command::MapsOnCpu(on) => self.maps_on_cpu = on,
+        }
+    }
+
+    /// Carries out one encoded command (a worker message).
+    ///
+    /// # Errors
+    /// Bytes that are not a command (nothing changes).
+    pub fn handle_bytes(&mut self, bytes: &[u8]) -> Result<(), String> {
+        self.handle(Command::decode(bytes)?);
+        Ok(())
+    }
+
+    /// The run, if the controls made one.
+    pub fn trainer(&self) -> Option<&Trainer> {
+        self.trainer.as_ref()
+    }
+
+    /// The run, mutably (the page's GPU maps read its networks).
+    pub fn trainer_mut(&mut self) -> Option<&mut Trainer> {
+        self.trainer.as_mut()
+    }
+
+    /// The tag of the current run.
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
+    /// Whether there is nothing to do until the next command.
+    pub fn idle(&self) -> bool {
+        self.trainer.is_none() || (!self.playing && self.pending_steps == 0)
+    }
+
+    /// Trains within `budget_ms` of wall time: up to `speed` steps while playing, then the
+    /// pending single steps. Returns the steps taken.
+    pub fn train(&mut self, budget_ms: f64) -> u64 {
+        let start = Instant::now();
+        let mut done = 0;
+        if self.playing {
+            done += self.train_steps(u64::from(self.speed.max(1)), budget_ms, start);
+        }
+        if self.pending_steps > 0 {
+            let n = self.train_steps(self.pending_steps, budget_ms, start);
+            self.pending_steps -= n.min(self.pending_steps);
+            done += n;
+        }
+        done
+    }
+
+    fn train_steps(&mut self, max: u64, budget_ms: f64, start: Instant) -> u64 {
+        let Some(t) = self.trainer.as_mut() else {
+            return 0;
+        };
+        let updates0 = t.counters().updates;
+        let mut done = 0;
+        while done < max {
+            let direction = t.phase().direction;
+            let report = t.step();
+            let cell = t.agent_cell();
+            self.env_view.record_step(cell, direction);
+            if let Some(p) = report.phase_end {
+                self.env_view.record_phase_end(cell, p.end);
+                if self.phase_ends.len() == PHASES_PER_UPDATE {
+                    self.phase_ends.pop_front();
+                }
+                self.phase_ends.push_back(p);
+            }
+            done += 1;
+            if done % 4 == 0 && start.elapsed().as_secs_f64() * 1000.0 > budget_ms {
+                break;
+            }
+        }
+        self.steps_taken += done;
+        self.updates_taken += t.counters().updates - updates0;
+        let stale = self
+            .maps_at
+            .is_none_or(|at| at.elapsed().as_secs_f64() * 1000.0 > MAPS_EVERY_MS);
+        if done > 0 && self.maps_on_cpu && stale {
+            self.maps_at = Some(Instant::now());
+            self.maps = Some(GridMaps::from_trainer(t));
+        }
+        self.dirty |= done > 0;
+        done
+    }
+
+    /// What changed since the previous update; `None` when nothing did, or when the
+    /// previous one is younger than [`UPDATE_EVERY_MS`] (unless `now` is set).
+    pub fn take_update(&mut self, now: bool) -> Option<Update> {
+        let recent = self
+            .sent_at
+            .is_some_and(|at| at.elapsed().as_secs_f64() * 1000.0 < UPDATE_EVERY_MS);
+        if !self.dirty || (recent && !now) {
+            return None;
+        }
+        self.dirty = false;
+        self.sent_at = Some(Instant::now());
+        let (steps_done, counters, phase, agent_cell, evals) = match &self.trainer {
+            Some(t) => {
+                let evals = t.evals()[self.evals_sent.min(t.evals().len())..].to_vec();
+                self.evals_sent = t.evals().len();
+                (
+                    t.steps_done(),
+                    t.counters(),
+                    t.phase(),
+                    t.agent_cell(),
+                    evals,
+                )
+            }
+            None => (
+                0,
+                Counters::default(),
+                Phase {
+                    direction: crate::env::Direction::Forward,
+                    goal: None,
+                    steps: 0,
+                },
+                Cell::new(0, 0),
+                Vec::new(),
+            ),
+        };
+        Some(Update {
+            generation: self.generation,
+            steps_done,
+            steps_taken: std::mem::take(&mut self.steps_taken),
+            updates_taken: std::mem::take(&mut self.updates_taken),
+            counters,
+            phase,
+            agent_cell,
+            env_view: self.env_view.clone(),
+            phase_ends: self.phase_ends.drain(..).collect(),
+            evals,
+            maps: self.maps.take(),
+            error: self.error.clone(),
+        })
+    }
+
+    /// One worker tick: train within `budget_ms`, then the encoded update, if one is due.
+    pub fn tick_bytes(&mut self, budget_ms: f64) -> Option<Vec<u8>> {
+        let start = Instant::now();
+        self.train(budget_ms);
+        let spent = start.elapsed().as_secs_f64() * 1000.0;
+        self.last_tick = (spent, spent < budget_ms);
+        self.take_update(false).map(|u| u.encode())
+    }
+
+    /// How long a worker should wait before its next tick (ms): nothing to do, 20 ms (the
+    /// commands arrive in between); a tick the speed control cut short, the rest of its
+    /// [`TICK_MS`]; otherwise none.
+    pub fn wait_ms(&self) -> f64 {
+        match self.last_tick {
+            _ if self.idle() => 20.0,
+            (spent, true) if self.playing => (TICK_MS - spent).max(0.0),
+            _ => 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reset(generation: u64) -> Command {
+        Command::Reset {
+            generation,
+            controls: Controls {
+                speed: 50,
+                ..Controls::default()
+            },
+        }
+    }
+
+    #[test]
+    fn a_session_trains_on_request_and_reports_each_step_once() {
+        let mut s = Session::new();
+        assert!(s.take_update(true).is_none(), "nothing before a run");
+        s.handle(reset(3));
+        let u0 = s.take_update(true).expect("the reset is reported");
+        assert_eq!((u0.generation, u0.steps_done), (3, 0));
+        assert!(u0.maps.is_some(), "the first maps come with the reset");
+        assert!(s.idle(), "paused");
+        assert_eq!(s.train(1e9), 0);
+        s.handle(Command::Steps(7));
+        assert!(!s.idle());
+        assert_eq!(s.train(1e9), 7, "pending steps run while paused");
+        s.handle(Command::Play(true));
+        assert_eq!(s.train(1e9), 50, "speed caps a tick");
+        let u = s.take_update(true).expect("steps were taken");
+        assert_eq!((u.steps_done, u.steps_taken), (57, 57));
+        assert_eq!(u.env_view.trail().count(), 57);
+        let u2 = s.take_update(true);
+        assert!(u2.is_none(), "nothing new: {u2:?}");
+        // Phases and evals are reported once each.
+        let mut phases = u.phase_ends.len() as u64;
+        let mut evals = u.evals.clone();
+        for _ in 0..40 {
+            s.train(1e9);
+            let u = s.take_update(true).expect("steps were taken");
+            phases += u.phase_ends.len() as u64;
+            evals.extend(u.evals);
+        }
+        let t = s.trainer().expect("a run");
+        assert_eq!(t.steps_done(), 57 + 40 * 50);
+        assert_eq!(phases, t.counters().phases);
+        assert_eq!(evals, t.evals());
+    }
+
+    #[test]
+    fn messages_round_trip_as_bytes_with_nan_maps() {
+        let c = reset(1);
+        assert_eq!(Command::decode(&c.encode()), Ok(c));
+        let mut s = Session::new();
+        s.handle(reset(1));
+        s.handle_bytes(&Command::Steps(3).encode())
+            .expect("a command");
+        let bytes = s.tick_bytes(1e9).expect("an update");
+        let u = Update::decode(&bytes).expect("an update");
+        assert_eq!(u.steps_done, 3);
+        let maps = u.maps.expect("maps");
+        assert!(maps.q_forward.iter().any(|v| v.is_nan()), "walls stay NaN");
+        assert!(maps.q_forward.iter().any(|v| v.is_finite()));
+        assert!(s.handle_bytes(&[0xff; 3]).is_err());
+        assert!(Update::decode(&[1, 2]).is_err());
+    }
+
+    #[test]
+    fn a_bad_config_is_reported_and_nothing_trains() {
+        let mut s = Session::new();
+        s.handle(Command::Reset {
+            generation: 2,
+            controls: Controls {
+                preset: "no-such-preset".into(),
+                playing: true,
+                ..Controls::default()
+            },
+        });
+        let u = s.take_update(true).expect("the reset is reported");
+        assert!(u.error.is_some_and(|e| e.contains("no-such-preset")));
+        assert!(s.idle());
+        assert_eq!(s.train(1e9), 0);
+    }
+}
