@@ -204,6 +204,14 @@ enum Command {
         /// Group label that P(X > Y) compares against the others (default: the first `risc…`).
         #[arg(long)]
         base: Option<String>,
+        /// Smooth each seed's learning curve with a centred rolling mean of N evaluations
+        /// (the paper's Figure 5 uses 10).
+        #[arg(long)]
+        window: Option<usize>,
+        /// Draw the paper's curves (from its data in DIR, `assets/paper`) beside ours and
+        /// tabulate both where tasks and methods match.
+        #[arg(long)]
+        compare_paper: Option<PathBuf>,
     },
     /// Run a sweep plan (tasks × methods × seeds × settings) on worker processes.
     Sweep {
@@ -460,12 +468,21 @@ fn main() -> Result<()> {
             gap_step,
             upto,
             base,
+            window,
+            compare_paper,
         } => {
             if let Some(dir) = paper {
                 cli::report::paper(&dir, &out)?;
             }
             if !runs.is_empty() {
-                cli::report::runs(&runs, &out, gap_step, upto, base.as_deref())?;
+                let opts = cli::report::RunsOptions {
+                    gap_step,
+                    upto,
+                    base: base.as_deref(),
+                    window,
+                    compare_paper: compare_paper.as_deref(),
+                };
+                cli::report::runs(&runs, &out, &opts)?;
             }
             Ok(())
         }

@@ -1,9 +1,12 @@
-//! SVG figures of run directories: eval curves, the Figure 3 maps (Q values, success
-//! probabilities, local visitation) at chosen steps, and the optimal-Q gap.
+//! Figures of run directories, each written as SVG and PNG ([`write_svg_png`]): eval curves,
+//! the Figure 3 maps (Q values, success probabilities, local visitation) at chosen steps, the
+//! optimal-Q gap, and the mean ± s.e. band charts of `risc report`.
 
+use super::figure_files::write_svg_png;
 use anyhow::{Context, Result, anyhow};
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
+use risc::config::ExperimentConfig;
 use risc::env::FourRoomsLayout;
 use risc::metrics::Fig3Record;
 use std::path::{Path, PathBuf};
@@ -20,9 +23,27 @@ pub fn method_colour(method: &str) -> RGBColor {
     }
 }
 
+/// The colour of the `variant`-th group (preset or setting) of one method: the method's
+/// colour for variant 0, then darker, lighter and darkest shades of it, so groups of one
+/// method stay recognisably that method's.
+pub fn group_colour(method: &str, variant: usize) -> RGBColor {
+    let RGBColor(r, g, b) = method_colour(method);
+    let scale = |c: u8, f: f64| (f64::from(c) * f).round() as u8;
+    let lift = |c: u8, f: f64| (f64::from(c) + (255.0 - f64::from(c)) * f).round() as u8;
+    match variant % 4 {
+        0 => RGBColor(r, g, b),
+        1 => RGBColor(scale(r, 0.6), scale(g, 0.6), scale(b, 0.6)),
+        2 => RGBColor(lift(r, 0.45), lift(g, 0.45), lift(b, 0.45)),
+        _ => RGBColor(scale(r, 0.35), scale(g, 0.35), scale(b, 0.35)),
+    }
+}
+
 fn plot_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow!("drawing failed: {e:?}")
 }
+
+/// Chart size in SVG pixels.
+const CHART_SIZE: (u32, u32) = (720, 420);
 
 /// A labelled series of (step, value).
 pub struct Series {
@@ -36,61 +57,194 @@ pub struct Series {
     pub faded: bool,
 }
 
-/// Line chart of several series.
+/// Line chart of several series, written to `<stem>.svg` and `<stem>.png`.
 pub fn line_chart(
-    path: &Path,
+    stem: &Path,
     title: &str,
     y_desc: &str,
     y_range: (f64, f64),
     series: &[Series],
-) -> Result<()> {
-    let root = SVGBackend::new(path, (720, 420)).into_drawing_area();
-    root.fill(&WHITE).map_err(plot_err)?;
-    let x_max = series
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.0))
-        .fold(1.0f64, f64::max);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20))
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(50)
-        .build_cartesian_2d(0f64..x_max, y_range.0..y_range.1)
-        .map_err(plot_err)?;
-    chart
-        .configure_mesh()
-        .x_desc("train step")
-        .y_desc(y_desc)
-        .draw()
-        .map_err(plot_err)?;
-    for (i, s) in series.iter().enumerate() {
-        let base = method_colour(&s.method);
-        // Shade seeds of the same method slightly apart.
-        let shade = |c: u8| c.saturating_add((i % 3) as u8 * 25);
-        let colour = if s.faded {
-            base.mix(0.45)
-        } else {
-            RGBColor(shade(base.0), shade(base.1), shade(base.2)).mix(1.0)
-        };
+) -> Result<[PathBuf; 2]> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, CHART_SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let x_max = series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.0))
+            .fold(1.0f64, f64::max);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0f64..x_max, y_range.0..y_range.1)
+            .map_err(plot_err)?;
         chart
-            .draw_series(LineSeries::new(
-                s.points.iter().copied(),
-                colour.stroke_width(2),
-            ))
-            .map_err(plot_err)?
-            .label(s.label.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
-            });
+            .configure_mesh()
+            .x_desc("train step")
+            .y_desc(y_desc)
+            .draw()
+            .map_err(plot_err)?;
+        for (i, s) in series.iter().enumerate() {
+            let base = method_colour(&s.method);
+            // Shade seeds of the same method slightly apart.
+            let shade = |c: u8| c.saturating_add((i % 3) as u8 * 25);
+            let colour = if s.faded {
+                base.mix(0.45)
+            } else {
+                RGBColor(shade(base.0), shade(base.1), shade(base.2)).mix(1.0)
+            };
+            chart
+                .draw_series(LineSeries::new(
+                    s.points.iter().copied(),
+                    colour.stroke_width(2),
+                ))
+                .map_err(plot_err)?
+                .label(s.label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(plot_err)?;
+        root.present().map_err(plot_err)?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(plot_err)?;
-    root.present().map_err(plot_err)?;
-    Ok(())
+    write_svg_png(stem, &svg)
+}
+
+/// One curve of a [`band_chart`]: a line with a shaded band around it.
+pub struct Band {
+    /// Legend label.
+    pub label: String,
+    /// Line and band colour.
+    pub colour: RGBColor,
+    /// `(x, y, band low, band high)`, increasing in `x`.
+    pub points: Vec<(f64, f64, f64, f64)>,
+    /// A reference curve (the paper's): drawn dashed and lighter, with a fainter band.
+    pub faded: bool,
+}
+
+/// Axes and labels of a [`band_chart`].
+pub struct ChartText<'a> {
+    /// Caption.
+    pub title: &'a str,
+    /// x-axis label.
+    pub x_desc: &'a str,
+    /// y-axis label.
+    pub y_desc: &'a str,
+    /// Where the legend goes.
+    pub legend: SeriesLabelPosition,
+    /// How x tick values are written (e.g. [`step_label`]).
+    pub x_label: fn(&f64) -> String,
+}
+
+/// A step as a tick label: `0`, `500`, `25k`, `1.5M`.
+pub fn step_label(x: &f64) -> String {
+    let x = *x;
+    if x.abs() >= 1e6 {
+        format!("{}M", x / 1e6)
+    } else if x.abs() >= 1e3 {
+        format!("{}k", x / 1e3)
+    } else {
+        format!("{x}")
+    }
+}
+
+/// Lines with shaded bands (e.g. mean ± standard error over seeds) over `x_range` ×
+/// `y_range`, as an SVG document.
+pub fn band_chart(
+    text: &ChartText<'_>,
+    x_range: (f64, f64),
+    y_range: (f64, f64),
+    bands: &[Band],
+) -> Result<String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, CHART_SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let x_hi = if x_range.1 > x_range.0 {
+            x_range.1
+        } else {
+            x_range.0 + 1.0
+        };
+        let y_hi = if y_range.1 > y_range.0 {
+            y_range.1
+        } else {
+            y_range.0 + 1.0
+        };
+        let mut chart = ChartBuilder::on(&root)
+            .caption(text.title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(54)
+            .build_cartesian_2d(x_range.0..x_hi, y_range.0..y_hi)
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .light_line_style(RGBColor(240, 240, 240))
+            .max_light_lines(2)
+            .x_label_formatter(&text.x_label)
+            .x_desc(text.x_desc)
+            .y_desc(text.y_desc)
+            .draw()
+            .map_err(plot_err)?;
+        // Many overlapping bands stay readable only when each is faint.
+        let alpha = if bands.len() > 4 { 0.12 } else { 0.2 };
+        for b in bands {
+            let (band_alpha, line) = if b.faded {
+                (alpha / 2.0, b.colour.mix(0.55).stroke_width(2))
+            } else {
+                (alpha, b.colour.stroke_width(2))
+            };
+            if b.points.iter().any(|p| p.3 > p.2) {
+                let outline: Vec<(f64, f64)> = b
+                    .points
+                    .iter()
+                    .map(|p| (p.0, p.3))
+                    .chain(b.points.iter().rev().map(|p| (p.0, p.2)))
+                    .collect();
+                chart
+                    .draw_series(std::iter::once(Polygon::new(
+                        outline,
+                        b.colour.mix(band_alpha).filled(),
+                    )))
+                    .map_err(plot_err)?;
+            }
+            let pts = b.points.iter().map(|p| (p.0, p.1));
+            let legend =
+                move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 18, y)], line);
+            if b.faded {
+                chart
+                    .draw_series(DashedLineSeries::new(pts, 7, 4, line))
+                    .map_err(plot_err)?
+                    .label(b.label.clone())
+                    .legend(legend);
+            } else {
+                chart
+                    .draw_series(LineSeries::new(pts, line))
+                    .map_err(plot_err)?
+                    .label(b.label.clone())
+                    .legend(legend);
+            }
+        }
+        if !bands.is_empty() {
+            chart
+                .configure_series_labels()
+                .position(text.legend.clone())
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 13))
+                .draw()
+                .map_err(plot_err)?;
+        }
+        root.present().map_err(plot_err)?;
+    }
+    Ok(svg)
 }
 
 /// One heatmap row of the sheet: a title and a per-record map.
@@ -106,9 +260,8 @@ pub struct MapRow<'a> {
 }
 
 /// A sheet of 19×19 heatmaps (rows × columns), viridis, walls dark grey, with the step of
-/// each column and a colour bar per row.
-pub fn map_sheet(path: &Path, title: &str, rows: &[MapRow<'_>]) -> Result<()> {
-    let layout = FourRoomsLayout::paper();
+/// each column and a colour bar per row, written to `<stem>.svg` and `<stem>.png`.
+pub fn map_sheet(stem: &Path, title: &str, rows: &[MapRow<'_>]) -> Result<[PathBuf; 2]> {
     let cols = rows
         .iter()
         .map(|r| r.records.len())
@@ -120,7 +273,26 @@ pub fn map_sheet(path: &Path, title: &str, rows: &[MapRow<'_>]) -> Result<()> {
     let (left, top, bar) = (230i32, 40i32, 70i32);
     let w = left + cols as i32 * tile_w + bar;
     let h = top + rows.len() as i32 * tile_h + 10;
-    let root = SVGBackend::new(path, (w as u32, h as u32)).into_drawing_area();
+    let mut svg = String::new();
+    draw_map_sheet(
+        SVGBackend::with_string(&mut svg, (w as u32, h as u32)).into_drawing_area(),
+        title,
+        rows,
+        cols,
+    )?;
+    write_svg_png(stem, &svg)
+}
+
+fn draw_map_sheet(
+    root: DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    title: &str,
+    rows: &[MapRow<'_>],
+    cols: usize,
+) -> Result<()> {
+    let layout = FourRoomsLayout::paper();
+    let cell = 9i32;
+    let (tile_w, tile_h) = (19 * cell + 16, 19 * cell + 34);
+    let (left, top) = (230i32, 40i32);
     root.fill(&WHITE).map_err(plot_err)?;
     let font = ("sans-serif", 14).into_font();
     root.draw(&Text::new(
@@ -270,8 +442,35 @@ pub fn paper_gap_series(paper_dir: &Path) -> Result<Vec<Series>> {
         .collect()
 }
 
-/// Writes `eval_success.svg`, `fig3_maps.svg` and `optimal_q_gap.svg` for `dirs` into `out`;
-/// with `paper`, the paper's gap curves are drawn beside ours.
+/// The title of an eval-success chart: the task and the evaluation protocol (episodes ×
+/// steps per episode) read from the runs' configs, when all runs agree on them.
+fn eval_title(dirs: &[PathBuf]) -> String {
+    let protocols: Vec<(String, usize, usize)> = dirs
+        .iter()
+        .filter_map(|d| {
+            let path = d.join("config.toml");
+            let text = std::fs::read_to_string(&path).ok()?;
+            let c = ExperimentConfig::from_toml(&text, &path.display().to_string()).ok()?;
+            Some((
+                c.env.as_str().to_string(),
+                c.test_episodes,
+                c.test_max_steps,
+            ))
+        })
+        .collect();
+    match protocols.first() {
+        Some(first) if protocols.len() == dirs.len() && protocols.iter().all(|p| p == first) => {
+            format!(
+                "{}: deployed-policy eval success ({} episodes × {} steps each)",
+                first.0, first.1, first.2
+            )
+        }
+        _ => "Deployed-policy eval success".into(),
+    }
+}
+
+/// Writes `eval_success`, `fig3_maps` and `optimal_q_gap` (each `.svg` and `.png`) for `dirs`
+/// into `out`; with `paper`, the paper's gap curves are drawn beside ours.
 pub fn write_all(
     dirs: &[PathBuf],
     out: &Path,
@@ -306,28 +505,24 @@ pub fn write_all(
     if let Some(dir) = paper {
         gaps.extend(paper_gap_series(dir)?);
     }
-    let p = out.join("eval_success.svg");
-    line_chart(
-        &p,
-        "Deployed-policy eval success (10 episodes × 100 steps)",
+    written.extend(line_chart(
+        &out.join("eval_success"),
+        &eval_title(dirs),
         "success",
         (0.0, 1.02),
         &evals,
-    )?;
-    written.push(p);
+    )?);
     let gmax = gaps
         .iter()
         .flat_map(|s| s.points.iter().map(|p| p.1))
         .fold(10.0f64, f64::max);
-    let p = out.join("optimal_q_gap.svg");
-    line_chart(
-        &p,
+    written.extend(line_chart(
+        &out.join("optimal_q_gap"),
         "Optimal-Q gap |max Q − γ^d| / γ^d on recent forward transitions",
         "gap %",
         (0.0, gmax * 1.05),
         &gaps,
-    )?;
-    written.push(p);
+    )?);
     let mut rows = Vec::new();
     for (name, recs) in &fig3s {
         if recs.is_empty() {
@@ -354,13 +549,11 @@ pub fn write_all(
         });
     }
     if !rows.is_empty() {
-        let p = out.join("fig3_maps.svg");
-        map_sheet(
-            &p,
+        written.extend(map_sheet(
+            &out.join("fig3_maps"),
             "Forward agent maps (goal at (17,17); walls dark grey)",
             &rows,
-        )?;
-        written.push(p);
+        )?);
     }
     Ok(written)
 }

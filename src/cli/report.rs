@@ -1,11 +1,12 @@
 //! `risc report`: the paper's own numbers (`--paper DIR`) and tables of our runs.
 
+use super::report_figures::{self, FigureOptions, GroupRuns, SeedRun};
 use anyhow::{Context, Result};
 use rand::SeedableRng;
 use risc::config::ExperimentConfig;
 use risc::metrics::Fig3Record;
 use risc::report::{
-    ConfidenceInterval, PaperReport, mean, percentile_bootstrap_ci, standard_error,
+    ConfidenceInterval, CurveMetric, PaperReport, mean, percentile_bootstrap_ci, standard_error,
 };
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -99,16 +100,27 @@ fn last5(evals: &[(u64, f64, f64)], upto: u64) -> Option<f64> {
     mean(tail)
 }
 
-/// Tables of our runs: per task × method, the last-5 eval success (mean over seeds with a
-/// 95 % bootstrap interval), per-seed scores, the optimal-Q gap near `gap_step`; plus a long
-/// CSV `task,method,seed,step,metric,value` of every number.
-pub fn runs(
-    dirs: &[PathBuf],
-    out: &Path,
-    gap_step: u64,
-    upto: u64,
-    base: Option<&str>,
-) -> Result<()> {
+/// Options of [`runs`] (the `risc report RUNS…` flags).
+pub struct RunsOptions<'a> {
+    /// Step at which the optimal-Q gap of 4rooms runs is read (the window `(gap_step − 10k, gap_step]`).
+    pub gap_step: u64,
+    /// Only evaluations at steps `≤ upto` count.
+    pub upto: u64,
+    /// The group that P(base > Y) compares against the others.
+    pub base: Option<&'a str>,
+    /// Centred rolling window of the learning curves.
+    pub window: Option<usize>,
+    /// The paper's data directory, drawn and tabulated beside ours.
+    pub compare_paper: Option<&'a Path>,
+}
+
+/// Tables and figures of our runs: per task × method, the last-5 eval success (mean over
+/// seeds with a 95 % bootstrap interval), per-seed scores, the optimal-Q gap near `gap_step`,
+/// the aggregates, learning curves, areas under them and the IQM-progress curve (see
+/// [`super::report_figures`]); plus a long CSV `task,method,preset_dir,seed,step,metric,value`
+/// of every per-run number.
+pub fn runs(dirs: &[PathBuf], out: &Path, opts: &RunsOptions<'_>) -> Result<()> {
+    let (gap_step, upto, base) = (opts.gap_step, opts.upto, opts.base);
     let dirs = expand_sweeps(dirs)?;
     let runs: Vec<RunData> = dirs.iter().map(|d| load_run(d)).collect::<Result<_>>()?;
     std::fs::create_dir_all(out)?;
@@ -190,11 +202,81 @@ pub fn runs(
         );
     }
     md.push_str(&aggregate_table(&groups, &mut rng, upto, base));
+    let figure_groups = figure_groups(&groups, upto);
+    let figures = report_figures::write(
+        &figure_groups,
+        out,
+        &FigureOptions {
+            window: opts.window,
+            paper: opts.compare_paper,
+        },
+    )?;
+    md.push_str(&figures.markdown);
+    long.push_str(&figures.long_rows);
     std::fs::write(out.join("runs.md"), &md)?;
     std::fs::write(out.join("runs_long.csv"), long)?;
     println!("{md}");
-    eprintln!("wrote {}/runs.md and runs_long.csv", out.display());
+    eprintln!(
+        "wrote {}/runs.md, runs_long.csv and {} figure files",
+        out.display(),
+        figures.files.len()
+    );
     Ok(())
+}
+
+/// The groups as the figures need them: each run's curve of its task's metric and its gaps,
+/// at steps `≤ upto`.
+fn figure_groups(groups: &BTreeMap<(String, String), Vec<&RunData>>, upto: u64) -> Vec<GroupRuns> {
+    groups
+        .iter()
+        .filter_map(|((_, label), rs)| {
+            let first = rs.first()?;
+            let task = first.config.env;
+            let metric = CurveMetric::for_env(task);
+            let seeds = rs
+                .iter()
+                .map(|r| SeedRun {
+                    seed: r.config.seed,
+                    dir: r.dir.display().to_string(),
+                    curve: r
+                        .evals
+                        .iter()
+                        .filter(|e| e.0 <= upto)
+                        .map(|e| {
+                            let v = match metric {
+                                CurveMetric::Success => e.1,
+                                CurveMetric::Return => e.2,
+                            };
+                            (e.0 as f64, v)
+                        })
+                        .collect(),
+                    gaps: r
+                        .gaps
+                        .iter()
+                        .filter(|g| g.0 <= upto)
+                        .map(|g| (g.0 as f64, g.1))
+                        .collect(),
+                })
+                .collect();
+            // The budget, or the last evaluation if later (the final one is logged at
+            // `train_steps + 1`), within `--upto`.
+            let limit = rs
+                .iter()
+                .map(|r| {
+                    let last = r.evals.iter().map(|e| e.0).filter(|&s| s <= upto).max();
+                    r.config.train_steps.min(upto).max(last.unwrap_or(0))
+                })
+                .max()
+                .unwrap_or(0) as f64;
+            Some(GroupRuns {
+                task,
+                label: label.clone(),
+                method: first.config.method.as_str().to_string(),
+                limit,
+                seeds,
+            })
+        })
+        .collect()
 }
 
 /// Per-task min–max normalised last-5 scores aggregated over tasks: IQM and mean with

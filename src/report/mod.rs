@@ -11,6 +11,9 @@
 //!   aggregate IQM / mean with stratified-bootstrap CIs, the Figure 6 ablation IQMs and
 //!   `P(RISC > Y)`, and the Figure 3 (bottom) 4rooms optimal-Q gap. The result is a typed
 //!   [`PaperReport`] that renders to Markdown or to a long-format CSV.
+//! - [`curves`]: learning curves aggregated over seeds (mean ± standard error per step, on
+//!   differing step grids) and the area under each seed's curve (Figures 5 and 7).
+//! - [`progress`]: the IQM-vs-training-progress curve of Figure 4 (right).
 //! - [`numpy_rng`]: a bit-exact port of `np.random.default_rng([i]).normal(μ, σ, n)`
 //!   (SeedSequence → PCG64 → NumPy's ziggurat), which the paper uses to draw its synthetic
 //!   Minitaur baseline rows; with it the aggregate numbers match the original script to
@@ -21,16 +24,20 @@
 
 use std::path::PathBuf;
 
+pub mod curves;
 pub mod numpy_rng;
 pub mod paper;
+pub mod progress;
 pub mod stats;
 
+pub use curves::{CurveMetric, MeanCurve, curve_area};
 pub use numpy_rng::{NumpyGenerator, Pcg64, SeedSequence};
 pub use paper::{
     AggregateRow, Cell, EnvBounds, Estimate, EvalPoint, FourRoomsCurve, FourRoomsSummary,
     ImprovementRow, PaperData, PaperEnv, PaperReport, ReportConfig, Run, SeedScore,
     SyntheticBaseline, SyntheticDraw, TableRow, TaskScores, WindowReport, Windows,
 };
+pub use progress::{ProgressPoint, ProgressTask, iqm_progress, progress_fractions, value_at};
 pub use stats::{
     ConfidenceInterval, aggregate_iqm, aggregate_mean, area_under_curve, iqm, mean,
     percentile_bootstrap_ci, percentile_linear, probability_of_improvement, rolling_mean_centred,

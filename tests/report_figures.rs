@@ -1,0 +1,190 @@
+//! Contract of `risc report RUNS… --out DIR [--compare-paper assets/paper]` on small synthetic
+//! run directories: the learning-curve and IQM-progress figures exist as SVG and PNG, the PNGs
+//! decode and show the curves, the area under each curve and the IQM-progress numbers equal
+//! hand computations, and the paper's 4rooms optimal-Q gap is tabulated beside ours.
+
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const CONFIG: &str = "assets/results/four-rooms/runs/four-rooms-risc-tuned-s0/config.toml";
+
+/// A run directory `four-rooms-<method>-s<seed>` with a 4000-step budget, evaluations at 1000,
+/// 2000, 3000, 4000 with the given success fractions, and optimal-Q gaps if any.
+fn run_dir(
+    root: &Path,
+    method: &str,
+    seed: u64,
+    success: [f64; 4],
+    gaps: &[(u64, f64)],
+) -> PathBuf {
+    let dir = root.join(format!("four-rooms-{method}-s{seed}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let base = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(CONFIG)).unwrap();
+    let config: String = base
+        .lines()
+        .map(|l| {
+            if l.starts_with("method = ") {
+                format!("method = \"{method}\"")
+            } else if l.starts_with("seed = ") {
+                format!("seed = {seed}")
+            } else if l.starts_with("train_steps = ") {
+                "train_steps = 4000".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(dir.join("config.toml"), config + "\n").unwrap();
+    let mut eval = String::from("step,success,return,success_all_states\n");
+    for (i, s) in success.iter().enumerate() {
+        eval.push_str(&format!("{},{s},{s},\n", 1000 * (i + 1)));
+    }
+    std::fs::write(dir.join("eval.csv"), eval).unwrap();
+    if !gaps.is_empty() {
+        let lines: Vec<String> = gaps
+            .iter()
+            .map(|(step, g)| {
+                format!(
+                    "{{\"step\":{step},\"q_forward\":[],\"success_forward\":[],\"q_backward\":[],\
+                     \"visitation_local\":[],\"visitation_global\":[],\"optimal_q_gap_pct\":{g}}}"
+                )
+            })
+            .collect();
+        std::fs::write(dir.join("fig3.jsonl"), lines.join("\n") + "\n").unwrap();
+    }
+    dir
+}
+
+/// Pixels that are not (nearly) white, and pixels close to `rgb`.
+fn pixel_counts(path: &Path, rgb: [u8; 3]) -> (usize, usize) {
+    let img = image::open(path).unwrap().to_rgb8();
+    assert!(
+        img.width() > 500 && img.height() > 300,
+        "{}",
+        path.display()
+    );
+    let mut ink = 0;
+    let mut colour = 0;
+    for p in img.pixels() {
+        if p.0.iter().any(|&c| c < 235) {
+            ink += 1;
+        }
+        if p.0.iter().zip(rgb).all(|(&a, b)| a.abs_diff(b) <= 12) {
+            colour += 1;
+        }
+    }
+    (ink, colour)
+}
+
+#[test]
+fn report_writes_figures_auc_and_iqm_progress() {
+    let root = std::env::temp_dir().join(format!("risc-report-figures-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let runs = root.join("runs");
+    let dirs = [
+        run_dir(
+            &runs,
+            "risc",
+            0,
+            [0.0, 0.5, 1.0, 1.0],
+            &[(2000, 40.0), (4000, 20.0)],
+        ),
+        run_dir(
+            &runs,
+            "risc",
+            1,
+            [0.0, 0.0, 0.5, 1.0],
+            &[(2000, 60.0), (4000, 30.0)],
+        ),
+        run_dir(&runs, "rc", 0, [0.0, 0.0, 0.0, 0.2], &[]),
+        run_dir(&runs, "rc", 1, [0.0, 0.1, 0.1, 0.1], &[]),
+    ];
+    let out = root.join("report");
+    let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/paper");
+    let status = Command::new(env!("CARGO_BIN_EXE_risc"))
+        .arg("report")
+        .args(&dirs)
+        .arg("--out")
+        .arg(&out)
+        .arg("--compare-paper")
+        .arg(&paper)
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+
+    // Figures: SVG and PNG, PNGs decode, show ink and the methods' colours.
+    for stem in ["curves-four-rooms", "iqm-progress", "gap-four-rooms"] {
+        let svg = std::fs::read_to_string(out.join(format!("figures/{stem}.svg"))).unwrap();
+        assert!(
+            svg.starts_with("<svg"),
+            "{stem}: {}",
+            &svg[..40.min(svg.len())]
+        );
+        let png = out.join(format!("figures/{stem}.png"));
+        let (ink, risc_blue) = pixel_counts(&png, [31, 119, 180]);
+        assert!(ink > 5_000, "{stem}: only {ink} non-white pixels");
+        assert!(
+            risc_blue > 200,
+            "{stem}: RISC's curve missing ({risc_blue} px)"
+        );
+    }
+    let (_, rc_red) = pixel_counts(&out.join("figures/curves-four-rooms.png"), [214, 39, 40]);
+    assert!(rc_red > 200, "RC's curve missing ({rc_red} px)");
+
+    // The report links every figure.
+    let md = std::fs::read_to_string(out.join("runs.md")).unwrap();
+    for stem in ["curves-four-rooms", "iqm-progress", "gap-four-rooms"] {
+        assert!(
+            md.contains(&format!("(figures/{stem}.png)")),
+            "{stem} not linked:\n{md}"
+        );
+    }
+
+    // AUC: risc s0 = 1000·(0 + 0.5)/2 + 1000·(0.5 + 1)/2 + 1000·(1 + 1)/2 = 2000;
+    // risc s1 = 1000·(0 + 0 + 0.25 + 0.75) = 1000 → 1500 ± 500; per step 0.5 ± 0.167.
+    let long = std::fs::read_to_string(out.join("runs_long.csv")).unwrap();
+    let s0 = dirs[0].display();
+    assert!(
+        long.contains(&format!("four-rooms,risc,{s0},0,4000,auc,2000\n")),
+        "{long}"
+    );
+    assert!(
+        md.contains("| four-rooms | risc | 2 | 1000–4000 | 1500 ± 500 | 0.500 ± 0.167 |"),
+        "{md}"
+    );
+
+    // IQM progress (limit 4000, bounds 0..1 over every evaluation): at 50 % (step 2000)
+    // risc has {0.5, 0} → IQM 0.25 (two values, nothing trimmed); at 100 %: {1, 1} → 1, rc
+    // {0.2, 0.1} → 0.15; at 20 % (step 800) no run has been evaluated yet → no point.
+    let csv = std::fs::read_to_string(out.join("iqm_progress.csv")).unwrap();
+    assert!(csv.contains("\nrisc,0.5,0.25,"), "{csv}");
+    assert!(csv.contains("\nrisc,1,1,1,1,2\n"), "{csv}");
+    assert!(csv.contains("\nrc,1,0.15"), "{csv}");
+    assert!(!csv.contains("\nrisc,0.2,"), "{csv}");
+    assert!(
+        md.contains("| 100 | 0.150 [0.100, 0.200] | 1.000 [1.000, 1.000] |"),
+        "{md}"
+    );
+    assert!(md.contains("| 20 | — | — |"), "{md}");
+
+    // --compare-paper: 4rooms has only the paper's gap curves; ours over (0, 5k] is
+    // per seed (40+20)/2 = 30 and (60+30)/2 = 45 → 37.5 ± 7.5.
+    assert!(md.contains("## Compared with the paper"), "{md}");
+    assert!(md.contains("no 4rooms success curves"), "{md}");
+    assert!(
+        md.contains("| risc | RISC | (0, 5k] | 37.5 ± 7.5 (2 seeds) |"),
+        "{md}"
+    );
+    assert!(
+        !md.contains("| rc | Reverse Curriculum |"),
+        "rc has no gaps here:\n{md}"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
