@@ -179,7 +179,7 @@ fn report_writes_figures_auc_and_iqm_progress() {
     assert!(md.contains("## Compared with the paper"), "{md}");
     assert!(md.contains("no 4rooms success curves"), "{md}");
     assert!(
-        md.contains("| risc | RISC | (0, 5k] | 37.5 ± 7.5 (2 seeds) |"),
+        md.contains("| risc | RISC | (0, 5k] | 37.5 ± 7.5 (n = 2) |"),
         "{md}"
     );
     assert!(

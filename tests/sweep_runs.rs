@@ -91,5 +91,11 @@ fn sweep_runs_skips_finished_and_records_failures() {
     for run in ["risc", "fbrl"] {
         assert!(long.contains(&format!("four-rooms,{run}")), "{run} missing");
     }
+    for figure in ["curves-four-rooms", "iqm-progress", "gap-four-rooms"] {
+        for ext in ["svg", "png"] {
+            let f = root.join(format!("report/figures/{figure}.{ext}"));
+            assert!(f.is_file(), "{} missing", f.display());
+        }
+    }
     let _ = std::fs::remove_dir_all(&root);
 }

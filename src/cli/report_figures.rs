@@ -230,7 +230,7 @@ fn learning_curves(
                 y_hi = y_hi.max(p.3);
             }
             bands.push(Band {
-                label: format!("{} ({} seeds)", g.label, g.seeds.len()),
+                label: format!("{} (n = {})", g.label, g.seeds.len()),
                 colour: colours[&g.label],
                 points: m.band(),
                 faded: false,
@@ -347,7 +347,7 @@ fn paper_curves(
             continue;
         }
         bands.push(Band {
-            label: format!("paper: {name} ({} seeds)", curves.len()),
+            label: format!("paper: {name} (n = {})", curves.len()),
             colour: colours[&g.label],
             points: m.band(),
             faded: true,
@@ -563,7 +563,7 @@ fn gap_curves(
             x_max = m.steps.iter().copied().fold(x_max, f64::max);
             y_max = m.band().iter().map(|p| p.3).fold(y_max, f64::max);
             bands.push(Band {
-                label: format!("{} ({} seeds)", g.label, g.seeds.len()),
+                label: format!("{} (n = {})", g.label, g.seeds.len()),
                 colour: colours[&g.label],
                 points: m.band(),
                 faded: false,
@@ -641,7 +641,7 @@ fn compare_paper(
             let ours: Vec<f64> = g
                 .seeds
                 .iter()
-                .filter_map(|s| last_n_mean(&s.curve, g.limit))
+                .filter_map(|s| last_n_mean(&s.curve, f64::INFINITY))
                 .collect();
             let end = g
                 .seeds
@@ -665,11 +665,11 @@ fn compare_paper(
             let theirs_text = if theirs.is_empty() {
                 "no paper evaluation ≤ this step".to_string()
             } else {
-                format!("{} ({} seeds)", pm(&theirs, 3), theirs.len())
+                format!("{} (n = {})", pm(&theirs, 3), theirs.len())
             };
             let _ = writeln!(
                 earl,
-                "| {} | {} | {name} | ≤ {end} | {} ({} seeds) | {theirs_text} | {diff} |",
+                "| {} | {} | {name} | ≤ {end} | {} (n = {}) | {theirs_text} | {diff} |",
                 task.as_str(),
                 g.label,
                 pm(&ours, 3),
@@ -734,7 +734,7 @@ fn compare_paper(
             };
             let _ = writeln!(
                 rows,
-                "| {} | {name} | {window} | {} ({} seeds) | {:.1} ({} steps) | {diff} |",
+                "| {} | {name} | {window} | {} (n = {}) | {:.1} ({} steps) | {diff} |",
                 g.label,
                 pm(&ours, 1),
                 ours.len(),
