@@ -82,6 +82,9 @@ pub fn line_chart(
             .map_err(plot_err)?;
         chart
             .configure_mesh()
+            .light_line_style(RGBColor(240, 240, 240))
+            .max_light_lines(2)
+            .x_label_formatter(&step_label)
             .x_desc("train step")
             .y_desc(y_desc)
             .draw()
@@ -95,16 +98,26 @@ pub fn line_chart(
             } else {
                 RGBColor(shade(base.0), shade(base.1), shade(base.2)).mix(1.0)
             };
-            chart
-                .draw_series(LineSeries::new(
-                    s.points.iter().copied(),
-                    colour.stroke_width(2),
-                ))
-                .map_err(plot_err)?
-                .label(s.label.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
-                });
+            let legend = move |(x, y): (i32, i32)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+            };
+            if s.points.len() == 1 {
+                // A single evaluation has no line: mark it.
+                chart
+                    .draw_series(s.points.iter().map(|&p| Circle::new(p, 4, colour.filled())))
+                    .map_err(plot_err)?
+                    .label(s.label.clone())
+                    .legend(legend);
+            } else {
+                chart
+                    .draw_series(LineSeries::new(
+                        s.points.iter().copied(),
+                        colour.stroke_width(2),
+                    ))
+                    .map_err(plot_err)?
+                    .label(s.label.clone())
+                    .legend(legend);
+            }
         }
         chart
             .configure_series_labels()
@@ -218,7 +231,14 @@ pub fn band_chart(
             let pts = b.points.iter().map(|p| (p.0, p.1));
             let legend =
                 move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 18, y)], line);
-            if b.faded {
+            if b.points.len() == 1 {
+                // A single evaluation has no line: mark it.
+                chart
+                    .draw_series(pts.map(|p| Circle::new(p, 4, line.filled())))
+                    .map_err(plot_err)?
+                    .label(b.label.clone())
+                    .legend(legend);
+            } else if b.faded {
                 chart
                     .draw_series(DashedLineSeries::new(pts, 7, 4, line))
                     .map_err(plot_err)?
