@@ -22,9 +22,9 @@ wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
 
 /// Digest of the seeded run in [`short_seeded_run_matches_the_reference`], per target
 /// (float results may differ in the last bit between native libm and wasm's).
-const REFERENCE_NATIVE: u64 = 0x5cbe_4894_e34a_55ee;
-/// The same on wasm32 (produced in headless Chromium).
-const REFERENCE_WASM32: u64 = 0x7d30_283f_64f3_7481;
+const REFERENCE_NATIVE: u64 = 0xbb96_8707_40f8_0031;
+/// The same on wasm32 (produced in headless Chromium; the build uses simd128).
+const REFERENCE_WASM32: u64 = 0xe3e7_dd06_32a3_eacf;
 
 #[cfg_attr(target_arch = "wasm32", wasm_bindgen_test)]
 #[cfg_attr(not(target_arch = "wasm32"), test)]
