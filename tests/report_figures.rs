@@ -176,6 +176,9 @@ fn report_writes_figures_auc_and_iqm_progress() {
 
     // --compare-paper: 4rooms has only the paper's gap curves; ours over (0, 5k] is
     // per seed (40+20)/2 = 30 and (60+30)/2 = 45 → 37.5 ± 7.5.
+    // Rank within the task by mean last-5 score (RISC 0.50, RC 0.0625).
+    assert!(md.contains("| risc | 2 | 1 | 0.50 "), "{md}");
+    assert!(md.contains("| rc | 2 | 2 | 0.06 "), "{md}");
     assert!(md.contains("## Compared with the paper"), "{md}");
     assert!(md.contains("no 4rooms success curves"), "{md}");
     assert!(

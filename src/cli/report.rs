@@ -143,11 +143,12 @@ pub fn runs(dirs: &[PathBuf], out: &Path, opts: &RunsOptions<'_>) -> Result<()> 
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "| task | method | seeds | last-5 eval success (mean [95% CI]) | per seed | first step with success ≥ 0.9 (per seed) | optimal-Q gap % over ({}k, {}k], mean ± s.e. (per seed) |",
+        "| task | method | seeds | rank in task | last-5 eval success (mean [95% CI]) | per seed | first step with success ≥ 0.9 (per seed) | optimal-Q gap % over ({}k, {}k], mean ± s.e. (per seed) |",
         gap_step.saturating_sub(10_000) / 1000,
         gap_step / 1000
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let ranks = task_ranks(&groups, upto);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     for ((task, method), rs) in &groups {
         let scores: Vec<f64> = rs.iter().filter_map(|r| last5(&r.evals, upto)).collect();
@@ -193,9 +194,12 @@ pub fn runs(dirs: &[PathBuf], out: &Path, opts: &RunsOptions<'_>) -> Result<()> 
             (Some(g), None) => format!("{g:.1}"),
             _ => "—".into(),
         };
+        let rank = ranks
+            .get(&(task.clone(), method.clone()))
+            .map_or("—".to_string(), |r| r.to_string());
         let _ = writeln!(
             md,
-            "| {task} | {method} | {} | {m:.2} {ci} | {} | {} | {gap} |",
+            "| {task} | {method} | {} | {rank} | {m:.2} {ci} | {} | {} | {gap} |",
             rs.len(),
             per_seed.join(", "),
             first.join(", ")
@@ -275,6 +279,28 @@ fn figure_groups(groups: &BTreeMap<(String, String), Vec<&RunData>>, upto: u64) 
                 limit,
                 seeds,
             })
+        })
+        .collect()
+}
+
+/// Each group's rank within its task by mean last-5 score: 1 is the best, and groups with
+/// equal means share the best rank among them (competition ranking, "1, 1, 3").
+fn task_ranks(
+    groups: &BTreeMap<(String, String), Vec<&RunData>>,
+    upto: u64,
+) -> BTreeMap<(String, String), usize> {
+    let means: BTreeMap<&(String, String), f64> = groups
+        .iter()
+        .filter_map(|(k, rs)| {
+            let scores: Vec<f64> = rs.iter().filter_map(|r| last5(&r.evals, upto)).collect();
+            mean(&scores).map(|m| (k, m))
+        })
+        .collect();
+    means
+        .iter()
+        .map(|(k, &m)| {
+            let better = means.iter().filter(|(o, v)| o.0 == k.0 && **v > m).count();
+            ((*k).clone(), better + 1)
         })
         .collect()
 }
