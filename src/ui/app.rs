@@ -629,11 +629,15 @@ impl PlaygroundApp {
                 .zip(smooth(&flags, 50))
                 .collect()
         };
-        let p_switch: Vec<(f64, f64)> = self
-            .phases
-            .iter()
-            .filter_map(|p| p.success_prob.map(|s| (p.step as f64, f64::from(s))))
-            .collect();
+        let p_switch: Vec<(f64, f64)> = {
+            let pts: Vec<(f64, f64)> = self
+                .phases
+                .iter()
+                .filter_map(|p| p.success_prob.map(|s| (p.step as f64, f64::from(s))))
+                .collect();
+            let ys: Vec<f64> = pts.iter().map(|p| p.1).collect();
+            pts.iter().map(|p| p.0).zip(smooth(&ys, 50)).collect()
+        };
         ui.horizontal(|ui| {
             LinePlot::new("Eval success", "step", "success")
                 .y_range(0.0, 1.05)
@@ -657,18 +661,18 @@ impl PlaygroundApp {
                 ],
                 size,
             );
-            LinePlot::new("Switching", "step", "fraction / prob.")
+            LinePlot::new("Switching (smoothed)", "step", "fraction / prob.")
                 .y_range(0.0, 1.05)
                 .ui(
                     ui,
                     &[
                         Series {
-                            label: "phases ended by switch".into(),
+                            label: "switched".into(),
                             colour: Color32::from_rgb(214, 39, 40),
                             points: switch_rate,
                         },
                         Series {
-                            label: "success prob. at phase end".into(),
+                            label: "p at end".into(),
                             colour: Color32::from_rgb(44, 160, 44),
                             points: p_switch,
                         },
