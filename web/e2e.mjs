@@ -2,7 +2,7 @@
 // playwright-core (npm) with Debian's /usr/bin/chromium; nothing is downloaded.
 //
 //   node web/e2e.mjs [--dist target/dist] [--seconds 20] [--until-success 0.9 --timeout 300]
-//                    [--screenshot e2e.png] [--webgpu] [--train-in worker|page]
+//                    [--screenshot e2e.png] [--webgpu] [--train-in worker|page] [--device auto|cpu|gpu]
 //
 // Serves dist/ on 127.0.0.1, opens the page, presses play through the page's test hook
 // (risc_test_play), waits, and asserts: the step counter advanced, the forward-Q heatmap
@@ -31,6 +31,7 @@ const untilSuccess = opt('until-success', null);
 const timeout = Number(opt('timeout', '300'));
 const shot = opt('screenshot', 'e2e.png');
 const trainIn = opt('train-in', 'worker');
+const device = opt('device', null);
 
 const types = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.png': 'image/png' };
 const server = http.createServer((req, res) => {
@@ -58,8 +59,11 @@ try {
     else console.log('[console]', m.text());
   });
   page.on('pageerror', e => fail(`page error: ${e}`));
-  // The default (worker) needs no hash; `page` goes through the URL-hash controls.
-  const hash = trainIn === 'worker' ? '' : '#' + encodeURIComponent(JSON.stringify({ train_in: trainIn }));
+  // The defaults need no hash; other settings go through the URL-hash controls.
+  const controls = {};
+  if (trainIn !== 'worker') controls.train_in = trainIn;
+  if (device) controls.device = device;
+  const hash = Object.keys(controls).length ? '#' + encodeURIComponent(JSON.stringify(controls)) : '';
   await page.goto(base + hash);
   await page.waitForFunction(() => {
     const h = window.risc || window.wasmBindings;
@@ -71,6 +75,7 @@ try {
   const panel = await page.evaluate(() => getComputedStyle(document.getElementById('error_panel')).display);
   if (panel !== 'none') fail('the error panel is shown');
   if (s0.train_in !== trainIn) fail(`the run trains in ${s0.train_in}, not ${trainIn}`);
+  if (device) console.log(`maps device asked: ${device}`);
   await page.evaluate(() => (window.risc || window.wasmBindings).risc_test_play());
   const t0 = Date.now();
   let s = s0;
@@ -87,6 +92,8 @@ try {
   if (!(s.step > 0)) fail(`the step counter did not advance: ${s.step}`);
   if (s.q_forward_sum === s0.q_forward_sum) fail('the forward-Q heatmap did not change');
   if (s.error) fail(`app error: ${s.error}`);
+  console.log(s.maps_source);
+  if (device === 'gpu' && flag('webgpu') && /CPU/.test(s.maps_source)) fail(`maps not on the GPU: ${s.maps_source}`);
   if (untilSuccess) {
     if (reached === null) fail(`eval success ${untilSuccess} not reached within ${timeout} s (best ${s.best_eval_success})`);
     else console.log(`ACCEPTANCE: eval success >= ${untilSuccess} after ${reached} s of wall time, step ${s.step}`);

@@ -444,6 +444,7 @@ impl PlaygroundApp {
             "error": self.error,
             "preset": self.controls.preset,
             "train_in": if self.in_worker() { "worker" } else { "page" },
+            "maps_source": self.device_text(),
         })
         .to_string()
     }
