@@ -27,16 +27,19 @@ pub enum EnvName {
     PointMass,
     /// Door2D, the rapier2d door (earl-envs §B.2).
     Door,
+    /// Peg2D, the rapier2d peg insertion (earl-envs §B.3).
+    Peg,
 }
 
 impl EnvName {
     /// Every task.
-    pub const ALL: [EnvName; 5] = [
+    pub const ALL: [EnvName; 6] = [
         EnvName::FourRooms,
         EnvName::Tabletop,
         EnvName::TabletopPhysics,
         EnvName::PointMass,
         EnvName::Door,
+        EnvName::Peg,
     ];
 
     /// The CLI name.
@@ -47,6 +50,7 @@ impl EnvName {
             EnvName::TabletopPhysics => "tabletop-physics",
             EnvName::PointMass => "point-mass",
             EnvName::Door => "door",
+            EnvName::Peg => "peg",
         }
     }
 
@@ -58,6 +62,7 @@ impl EnvName {
             EnvName::TabletopPhysics => Some(TaskKind::TabletopPhysics),
             EnvName::PointMass => Some(TaskKind::PointMass),
             EnvName::Door => Some(TaskKind::Door),
+            EnvName::Peg => Some(TaskKind::Peg),
         }
     }
 }
@@ -329,6 +334,12 @@ pub const PRESETS: &[Preset] = &[
         name: "paper",
         description: "risc_sd.yaml settings on Door2D (earl-envs §B.2), scripted demos",
         toml: include_str!("../assets/configs/door.paper.toml"),
+    },
+    Preset {
+        env: EnvName::Peg,
+        name: "paper",
+        description: "risc_sp.yaml settings on Peg2D (earl-envs §B.3), scripted demos",
+        toml: include_str!("../assets/configs/peg.paper.toml"),
     },
 ];
 

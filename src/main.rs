@@ -33,6 +33,7 @@ enum EnvArg {
     TabletopPhysics,
     PointMass,
     Door,
+    Peg,
 }
 
 impl From<EnvArg> for EnvName {
@@ -43,6 +44,7 @@ impl From<EnvArg> for EnvName {
             EnvArg::TabletopPhysics => EnvName::TabletopPhysics,
             EnvArg::PointMass => EnvName::PointMass,
             EnvArg::Door => EnvName::Door,
+            EnvArg::Peg => EnvName::Peg,
         }
     }
 }
@@ -53,6 +55,7 @@ enum ContinuousEnvArg {
     TabletopPhysics,
     PointMass,
     Door,
+    Peg,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -365,6 +368,7 @@ fn main() -> Result<()> {
                 ContinuousEnvArg::TabletopPhysics => risc::env::TaskKind::TabletopPhysics,
                 ContinuousEnvArg::PointMass => risc::env::TaskKind::PointMass,
                 ContinuousEnvArg::Door => risc::env::TaskKind::Door,
+                ContinuousEnvArg::Peg => risc::env::TaskKind::Peg,
             };
             let reward_type = match reward {
                 RewardArg::Sparse => risc::env::tabletop::RewardType::Sparse,

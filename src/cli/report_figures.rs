@@ -118,6 +118,7 @@ fn paper_env(task: EnvName) -> Option<PaperEnv> {
     match task {
         EnvName::Tabletop => Some(PaperEnv::Tabletop),
         EnvName::Door => Some(PaperEnv::SawyerDoor),
+        EnvName::Peg => Some(PaperEnv::SawyerPeg),
         EnvName::FourRooms | EnvName::TabletopPhysics | EnvName::PointMass => None,
     }
 }

@@ -8,6 +8,7 @@
 
 use super::demos::{self, DemoSet};
 use super::door::{self, Door};
+use super::peg::{self, Peg};
 use super::point_mass::{self, PointMass};
 use super::tabletop::{self, GOAL_STATES, INITIAL_STATE, RewardType, Tabletop};
 use super::tabletop_physics::{self, TabletopPhysics};
@@ -28,6 +29,8 @@ pub enum TaskKind {
     PointMass,
     /// Door2D, the rapier2d door ([`Door`]).
     Door,
+    /// Peg2D, the rapier2d peg insertion ([`Peg`]).
+    Peg,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -36,6 +39,7 @@ enum World {
     TabletopPhysics(TabletopPhysics),
     PointMass(PointMass),
     Door(Box<Door>),
+    Peg(Box<Peg>),
 }
 
 /// A continuous task instance: the world plus the reward kind.
@@ -61,6 +65,7 @@ impl ContinuousTask {
             TaskKind::TabletopPhysics => World::TabletopPhysics(TabletopPhysics::default()),
             TaskKind::PointMass => World::PointMass(PointMass::default()),
             TaskKind::Door => World::Door(Box::new(Door::new(seeds))),
+            TaskKind::Peg => World::Peg(Box::new(Peg::new(seeds))),
         };
         Self {
             kind,
@@ -92,6 +97,11 @@ impl ContinuousTask {
                 goal: door::GOAL_DIM,
                 action: door::ACTION_DIM,
             },
+            TaskKind::Peg => SacDims {
+                obs: peg::STATE_DIM,
+                goal: peg::GOAL_DIM,
+                action: peg::ACTION_DIM,
+            },
         }
     }
 
@@ -102,6 +112,7 @@ impl ContinuousTask {
             World::TabletopPhysics(t) => t.state().to_vec(),
             World::PointMass(p) => p.position().to_vec(),
             World::Door(d) => d.state().to_vec(),
+            World::Peg(p) => p.state().to_vec(),
         }
     }
 
@@ -115,14 +126,18 @@ impl ContinuousTask {
             World::TabletopPhysics(t) => t.set_state(state),
             World::PointMass(p) => p.set_position([state[0], state[1]]),
             World::Door(d) => d.set_state(state),
+            World::Peg(p) => p.set_state(state),
         }
     }
 
-    /// Back to the (first) initial state; returns it. The door draws its angle from ρ0
-    /// (its own seeded stream, [`Door::reset_random`]).
+    /// Back to the (first) initial state; returns it. The door draws its angle and the peg
+    /// its head x from ρ0 (their own seeded streams, [`Door::reset_random`],
+    /// [`Peg::reset_random`]).
     pub fn reset(&mut self) -> Vec<f32> {
-        if let World::Door(d) = &mut self.world {
-            return d.reset_random().to_vec();
+        match &mut self.world {
+            World::Door(d) => return d.reset_random().to_vec(),
+            World::Peg(p) => return p.reset_random().to_vec(),
+            _ => {}
         }
         let s = self.initial_states()[0].clone();
         self.set_state(&s);
@@ -132,8 +147,10 @@ impl ContinuousTask {
     /// [`ContinuousTask::reset`] with any ρ0 draw taken from `rng` (the tasks with a single
     /// initial state draw nothing, so `rng` is untouched for them).
     pub fn reset_with(&mut self, rng: &mut Rng) -> Vec<f32> {
-        if let World::Door(d) = &mut self.world {
-            return d.reset_with(rng).to_vec();
+        match &mut self.world {
+            World::Door(d) => return d.reset_with(rng).to_vec(),
+            World::Peg(p) => return p.reset_with(rng).to_vec(),
+            _ => {}
         }
         self.reset()
     }
@@ -145,6 +162,7 @@ impl ContinuousTask {
             World::TabletopPhysics(t) => t.step(action)[..tabletop::STATE_DIM].to_vec(),
             World::PointMass(p) => p.step(action).to_vec(),
             World::Door(d) => d.step(action)[..door::STATE_DIM].to_vec(),
+            World::Peg(p) => p.step(action)[..peg::STATE_DIM].to_vec(),
         }
     }
 
@@ -154,6 +172,7 @@ impl ContinuousTask {
             TaskKind::Tabletop | TaskKind::TabletopPhysics => tabletop::success(state, goal),
             TaskKind::PointMass => point_mass::success(state, goal),
             TaskKind::Door => door::success(state, goal),
+            TaskKind::Peg => peg::success(state, goal),
         }
     }
 
@@ -165,6 +184,7 @@ impl ContinuousTask {
             }
             TaskKind::PointMass => point_mass::reward(state, goal),
             TaskKind::Door => door::reward(self.reward_type, state, goal),
+            TaskKind::Peg => peg::reward(self.reward_type, state, goal),
         }
     }
 
@@ -176,6 +196,7 @@ impl ContinuousTask {
             }
             World::PointMass(p) => p.goals().iter().map(|g| g.to_vec()).collect(),
             World::Door(_) => vec![door::GOAL_STATE.to_vec()],
+            World::Peg(_) => vec![peg::GOAL_STATE.to_vec()],
         }
     }
 
@@ -185,21 +206,25 @@ impl ContinuousTask {
             World::Tabletop(_) | World::TabletopPhysics(_) => vec![INITIAL_STATE.to_vec()],
             World::PointMass(p) => vec![p.start().to_vec()],
             World::Door(_) => vec![door::INITIAL_STATE.to_vec()],
+            World::Peg(_) => (0..peg::INITIAL_HEAD_X.len())
+                .map(|i| peg::initial_state(i).to_vec())
+                .collect(),
         }
     }
 
     /// The task's demonstrations: EARL's recorded ones for `tabletop`, the seeded scripted
-    /// ones (seed 0) for `tabletop-physics` and `door`, none for the point mass.
+    /// ones (seed 0) for `tabletop-physics`, `door` and `peg`, none for the point mass.
     ///
     /// # Errors
     /// As [`demos::earl_tabletop`], [`tabletop_physics::scripted_demos`] and
-    /// [`door::scripted_demos`].
+    /// [`door::scripted_demos`] and [`peg::scripted_demos`].
     pub fn demos(&self) -> Result<Option<DemoSet>> {
         Ok(match self.kind {
             TaskKind::Tabletop => Some(demos::earl_tabletop()?),
             TaskKind::TabletopPhysics => Some(tabletop_physics::scripted_demos(0)?),
             TaskKind::PointMass => None,
             TaskKind::Door => Some(door::scripted_demos(0)?),
+            TaskKind::Peg => Some(peg::scripted_demos(0)?),
         })
     }
 }

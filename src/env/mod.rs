@@ -8,6 +8,7 @@
 pub mod continuous;
 pub mod demos;
 pub mod door;
+pub mod peg;
 mod four_rooms;
 pub mod point_mass;
 pub mod tabletop;

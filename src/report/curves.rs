@@ -29,7 +29,8 @@ impl CurveMetric {
             | EnvName::Tabletop
             | EnvName::TabletopPhysics
             | EnvName::PointMass
-            | EnvName::Door => CurveMetric::Success,
+            | EnvName::Door
+            | EnvName::Peg => CurveMetric::Success,
         }
     }
 

@@ -108,7 +108,7 @@ impl ContinuousTrainer {
             Error::config(
                 "env",
                 config.env.as_str(),
-                "a continuous task (tabletop, tabletop-physics, point-mass, door)",
+                "a continuous task (tabletop, tabletop-physics, point-mass, door, peg)",
             )
         })?;
         let seeds = SeedStream::new(config.seed);
