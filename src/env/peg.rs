@@ -507,6 +507,9 @@ impl Peg {
         ip.dt = SUBSTEP_DT;
         ip.length_unit = 0.1;
         ip.num_solver_iterations = 12;
+        // Dynamic–dynamic contacts as stiff as rapier's static ones (60 Hz instead of 30):
+        // the squeezed knob then sinks about 1 mm into the fingers instead of 2.
+        ip.contact_softness = ip.static_contact_softness;
         let groups =
             |me: Group, with: Group| InteractionGroups::new(me, with, InteractionTestMode::And);
         for (c, h) in static_boxes(self.slot) {
