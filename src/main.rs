@@ -520,6 +520,10 @@ fn main() -> Result<()> {
                     "## door env (rapier2d)\n| env steps/s | {:.3e} |",
                     door_steps_per_second()
                 );
+                println!(
+                    "## peg env (rapier2d)\n| env steps/s | {:.3e} |",
+                    peg_steps_per_second()
+                );
             }
             if matches!(what, BenchWhat::All | BenchWhat::Dqn) {
                 cli::bench::paths(peak);
@@ -550,6 +554,28 @@ fn door_steps_per_second() -> f64 {
             1.0 - 2.0 * phase,
             if k % 300 < 150 { 1.0 } else { -1.0 },
             0.5,
+        ];
+        std::hint::black_box(env.step(&a));
+    }
+    f64::from(n) / t.elapsed().as_secs_f64()
+}
+
+/// Peg2D control steps per second (5 rapier substeps each, palm, two fingers and the peg)
+/// under an open-loop action that sweeps the hand down onto the table and across the peg
+/// while opening and closing the gripper, so contacts (and at times the weld) are active.
+fn peg_steps_per_second() -> f64 {
+    let mut env = risc::env::peg::Peg::default();
+    let n = 20_000u32;
+    let t = std::time::Instant::now();
+    for k in 0..n {
+        if k % 200 == 0 {
+            env.reset_random();
+        }
+        let phase = (k % 40) as f32 / 40.0;
+        let a = [
+            1.0 - 2.0 * phase,
+            if k % 80 < 40 { -1.0 } else { 0.5 },
+            if k % 20 < 10 { 1.0 } else { -1.0 },
         ];
         std::hint::black_box(env.step(&a));
     }

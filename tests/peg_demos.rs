@@ -62,7 +62,10 @@ fn every_scripted_demo_replays_and_succeeds() {
             last[6]
         );
         assert!((40..=120).contains(&f.len()), "forward {i}: {}", f.len());
-        assert!(last[4] < -0.2, "forward {i}: the head is in the slot: {last:?}");
+        assert!(
+            last[4] < -0.2,
+            "forward {i}: the head is in the slot: {last:?}"
+        );
     }
     let mut goals = std::collections::BTreeSet::new();
     for (i, b) in bwd.iter().enumerate() {

@@ -1,4 +1,4 @@
-//! The rapier2d tasks simulate the same physics bit for bit on every target: a short
+//! The rapier2d tasks (door, peg) simulate the same physics bit for bit on every target: a short
 //! scripted rollout of each task hashes its full dynamic state after every step, and the
 //! digest equals a committed golden produced natively (rapier2d's `enhanced-determinism`
 //! routes its trigonometry through `libm`, as do the tasks' own angles). The same test runs
@@ -11,6 +11,7 @@
 
 use risc::env::Direction;
 use risc::env::door::{self, Door, Script, scripted_episode, scripted_start};
+use risc::env::peg::{self, Peg};
 
 #[cfg(target_arch = "wasm32")]
 wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
@@ -66,5 +67,55 @@ fn door_rollout_matches_the_golden_digest() {
     assert_eq!(
         digest, DOOR_DIGEST,
         "door digest {digest:#018x} (final angle {angle})"
+    );
+}
+
+/// Peg2D: the first scripted insert and remove demos (seed 0), then 160 open-loop steps
+/// that sweep the hand down onto the table and across the peg while opening and closing
+/// the gripper, hashing every transition's next observation and the full dynamic state
+/// (fingers, peg, weld) at each open-loop step.
+fn peg_digest() -> (u64, [f32; 2]) {
+    let mut h = FNV_OFFSET;
+    for (direction, script, goal) in [
+        (Direction::Forward, peg::Script::Insert, peg::GOAL_STATE),
+        (
+            Direction::Backward,
+            peg::Script::Remove,
+            peg::backward_demo_goal(0),
+        ),
+    ] {
+        let (mut env, mut rng) = peg::scripted_start(0, direction, 0);
+        let episode = peg::scripted_episode(&mut env, script, goal, &mut rng, "digest")
+            .expect("the demo succeeds");
+        for t in &episode {
+            h = fnv(h, &t.next_obs);
+        }
+    }
+    let mut env = Peg::default();
+    env.reset_random();
+    for k in 0..160u16 {
+        let phase = f32::from(k % 40) / 40.0;
+        let a = [
+            1.0 - 2.0 * phase,
+            if k % 80 < 40 { -1.0 } else { 0.5 },
+            if k % 20 < 10 { 1.0 } else { -1.0 },
+        ];
+        env.step(&a);
+        h = fnv(h, &env.raw_state());
+    }
+    (h, env.head())
+}
+
+/// Golden digest of [`peg_digest`] (native, `enhanced-determinism`).
+const PEG_DIGEST: u64 = 0x1219_6565_e7e5_9baa;
+
+#[cfg_attr(target_arch = "wasm32", wasm_bindgen_test::wasm_bindgen_test)]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn peg_rollout_matches_the_golden_digest() {
+    let (digest, head) = peg_digest();
+    assert_eq!(peg_digest().0, digest, "reproducible within a run");
+    assert_eq!(
+        digest, PEG_DIGEST,
+        "peg digest {digest:#018x} (final head {head:?})"
     );
 }

@@ -8,8 +8,8 @@
 pub mod continuous;
 pub mod demos;
 pub mod door;
-pub mod peg;
 mod four_rooms;
+pub mod peg;
 pub mod point_mass;
 pub mod tabletop;
 pub mod tabletop_physics;

@@ -146,15 +146,7 @@ pub const INITIAL_HEAD_X: [f32; 15] = [
 /// # Panics
 /// If `i ≥ 15`.
 pub const fn initial_state(i: usize) -> [f32; STATE_DIM] {
-    [
-        HOME[0],
-        Y,
-        HOME[1],
-        1.0,
-        INITIAL_HEAD_X[i],
-        Y,
-        REST_HEAD_Z,
-    ]
+    [HOME[0], Y, HOME[1], 1.0, INITIAL_HEAD_X[i], Y, REST_HEAD_Z]
 }
 
 /// The goal state (head 6.6 cm inside the slot); the hand part is EARL's.
@@ -440,7 +432,15 @@ impl Peg {
     /// The state part of the observation.
     pub fn state(&self) -> [f32; STATE_DIM] {
         let h = self.head();
-        [self.hand[0], Y, self.hand[1], self.grip_open(), h[0], Y, h[1]]
+        [
+            self.hand[0],
+            Y,
+            self.hand[1],
+            self.grip_open(),
+            h[0],
+            Y,
+            h[1],
+        ]
     }
 
     /// The observation state ⊕ goal.
@@ -659,7 +659,11 @@ impl Peg {
 }
 
 /// The finger offsets s (left, right) from the bodies' x positions.
-fn finger_offsets(world: &PhysicsWorld, hand: RigidBodyHandle, f: [RigidBodyHandle; 2]) -> [f32; 2] {
+fn finger_offsets(
+    world: &PhysicsWorld,
+    hand: RigidBodyHandle,
+    f: [RigidBodyHandle; 2],
+) -> [f32; 2] {
     let x = |h| world.bodies.get(h).map(|b| b.translation().x);
     match (x(hand), x(f[0]), x(f[1])) {
         (Some(p), Some(l), Some(r)) => [p - l, r - p],
