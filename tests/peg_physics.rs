@@ -246,8 +246,8 @@ fn the_peg_cannot_be_pushed_through_the_slot() {
         p.knob()
     );
     assert!(p.mocap()[0] <= -0.49, "the mocap wound up: {:?}", p.mocap());
-    // Released inside the slot and pushed on its free end by the palm: the knob jams at
-    // the face.
+    // Released inside the slot and pushed −x by the open hand, coming down behind it: the
+    // knob (taller than the slot's upper edge) jams at the face.
     p.step(&[0.0, 0.0, -1.0]);
     assert!(!p.welded());
     let end = p.peg()[0] + 0.12;
@@ -259,10 +259,16 @@ fn the_peg_cannot_be_pushed_through_the_slot() {
         let a = toward(&p, [-0.5, 0.14], -1.0);
         p.step(&a);
     }
+    let knob_left = p.knob()[0] - 0.01;
     assert!(
-        p.knob()[0] - 0.01 > face - 0.002 && p.peg()[0] - 0.12 > -0.4,
+        knob_left > face - 0.002 && p.peg()[0] - 0.12 > -0.4,
         "pushed through: peg {:?}",
         p.peg()
+    );
+    assert!(
+        knob_left < face + 0.003,
+        "the push reached the face: knob {:?}",
+        p.knob()
     );
 }
 

@@ -622,15 +622,16 @@ impl Peg {
             let (pp, bp) = (palm.translation(), body.translation());
             let s = finger_offsets(&world, hand, [fingers[0].0, fingers[1].0]);
             match weld {
-                Some(j) if s[0] > WELD_RELEASE_S || s[1] > WELD_RELEASE_S => {
+                Some(j) if grasp_releases(grip, s) => {
                     world.remove_impulse_joint(j);
                     weld = None;
                     self.weld = None;
                 }
-                None if grip > 0.0
-                    && s[0] <= WELD_ENGAGE_S
-                    && s[1] <= WELD_ENGAGE_S
-                    && fingers.iter().all(|f| pressing(&world, f.1, knob)) =>
+                None if grasp_engages(
+                    grip,
+                    s,
+                    [0, 1].map(|k| pressing(&world, fingers[k].1, knob)),
+                ) =>
                 {
                     let offset = [bp.x - pp.x, bp.y - pp.y];
                     weld = Some(world.insert_impulse_joint(hand, peg, weld_joint(offset)));
@@ -656,6 +657,17 @@ impl Peg {
             self.peg_vel = [v.x, v.y];
         }
     }
+}
+
+/// The assisted grasp's engage rule (§B.0): `a_grip > 0`, both fingers at s ≤ 0.02 and
+/// **both** pressing the knob (`on_knob`: an active contact with a non-zero impulse).
+pub fn grasp_engages(grip: f32, s: [f32; 2], on_knob: [bool; 2]) -> bool {
+    grip > 0.0 && s.iter().all(|&x| x <= WELD_ENGAGE_S) && on_knob.iter().all(|&c| c)
+}
+
+/// The assisted grasp's release rule (§B.0): `a_grip ≤ 0` or either finger at s > 0.025.
+pub fn grasp_releases(grip: f32, s: [f32; 2]) -> bool {
+    grip <= 0.0 || s.iter().any(|&x| x > WELD_RELEASE_S)
 }
 
 /// The finger offsets s (left, right) from the bodies' x positions.
@@ -685,7 +697,7 @@ fn clip_workspace(p: [f32; 2]) -> [f32; 2] {
     ]
 }
 
-/// Episode cap of the scripted controllers (their episodes take about 50–110 steps).
+/// Episode cap of the scripted controllers (their episodes take about 45–85 steps).
 pub const DEMO_MAX_STEPS: usize = 300;
 /// Standard deviation of the Gaussian noise on the scripted xz actions.
 pub const DEMO_NOISE: f32 = 0.1;
@@ -935,6 +947,21 @@ mod tests {
         // Resting grasp height 0.078 (fingers around the knob).
         assert!((grasp_point([0.0, REST_HEAD_Z])[1] - 0.078).abs() < 1e-6);
         assert!((grasp_point([0.0, 0.0])[0] - 0.14).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_weld_rules_need_both_fingers_and_a_closing_grip() {
+        let on = [true, true];
+        assert!(grasp_engages(1.0, [0.015, 0.014], on));
+        assert!(grasp_engages(0.1, [0.02, 0.02], on));
+        assert!(!grasp_engages(1.0, [0.015, 0.014], [true, false]));
+        assert!(!grasp_engages(1.0, [0.015, 0.014], [false, true]));
+        assert!(!grasp_engages(1.0, [0.015, 0.021], on));
+        assert!(!grasp_engages(0.0, [0.015, 0.014], on));
+        assert!(!grasp_releases(1.0, [0.015, 0.025]));
+        assert!(grasp_releases(1.0, [0.026, 0.015]));
+        assert!(grasp_releases(0.0, [0.015, 0.015]));
+        assert!(grasp_releases(-1.0, [0.015, 0.015]));
     }
 
     #[test]
