@@ -113,6 +113,19 @@ impl Controls {
     /// # Errors
     /// Unknown preset or out-of-range knobs, naming the key.
     pub fn to_config(&self) -> Result<ExperimentConfig> {
+        if self.env != EnvName::FourRooms {
+            // The playground's trainer, views and maps are 4rooms'; the continuous tasks
+            // train through `risc train --env …` until the playground can draw them.
+            return Err(Error::Config {
+                key: "env".into(),
+                value: self.env.as_str().into(),
+                expected: format!(
+                    "four-rooms (the playground does not train {} yet; `risc train --env {}` does)",
+                    self.env.as_str(),
+                    self.env.as_str()
+                ),
+            });
+        }
         let sets = vec![
             format!("switcher.conservative_factor={}", self.beta),
             format!("switcher.minimum_steps={}", self.min_steps),
@@ -266,7 +279,16 @@ impl Controls {
                 .selected_text(self.env.as_str())
                 .show_ui(ui, |ui| {
                     for e in EnvName::ALL {
-                        ui.selectable_value(&mut self.env, e, e.as_str());
+                        let here = e == EnvName::FourRooms;
+                        let r = ui
+                            .add_enabled(here, egui::Button::selectable(self.env == e, e.as_str()))
+                            .on_disabled_hover_text(format!(
+                                "not in the playground yet: `risc train --env {}`",
+                                e.as_str()
+                            ));
+                        if r.clicked() {
+                            self.env = e;
+                        }
                     }
                 })
                 .response
@@ -393,5 +415,17 @@ mod tests {
         assert_eq!(cfg.agent.bootstrap, Bootstrap::Terminal);
         let bad = Controls { beta: 2.0, ..c };
         assert!(bad.to_config().is_err());
+        // A task the playground cannot train (a URL hash may still name one) is an error
+        // naming the field, not a 4rooms run with another task's settings.
+        let door = Controls {
+            env: EnvName::Door,
+            preset: "paper".into(),
+            ..Controls::default()
+        };
+        let e = door.to_config().expect_err("rejected").to_string();
+        assert!(
+            e.contains("`env` = door") && e.contains("risc train --env door"),
+            "{e}"
+        );
     }
 }
