@@ -2,7 +2,7 @@
 //! run directories: the learning-curve and IQM-progress figures exist as SVG and PNG, the PNGs
 //! decode and show the curves, the area under each curve and the IQM-progress numbers equal
 //! hand computations, and the paper's 4rooms optimal-Q gap is tabulated beside ours.
-
+#![cfg(not(target_arch = "wasm32"))] // runs the CLI; `image` is a native dependency
 #![allow(clippy::unwrap_used)]
 
 use std::path::{Path, PathBuf};
