@@ -8,6 +8,7 @@
 //! print why and pass — unless `RISC_REQUIRE_GPU=1` (the README's test command sets it
 //! after installing lavapipe), when they fail.
 
+#![cfg(not(target_arch = "wasm32"))] // blocks on adapters with pollster; the browser's parity test is web_compute.rs
 #![allow(clippy::unwrap_used)]
 
 use risc::agent::sac::program::{CriticOutput, policy_value_program};
