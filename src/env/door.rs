@@ -31,6 +31,7 @@
 
 use super::Direction;
 use super::demos::{DemoSet, DemoTransition, Demos};
+use super::hand2d::{dist, tolerance, track};
 use super::tabletop::RewardType;
 use crate::agent::sac::gaussian::fill_standard_normal;
 use crate::error::{Error, Result};
@@ -83,20 +84,9 @@ pub const HOME: [f32; 2] = [0.0, 0.35];
 pub const WORKSPACE_X: [f32; 2] = [-0.5, 0.5];
 /// Mocap workspace: y range.
 pub const WORKSPACE_Y: [f32; 2] = [0.30, 1.0];
-/// Mocap displacement per unit action (m).
-pub const ACTION_SCALE: f32 = 0.01;
-/// Drive stiffness (N/m).
-pub const DRIVE_STIFFNESS: f32 = 5000.0;
-/// Drive damping (N·s/m).
-pub const DRIVE_DAMPING: f32 = 100.0;
-/// Drive force cap per axis (N).
-pub const DRIVE_MAX_FORCE: f32 = 30.0;
-/// Substeps per control step.
-pub const SUBSTEPS: usize = 5;
-/// Substep length (s).
-pub const SUBSTEP_DT: f32 = 0.0025;
-/// Control step length (s).
-pub const CONTROL_DT: f32 = SUBSTEP_DT * SUBSTEPS as f32;
+pub use super::hand2d::{
+    ACTION_SCALE, CONTROL_DT, DRIVE_DAMPING, DRIVE_MAX_FORCE, DRIVE_STIFFNESS, SUBSTEP_DT, SUBSTEPS,
+};
 /// Grip lag per control step, `1 − exp(−0.0125/0.05)` (τ = 0.05 s), as a literal so it
 /// does not depend on the platform's `exp`.
 pub const GRIP_LAG: f32 = 0.221_199_22;
@@ -118,11 +108,6 @@ pub const GOAL_STATE: [f32; STATE_DIM] = [0.2907, 0.7429, Z, 1.0, 0.2907, 0.7429
 
 fn v2(p: [f32; 2]) -> Vector {
     Vector::new(p[0], p[1])
-}
-
-fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
-    let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
-    (dx * dx + dy * dy).sqrt()
 }
 
 /// World position of door-frame point `p` at door angle `theta`.
@@ -153,18 +138,6 @@ pub fn success(state: &[f32], goal: &[f32]) -> bool {
 /// Sparse reward `1[success]`.
 pub fn sparse_reward(state: &[f32], goal: &[f32]) -> f32 {
     if success(state, goal) { 1.0 } else { 0.0 }
-}
-
-/// dm_control's `tolerance(x, bounds = (0, upper), margin, sigmoid = "gaussian")` with
-/// value 0.1 at one margin past the bound.
-fn tolerance(x: f32, upper: f32, margin: f32) -> f32 {
-    if x <= upper {
-        return 1.0;
-    }
-    // s = √(−2 ln 0.1)
-    let scale = 2.145_966_f32;
-    let d = (x - upper) / margin.max(1e-6) * scale;
-    (-0.5 * d * d).exp()
 }
 
 /// Dense reward (EARL's override of door-close, earl-envs §A.2, in 2D):
@@ -463,14 +436,6 @@ pub const DEMO_MAX_STEPS: usize = 400;
 pub const DEMO_NOISE: f32 = 0.1;
 /// A waypoint counts as reached within this distance (m).
 const WAYPOINT_TOLERANCE: f32 = 0.01;
-
-/// `clip((w − hand)/0.01, −1, 1)`.
-fn track(hand: [f32; 2], w: [f32; 2]) -> [f32; 2] {
-    [
-        ((w[0] - hand[0]) / ACTION_SCALE).clamp(-1.0, 1.0),
-        ((w[1] - hand[1]) / ACTION_SCALE).clamp(-1.0, 1.0),
-    ]
-}
 
 /// Which scripted controller.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -9,6 +9,7 @@ pub mod continuous;
 pub mod demos;
 pub mod door;
 mod four_rooms;
+pub mod hand2d;
 pub mod peg;
 pub mod point_mass;
 pub mod tabletop;
