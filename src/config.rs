@@ -9,6 +9,7 @@
 use crate::agent::DqnConfig;
 use crate::agent::sac::SacConfig;
 use crate::env::TaskKind;
+use crate::env::minitaur::MinitaurOptions;
 use crate::env::tabletop::RewardType;
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -29,17 +30,20 @@ pub enum EnvName {
     Door,
     /// Peg2D, the rapier2d peg insertion (earl-envs §B.3).
     Peg,
+    /// Minitaur2D, the rapier2d planar quadruped (earl-envs §B.4).
+    Minitaur,
 }
 
 impl EnvName {
     /// Every task.
-    pub const ALL: [EnvName; 6] = [
+    pub const ALL: [EnvName; 7] = [
         EnvName::FourRooms,
         EnvName::Tabletop,
         EnvName::TabletopPhysics,
         EnvName::PointMass,
         EnvName::Door,
         EnvName::Peg,
+        EnvName::Minitaur,
     ];
 
     /// The CLI name.
@@ -51,6 +55,7 @@ impl EnvName {
             EnvName::PointMass => "point-mass",
             EnvName::Door => "door",
             EnvName::Peg => "peg",
+            EnvName::Minitaur => "minitaur",
         }
     }
 
@@ -63,6 +68,7 @@ impl EnvName {
             EnvName::PointMass => Some(TaskKind::PointMass),
             EnvName::Door => Some(TaskKind::Door),
             EnvName::Peg => Some(TaskKind::Peg),
+            EnvName::Minitaur => Some(TaskKind::Minitaur),
         }
     }
 }
@@ -249,8 +255,11 @@ pub struct ExperimentConfig {
     /// Load the task's forward and backward demonstrations into the replay at the start
     /// (default true, `use_demo`; continuous tasks only).
     pub use_demo: bool,
-    /// Reward of the tabletops, `sparse` (default, as RISC runs them) or `dense`.
+    /// Reward of the tabletops, the door and the peg, `sparse` (default, as RISC runs
+    /// them) or `dense`; the walker's reward is always dense.
     pub reward_type: RewardType,
+    /// The walker's options (overheat protection, reset randomizer, backward-goal quirk).
+    pub minitaur: MinitaurOptions,
 }
 
 impl Default for ExperimentConfig {
@@ -274,6 +283,7 @@ impl Default for ExperimentConfig {
             train_horizon: 0,
             use_demo: true,
             reward_type: RewardType::Sparse,
+            minitaur: MinitaurOptions::default(),
         }
     }
 }
@@ -340,6 +350,12 @@ pub const PRESETS: &[Preset] = &[
         name: "paper",
         description: "risc_sp.yaml settings on Peg2D (earl-envs §B.3), scripted demos",
         toml: include_str!("../assets/configs/peg.paper.toml"),
+    },
+    Preset {
+        env: EnvName::Minitaur,
+        name: "paper",
+        description: "risc_minitaur.yaml settings on Minitaur2D (earl-envs §B.4), dense reward, no demos",
+        toml: include_str!("../assets/configs/minitaur.paper.toml"),
     },
 ];
 
@@ -539,6 +555,13 @@ impl ExperimentConfig {
                 "switcher.minimum_steps",
                 s.minimum_steps,
                 &format!("at most phase_step_limit ({})", s.phase_step_limit),
+            ));
+        }
+        if self.env == EnvName::Minitaur && self.reward_type != RewardType::Dense {
+            return Err(Error::config(
+                "reward_type",
+                "sparse",
+                "\"dense\" for minitaur (its reward is dense only, as EARL's)",
             ));
         }
         if let Some(kind) = self.env.task_kind() {

@@ -34,6 +34,7 @@ enum EnvArg {
     PointMass,
     Door,
     Peg,
+    Minitaur,
 }
 
 impl From<EnvArg> for EnvName {
@@ -45,6 +46,7 @@ impl From<EnvArg> for EnvName {
             EnvArg::PointMass => EnvName::PointMass,
             EnvArg::Door => EnvName::Door,
             EnvArg::Peg => EnvName::Peg,
+            EnvArg::Minitaur => EnvName::Minitaur,
         }
     }
 }
@@ -56,6 +58,7 @@ enum ContinuousEnvArg {
     PointMass,
     Door,
     Peg,
+    Minitaur,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -369,6 +372,7 @@ fn main() -> Result<()> {
                 ContinuousEnvArg::PointMass => risc::env::TaskKind::PointMass,
                 ContinuousEnvArg::Door => risc::env::TaskKind::Door,
                 ContinuousEnvArg::Peg => risc::env::TaskKind::Peg,
+                ContinuousEnvArg::Minitaur => risc::env::TaskKind::Minitaur,
             };
             let reward_type = match reward {
                 RewardArg::Sparse => risc::env::tabletop::RewardType::Sparse,
@@ -524,6 +528,10 @@ fn main() -> Result<()> {
                     "## peg env (rapier2d)\n| env steps/s | {:.3e} |",
                     peg_steps_per_second()
                 );
+                println!(
+                    "## minitaur env (rapier2d)\n| env steps/s | {:.3e} |",
+                    minitaur_steps_per_second()
+                );
             }
             if matches!(what, BenchWhat::All | BenchWhat::Dqn) {
                 cli::bench::paths(peak);
@@ -537,6 +545,24 @@ fn main() -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// Minitaur2D control steps per second (5 rapier substeps each: body, 8 links, the motor
+/// model) under the scripted trot, with an intervention (randomizer, spawn, 100 settling
+/// substeps) every 1000 steps.
+fn minitaur_steps_per_second() -> f64 {
+    use risc::env::minitaur::{CONTROL_DT, Minitaur, trot_action};
+    let mut env = Minitaur::default();
+    let n = 10_000u32;
+    let t = std::time::Instant::now();
+    for k in 0..n {
+        if k % 1000 == 0 {
+            env.reset_random();
+        }
+        let time = (k % 1000) as f32 * CONTROL_DT;
+        std::hint::black_box(env.step(&trot_action(time, 1.0)));
+    }
+    f64::from(n) / t.elapsed().as_secs_f64()
 }
 
 /// Door2D control steps per second (5 rapier substeps each) under a sweeping open-loop

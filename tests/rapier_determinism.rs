@@ -1,4 +1,4 @@
-//! The rapier2d tasks (door, peg) simulate the same physics bit for bit on every target: a short
+//! The rapier2d tasks (door, peg, walker) simulate the same physics bit for bit on every target: a short
 //! scripted rollout of each task hashes its full dynamic state after every step, and the
 //! digest equals a committed golden produced natively (rapier2d's `enhanced-determinism`
 //! routes its trigonometry through `libm`, as do the tasks' own angles). The same test runs
@@ -11,6 +11,7 @@
 
 use risc::env::Direction;
 use risc::env::door::{self, Door, Script, scripted_episode, scripted_start};
+use risc::env::minitaur::{self, Minitaur};
 use risc::env::peg::{self, Peg};
 
 #[cfg(target_arch = "wasm32")]
@@ -117,5 +118,40 @@ fn peg_rollout_matches_the_golden_digest() {
     assert_eq!(
         digest, PEG_DIGEST,
         "peg digest {digest:#018x} (final head {head:?})"
+    );
+}
+
+/// Minitaur2D: a randomized reset (seed 0), 150 steps of the scripted trot, then 150 steps
+/// of a bang-bang gait that flips the walker over (contacts of feet, shanks and body, knee
+/// limits, the motor model at its torque cap), hashing the full dynamic state (every body's
+/// pose and velocity, q, q̇, observed torques) after every step.
+fn minitaur_digest() -> (u64, [f32; 2]) {
+    let mut h = FNV_OFFSET;
+    let mut env = Minitaur::default();
+    h = fnv(h, &env.raw_state());
+    for k in 0..300usize {
+        let a = if k < 150 {
+            minitaur::trot_action(k as f32 * minitaur::CONTROL_DT, 1.0)
+        } else {
+            let g = if (k / 25) % 2 == 0 { 1.0 } else { -1.0 };
+            [g, -g, g, -g, g, g, g, g]
+        };
+        env.step(&a);
+        h = fnv(h, &env.raw_state());
+    }
+    (h, env.base())
+}
+
+/// Golden digest of [`minitaur_digest`] (native, `enhanced-determinism`).
+const MINITAUR_DIGEST: u64 = 0xbcfb_3fb6_0ae4_2573;
+
+#[cfg_attr(target_arch = "wasm32", wasm_bindgen_test::wasm_bindgen_test)]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn minitaur_rollout_matches_the_golden_digest() {
+    let (digest, base) = minitaur_digest();
+    assert_eq!(minitaur_digest().0, digest, "reproducible within a run");
+    assert_eq!(
+        digest, MINITAUR_DIGEST,
+        "minitaur digest {digest:#018x} (final base {base:?})"
     );
 }

@@ -119,6 +119,7 @@ fn paper_env(task: EnvName) -> Option<PaperEnv> {
         EnvName::Tabletop => Some(PaperEnv::Tabletop),
         EnvName::Door => Some(PaperEnv::SawyerDoor),
         EnvName::Peg => Some(PaperEnv::SawyerPeg),
+        EnvName::Minitaur => Some(PaperEnv::Minitaur),
         EnvName::FourRooms | EnvName::TabletopPhysics | EnvName::PointMass => None,
     }
 }

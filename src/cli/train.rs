@@ -281,6 +281,7 @@ pub fn summarise<T: RunTrainer>(trainer: &T, timing: Timing) -> Summary {
         resets: c.resets,
         num_interventions: trainer.num_interventions(),
         updates: c.updates,
+        walker: trainer.walker(),
         timing,
     }
 }

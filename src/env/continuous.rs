@@ -8,6 +8,7 @@
 
 use super::demos::{self, DemoSet};
 use super::door::{self, Door};
+use super::minitaur::{self, Minitaur, MinitaurOptions};
 use super::peg::{self, Peg};
 use super::point_mass::{self, PointMass};
 use super::tabletop::{self, GOAL_STATES, INITIAL_STATE, RewardType, Tabletop};
@@ -31,6 +32,8 @@ pub enum TaskKind {
     Door,
     /// Peg2D, the rapier2d peg insertion ([`Peg`]).
     Peg,
+    /// Minitaur2D, the rapier2d planar quadruped ([`Minitaur`]).
+    Minitaur,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -40,6 +43,7 @@ enum World {
     PointMass(PointMass),
     Door(Box<Door>),
     Peg(Box<Peg>),
+    Minitaur(Box<Minitaur>),
 }
 
 /// A continuous task instance: the world plus the reward kind.
@@ -51,8 +55,8 @@ pub struct ContinuousTask {
 }
 
 impl ContinuousTask {
-    /// A task at its initial state. `reward_type` only matters for the tabletops (the
-    /// point mass is always sparse).
+    /// A task at its initial state. `reward_type` selects sparse or dense for the tabletops,
+    /// the door and the peg (the point mass is always sparse, the walker always dense).
     pub fn new(kind: TaskKind, reward_type: RewardType) -> Self {
         Self::with_seeds(kind, reward_type, &SeedStream::new(0))
     }
@@ -60,12 +64,24 @@ impl ContinuousTask {
     /// [`ContinuousTask::new`] with the task's own random streams (the door's ρ0) derived
     /// from `seeds`, so each run seed sees its own initial states.
     pub fn with_seeds(kind: TaskKind, reward_type: RewardType, seeds: &SeedStream) -> Self {
+        Self::with_options(kind, reward_type, MinitaurOptions::default(), seeds)
+    }
+
+    /// [`ContinuousTask::with_seeds`] with the walker's options (ignored by the other
+    /// tasks).
+    pub fn with_options(
+        kind: TaskKind,
+        reward_type: RewardType,
+        minitaur: MinitaurOptions,
+        seeds: &SeedStream,
+    ) -> Self {
         let world = match kind {
             TaskKind::Tabletop => World::Tabletop(Tabletop::default()),
             TaskKind::TabletopPhysics => World::TabletopPhysics(TabletopPhysics::default()),
             TaskKind::PointMass => World::PointMass(PointMass::default()),
             TaskKind::Door => World::Door(Box::new(Door::new(seeds))),
             TaskKind::Peg => World::Peg(Box::new(Peg::new(seeds))),
+            TaskKind::Minitaur => World::Minitaur(Box::new(Minitaur::new(minitaur, seeds))),
         };
         Self {
             kind,
@@ -77,6 +93,33 @@ impl ContinuousTask {
     /// The task.
     pub fn kind(&self) -> TaskKind {
         self.kind
+    }
+
+    /// A fresh task of the same kind, reward and options, with the streams of seed 0
+    /// (evaluation episodes are built from it and reset from the run's `eval` stream).
+    pub fn sibling(&self) -> Self {
+        Self::with_options(
+            self.kind,
+            self.reward_type,
+            self.minitaur_options(),
+            &SeedStream::new(0),
+        )
+    }
+
+    /// The walker's options (the defaults for the other tasks).
+    pub fn minitaur_options(&self) -> MinitaurOptions {
+        match &self.world {
+            World::Minitaur(m) => m.options(),
+            _ => MinitaurOptions::default(),
+        }
+    }
+
+    /// The walker, for the diagnostics only it has (falls, motor shutdowns).
+    pub fn as_minitaur(&self) -> Option<&Minitaur> {
+        match &self.world {
+            World::Minitaur(m) => Some(m),
+            _ => None,
+        }
     }
 
     /// State, goal and action widths.
@@ -102,6 +145,11 @@ impl ContinuousTask {
                 goal: peg::GOAL_DIM,
                 action: peg::ACTION_DIM,
             },
+            TaskKind::Minitaur => SacDims {
+                obs: minitaur::STATE_DIM,
+                goal: minitaur::GOAL_DIM,
+                action: minitaur::ACTION_DIM,
+            },
         }
     }
 
@@ -113,6 +161,7 @@ impl ContinuousTask {
             World::PointMass(p) => p.position().to_vec(),
             World::Door(d) => d.state().to_vec(),
             World::Peg(p) => p.state().to_vec(),
+            World::Minitaur(m) => m.state().to_vec(),
         }
     }
 
@@ -127,16 +176,19 @@ impl ContinuousTask {
             World::PointMass(p) => p.set_position([state[0], state[1]]),
             World::Door(d) => d.set_state(state),
             World::Peg(p) => p.set_state(state),
+            World::Minitaur(m) => m.set_state(state),
         }
     }
 
     /// Back to the (first) initial state; returns it. The door draws its angle and the peg
     /// its head x from ρ0 (their own seeded streams, [`Door::reset_random`],
-    /// [`Peg::reset_random`]).
+    /// [`Peg::reset_random`]); the walker draws its randomizer, spawns and settles
+    /// ([`Minitaur::reset_random`]).
     pub fn reset(&mut self) -> Vec<f32> {
         match &mut self.world {
             World::Door(d) => return d.reset_random().to_vec(),
             World::Peg(p) => return p.reset_random().to_vec(),
+            World::Minitaur(m) => return m.reset_random().to_vec(),
             _ => {}
         }
         let s = self.initial_states()[0].clone();
@@ -150,6 +202,7 @@ impl ContinuousTask {
         match &mut self.world {
             World::Door(d) => return d.reset_with(rng).to_vec(),
             World::Peg(p) => return p.reset_with(rng).to_vec(),
+            World::Minitaur(m) => return m.reset_with(rng).to_vec(),
             _ => {}
         }
         self.reset()
@@ -163,6 +216,7 @@ impl ContinuousTask {
             World::PointMass(p) => p.step(action).to_vec(),
             World::Door(d) => d.step(action)[..door::STATE_DIM].to_vec(),
             World::Peg(p) => p.step(action)[..peg::STATE_DIM].to_vec(),
+            World::Minitaur(m) => m.step(action)[..minitaur::STATE_DIM].to_vec(),
         }
     }
 
@@ -173,6 +227,7 @@ impl ContinuousTask {
             TaskKind::PointMass => point_mass::success(state, goal),
             TaskKind::Door => door::success(state, goal),
             TaskKind::Peg => peg::success(state, goal),
+            TaskKind::Minitaur => minitaur::success(state, goal),
         }
     }
 
@@ -185,6 +240,7 @@ impl ContinuousTask {
             TaskKind::PointMass => point_mass::reward(state, goal),
             TaskKind::Door => door::reward(self.reward_type, state, goal),
             TaskKind::Peg => peg::reward(self.reward_type, state, goal),
+            TaskKind::Minitaur => minitaur::reward(state, goal),
         }
     }
 
@@ -197,10 +253,13 @@ impl ContinuousTask {
             World::PointMass(p) => p.goals().iter().map(|g| g.to_vec()).collect(),
             World::Door(_) => vec![door::GOAL_STATE.to_vec()],
             World::Peg(_) => vec![peg::GOAL_STATE.to_vec()],
+            World::Minitaur(_) => minitaur::GOAL_STATES.iter().map(|g| g.to_vec()).collect(),
         }
     }
 
-    /// Initial states (backward goals); the first is the reset state.
+    /// Initial states (backward goals); the first is the reset state, except for the
+    /// walker, whose backward goal is a base position (the start, or with its quirk a
+    /// forward goal) and whose reset spawns and settles the robot.
     pub fn initial_states(&self) -> Vec<Vec<f32>> {
         match &self.world {
             World::Tabletop(_) | World::TabletopPhysics(_) => vec![INITIAL_STATE.to_vec()],
@@ -209,11 +268,13 @@ impl ContinuousTask {
             World::Peg(_) => (0..peg::INITIAL_HEAD_X.len())
                 .map(|i| peg::initial_state(i).to_vec())
                 .collect(),
+            World::Minitaur(m) => vec![m.backward_goal().to_vec()],
         }
     }
 
     /// The task's demonstrations: EARL's recorded ones for `tabletop`, the seeded scripted
-    /// ones (seed 0) for `tabletop-physics`, `door` and `peg`, none for the point mass.
+    /// ones (seed 0) for `tabletop-physics`, `door` and `peg`, none for the point mass and the
+    /// walker (as EARL).
     ///
     /// # Errors
     /// As [`demos::earl_tabletop`], [`tabletop_physics::scripted_demos`] and
@@ -225,6 +286,7 @@ impl ContinuousTask {
             TaskKind::PointMass => None,
             TaskKind::Door => Some(door::scripted_demos(0)?),
             TaskKind::Peg => Some(peg::scripted_demos(0)?),
+            TaskKind::Minitaur => None,
         })
     }
 }

@@ -10,6 +10,7 @@ pub mod demos;
 pub mod door;
 mod four_rooms;
 pub mod hand2d;
+pub mod minitaur;
 pub mod peg;
 pub mod point_mass;
 pub mod tabletop;

@@ -13,5 +13,5 @@
 mod records;
 mod run_files;
 
-pub use records::{EvalRecord, Fig3Record, PhaseRecord, Summary, Timing};
+pub use records::{EvalRecord, Fig3Record, PhaseRecord, Summary, Timing, WalkerDiagnostics};
 pub use run_files::{FileOffsets, RunFiles};

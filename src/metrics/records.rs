@@ -140,6 +140,20 @@ pub struct Summary {
     pub num_interventions: u64,
     /// Gradient steps taken (summed over agents).
     pub updates: u64,
+    /// The walker's falls and motor shutdowns (Minitaur2D only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub walker: Option<WalkerDiagnostics>,
     /// Wall-clock fields; excluded from determinism checks.
     pub timing: Timing,
+}
+
+/// The walker's diagnostics (Minitaur2D): falls and overheat shutdowns are absorbing until
+/// the next intervention, so how much of a run they take is part of its story.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct WalkerDiagnostics {
+    /// Fraction of train steps that ended fallen (cos φ < 0.85 or base y < 0.13).
+    pub fallen_fraction: f64,
+    /// Motors the overheat protection shut down in the train env (each stays off until the
+    /// next intervention).
+    pub motor_shutdowns: u64,
 }

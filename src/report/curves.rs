@@ -20,8 +20,9 @@ pub enum CurveMetric {
 }
 
 impl CurveMetric {
-    /// The metric of a task: success for every goal-reaching task (all of ours, as the
-    /// paper's Tabletop, Sawyer Door and Peg); return is for dense tasks such as Minitaur.
+    /// The metric of a task: success for the sparse goal-reaching tasks (as the paper's
+    /// Tabletop, Sawyer Door and Peg); the 1000-step dense return for the walker (as the
+    /// paper's Minitaur).
     pub fn for_env(env: crate::config::EnvName) -> Self {
         use crate::config::EnvName;
         match env {
@@ -31,6 +32,7 @@ impl CurveMetric {
             | EnvName::PointMass
             | EnvName::Door
             | EnvName::Peg => CurveMetric::Success,
+            EnvName::Minitaur => CurveMetric::Return,
         }
     }
 

@@ -32,7 +32,7 @@ use crate::config::{ExperimentConfig, Method};
 use crate::env::demos::Demos;
 use crate::env::{ContinuousTask, Direction, EpisodeEnd, Truncation};
 use crate::error::{Error, Result};
-use crate::metrics::{EvalRecord, PhaseRecord};
+use crate::metrics::{EvalRecord, PhaseRecord, WalkerDiagnostics};
 use crate::seed::{Rng, SeedStream};
 use crate::switcher::RiscSwitcher;
 use rand::Rng as _;
@@ -76,6 +76,8 @@ pub struct ContinuousTrainer {
     interventions: u64,
     demo_transitions: u64,
     evals: Vec<(u64, f64, f64)>,
+    /// Train steps that ended with the walker fallen.
+    fallen_steps: u64,
 }
 
 fn load_demos(agent: &mut SacAgent, demos: &Demos, state_dim: usize) -> u64 {
@@ -108,11 +110,12 @@ impl ContinuousTrainer {
             Error::config(
                 "env",
                 config.env.as_str(),
-                "a continuous task (tabletop, tabletop-physics, point-mass, door, peg)",
+                "a continuous task (tabletop, tabletop-physics, point-mass, door, peg, minitaur)",
             )
         })?;
         let seeds = SeedStream::new(config.seed);
-        let mut env = ContinuousTask::with_seeds(kind, config.reward_type, &seeds);
+        let mut env =
+            ContinuousTask::with_options(kind, config.reward_type, config.minitaur, &seeds);
         env.reset();
         let dims = env.dims();
         let method = config.method;
@@ -155,6 +158,7 @@ impl ContinuousTrainer {
             interventions: 0,
             demo_transitions,
             evals: Vec::new(),
+            fallen_steps: 0,
             config,
         })
     }
@@ -217,6 +221,14 @@ impl ContinuousTrainer {
         &self.evals
     }
 
+    /// The walker's falls and motor shutdowns so far (`None` for the other tasks).
+    pub fn walker(&self) -> Option<WalkerDiagnostics> {
+        self.env.as_minitaur().map(|m| WalkerDiagnostics {
+            fallen_fraction: self.fallen_steps as f64 / self.step.max(1) as f64,
+            motor_shutdowns: m.shutdowns(),
+        })
+    }
+
     fn agent_mut(&mut self, d: Direction) -> &mut SacAgent {
         match (d, self.backward.as_mut()) {
             (Direction::Backward, Some(b)) => b,
@@ -250,6 +262,9 @@ impl ContinuousTrainer {
         let t = self.phase.steps;
         let s2 = self.env.step(&action);
         self.since_intervention += 1;
+        if self.env.as_minitaur().is_some_and(|m| m.is_fallen()) {
+            self.fallen_steps += 1;
+        }
         let terminated = self.env.success(&s2, &goal);
         // RISC: p(s, g) on the pre-action state, computed every step (as the original).
         let (switch, p) = if self.switcher.is_some() {
@@ -348,7 +363,7 @@ impl ContinuousTrainer {
         let mut envs = Vec::with_capacity(n);
         let mut goals = Vec::with_capacity(n * dims.goal);
         for _ in 0..n {
-            let mut e = ContinuousTask::new(self.env.kind(), self.config.reward_type);
+            let mut e = self.env.sibling();
             e.reset_with(&mut self.eval_rng);
             envs.push(e);
             let i = self.eval_rng.random_range(0..goals_pool.len());
@@ -375,6 +390,14 @@ impl ContinuousTrainer {
         let success = reached.iter().filter(|&&r| r).count() as f64 / k;
         let ret = returns.iter().sum::<f64>() / k;
         self.evals.push((step, success, ret));
+        if let Some(w) = self.walker() {
+            tracing::info!(
+                step,
+                fallen_fraction = w.fallen_fraction,
+                motor_shutdowns = w.motor_shutdowns,
+                "walker"
+            );
+        }
         EvalRecord {
             step,
             success,

@@ -4,7 +4,7 @@
 use super::continuous::ContinuousTrainer;
 use super::trainer::{Counters, StepReport, Trainer};
 use crate::config::ExperimentConfig;
-use crate::metrics::EvalRecord;
+use crate::metrics::{EvalRecord, WalkerDiagnostics};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
@@ -31,6 +31,10 @@ pub trait RunTrainer: Serialize + DeserializeOwned {
     /// Env resets at the intervention horizon so far (none by default).
     fn num_interventions(&self) -> u64 {
         0
+    }
+    /// The walker's falls and motor shutdowns (none for the other tasks).
+    fn walker(&self) -> Option<WalkerDiagnostics> {
+        None
     }
 }
 
@@ -73,5 +77,8 @@ forward_run_trainer!(Trainer, {});
 forward_run_trainer!(ContinuousTrainer, {
     fn num_interventions(&self) -> u64 {
         ContinuousTrainer::num_interventions(self)
+    }
+    fn walker(&self) -> Option<WalkerDiagnostics> {
+        ContinuousTrainer::walker(self)
     }
 });
