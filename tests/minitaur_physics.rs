@@ -103,7 +103,7 @@ fn a_bad_gait_flips_it_and_it_stays_on_its_back() {
     let mut flipped_at = None;
     for t in 0..200 {
         m.step(&bad_gait(t));
-        if m.base_pitch().cos() < 0.0 {
+        if m.is_flipped() {
             flipped_at = Some(t);
             break;
         }
@@ -115,7 +115,7 @@ fn a_bad_gait_flips_it_and_it_stays_on_its_back() {
         let a: Vec<f32> = (0..8).map(|_| rng.random_range(-1.0..1.0)).collect();
         m.step(&a);
         assert!(
-            m.is_fallen() && m.base_pitch().cos() < 0.0,
+            m.is_fallen() && m.is_flipped(),
             "it got up {t} steps after flipping at {at}: pitch {}",
             m.base_pitch()
         );

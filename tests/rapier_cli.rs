@@ -83,6 +83,10 @@ fn smoke_train_minitaur_through_the_cli() {
     let walker = &summary["walker"];
     let fallen = walker["fallen_fraction"].as_f64().expect("fallen_fraction");
     assert!((0.0..=1.0).contains(&fallen), "{walker}");
+    let flipped = walker["flipped_fraction"]
+        .as_f64()
+        .expect("flipped_fraction");
+    assert!((0.0..=fallen).contains(&flipped), "{walker}");
     assert!(walker["motor_shutdowns"].as_u64().is_some(), "{walker}");
     let ret = summary["final_eval_return"].as_f64().expect("return");
     assert!(ret < -50.0, "{summary}");

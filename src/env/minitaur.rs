@@ -501,6 +501,11 @@ impl Minitaur {
         fallen(self.bodies[0].angle, self.bodies[0].pos[1])
     }
 
+    /// Whether it lies on its back (cos φ < 0), from where it cannot get up.
+    pub fn is_flipped(&self) -> bool {
+        libm::cosf(self.bodies[0].angle) < 0.0
+    }
+
     /// Motors still on.
     pub fn enabled(&self) -> [bool; MOTORS] {
         self.enabled

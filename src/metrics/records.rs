@@ -151,8 +151,12 @@ pub struct Summary {
 /// the next intervention, so how much of a run they take is part of its story.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct WalkerDiagnostics {
-    /// Fraction of train steps that ended fallen (cos φ < 0.85 or base y < 0.13).
+    /// Fraction of train steps that ended fallen by EARL's `is_fallen` (tilted past
+    /// cos φ < 0.85 or base y < 0.13; a crouch counts).
     pub fallen_fraction: f64,
+    /// Fraction of train steps that ended on its back (cos φ < 0), which it cannot get up
+    /// from.
+    pub flipped_fraction: f64,
     /// Motors the overheat protection shut down in the train env (each stays off until the
     /// next intervention).
     pub motor_shutdowns: u64,

@@ -76,8 +76,9 @@ pub struct ContinuousTrainer {
     interventions: u64,
     demo_transitions: u64,
     evals: Vec<(u64, f64, f64)>,
-    /// Train steps that ended with the walker fallen.
+    /// Train steps that ended with the walker fallen, and on its back.
     fallen_steps: u64,
+    flipped_steps: u64,
 }
 
 fn load_demos(agent: &mut SacAgent, demos: &Demos, state_dim: usize) -> u64 {
@@ -159,6 +160,7 @@ impl ContinuousTrainer {
             demo_transitions,
             evals: Vec::new(),
             fallen_steps: 0,
+            flipped_steps: 0,
             config,
         })
     }
@@ -225,6 +227,7 @@ impl ContinuousTrainer {
     pub fn walker(&self) -> Option<WalkerDiagnostics> {
         self.env.as_minitaur().map(|m| WalkerDiagnostics {
             fallen_fraction: self.fallen_steps as f64 / self.step.max(1) as f64,
+            flipped_fraction: self.flipped_steps as f64 / self.step.max(1) as f64,
             motor_shutdowns: m.shutdowns(),
         })
     }
@@ -262,8 +265,9 @@ impl ContinuousTrainer {
         let t = self.phase.steps;
         let s2 = self.env.step(&action);
         self.since_intervention += 1;
-        if self.env.as_minitaur().is_some_and(|m| m.is_fallen()) {
-            self.fallen_steps += 1;
+        if let Some(m) = self.env.as_minitaur() {
+            self.fallen_steps += u64::from(m.is_fallen());
+            self.flipped_steps += u64::from(m.is_flipped());
         }
         let terminated = self.env.success(&s2, &goal);
         // RISC: p(s, g) on the pre-action state, computed every step (as the original).
@@ -394,6 +398,7 @@ impl ContinuousTrainer {
             tracing::info!(
                 step,
                 fallen_fraction = w.fallen_fraction,
+                flipped_fraction = w.flipped_fraction,
                 motor_shutdowns = w.motor_shutdowns,
                 "walker"
             );
