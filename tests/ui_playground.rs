@@ -4,6 +4,7 @@
 #![cfg(not(target_arch = "wasm32"))]
 
 use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable as _;
 use risc::platform;
 use risc::ui::app::PlaygroundApp;
 use risc::ui::controls::Controls;
@@ -67,4 +68,47 @@ fn hash_controls_and_play_through_the_test_hook() {
         "the play state is in the hash: {}",
         platform::url_hash()
     );
+
+    drop(harness);
+
+    // A rapier task: the door's bodies with the closed door as a ghost, and the success
+    // critic over the hand's position, from a link.
+    let door = Controls {
+        speed: 20,
+        ..Controls::default().with_env(risc::config::EnvName::Door)
+    };
+    platform::set_url_hash(&door.to_hash());
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1280.0, 900.0))
+        .build_ui_state(
+            |ui, app: &mut PlaygroundApp| app.frame(ui),
+            PlaygroundApp::new(),
+        );
+    harness.step();
+    assert!(
+        harness.state().error().is_none(),
+        "{:?}",
+        harness.state().error()
+    );
+    platform::request_play();
+    let t0 = std::time::Instant::now();
+    while harness.state().steps_done() < 40 {
+        harness.step();
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "door training did not advance"
+        );
+    }
+    harness.step();
+    let status: serde_json::Value =
+        serde_json::from_str(&platform::status()).expect("status is JSON");
+    assert_eq!(status["task"], "door", "{status}");
+    assert!(
+        status["scene_shapes"].as_u64().unwrap_or(0) >= 8,
+        "{status}"
+    );
+    assert!(status["slice_step"].as_u64().is_some(), "{status}");
+    let _ = harness.get_by_label("Environment");
+    let _ = harness.get_by_label("Success critic (forward) over the");
+    let _ = harness.get_by_label("goal (ghost)");
 }

@@ -1,5 +1,6 @@
 //! Snapshot tests of the egui views (egui_kittest on a software wgpu adapter): the heatmap
-//! panel with its colour bar, and a small Figure 3 sheet, from fixed synthetic data.
+//! panel with its colour bar, a small Figure 3 sheet, from fixed synthetic data, and the
+//! door, peg and walker scenes at fixed states with their goal ghosts.
 //! Thresholds are in `kittest.toml`; accept intended changes with `UPDATE_SNAPSHOTS=1`.
 #![cfg(not(target_arch = "wasm32"))]
 
@@ -63,4 +64,37 @@ fn figure3_sheet_snapshot() {
         .build_ui(move |ui| sheet.ui(ui, &walls));
     harness.run();
     harness.snapshot("figure3_sheet");
+}
+
+#[test]
+fn rapier_scenes_snapshot() {
+    use risc::env::continuous::{ContinuousTask, TaskKind};
+    use risc::env::scene::Scene;
+    use risc::env::tabletop::RewardType;
+    use risc::ui::scene_view::SceneView;
+    // Door at ρ0 with the closed door as the ghost, the peg at rest with the inserted peg as
+    // the ghost, the walker standing with its goal at x = 0.4.
+    let views: Vec<SceneView> = [TaskKind::Door, TaskKind::Peg, TaskKind::Minitaur]
+        .into_iter()
+        .map(|kind| {
+            let t = ContinuousTask::new(kind, RewardType::Sparse);
+            let goal = t.goal_states()[0].clone();
+            SceneView {
+                scene: Some(Scene::of(&t, Some(&goal))),
+            }
+        })
+        .collect();
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(3.0 * 204.0, 134.0))
+        .with_theme(egui::Theme::Light)
+        .wgpu()
+        .build_ui(move |ui| {
+            ui.horizontal(|ui| {
+                for v in &views {
+                    v.ui(ui, egui::vec2(200.0, 130.0));
+                }
+            });
+        });
+    harness.run();
+    harness.snapshot("rapier_scenes");
 }

@@ -13,6 +13,7 @@ pub mod hand2d;
 pub mod minitaur;
 pub mod peg;
 pub mod point_mass;
+pub mod scene;
 pub mod tabletop;
 pub mod tabletop_physics;
 

@@ -232,7 +232,8 @@ impl ContinuousTrainer {
         })
     }
 
-    fn agent_mut(&mut self, d: Direction) -> &mut SacAgent {
+    /// The agent acting in direction `d` (the shared one unless agents are separate).
+    pub fn agent_mut(&mut self, d: Direction) -> &mut SacAgent {
         match (d, self.backward.as_mut()) {
             (Direction::Backward, Some(b)) => b,
             _ => &mut self.forward,

@@ -1,5 +1,7 @@
 //! [`PlaygroundApp`]: the eframe app — a control panel, the live env view, the value and
-//! visitation heatmaps, the learning curves and the counters — for a run that trains in a
+//! visitation heatmaps (4rooms) or the task's bodies with the goal as a ghost and a
+//! success-critic slice (the continuous tasks), the learning curves and the counters — for
+//! a run that trains in a
 //! web worker (the browser's default: the page only draws) or a bounded share of each
 //! frame (natively, and in the browser on request), always behind a [`Session`].
 
@@ -9,8 +11,11 @@ use super::curves::{LinePlot, Series, smooth};
 use super::env_view::{BACKWARD, EnvView, FORWARD};
 use super::grid_maps::{GridMaps, SIDE};
 use super::heatmap::{HeatmapPanel, ValueRange};
+use super::scene_view::{SceneView, role_colour};
 use super::session::{Command, Session, Update};
+use super::slice_map::SliceMap;
 use crate::compute::{DevicePref, GpuEvaluator, QEvaluator};
+use crate::env::scene::Role;
 use crate::env::{Cell, Direction, EpisodeEnd, FourRoomsLayout, Truncation};
 use crate::metrics::PhaseRecord;
 use crate::platform::{self, Instant, TrainingWorker, WorkerMessage};
@@ -115,6 +120,9 @@ pub struct PlaygroundApp {
     error: Option<String>,
     env_view: EnvView,
     maps: GridMaps,
+    /// The continuous task as the last update showed it (`None` for 4rooms).
+    scene: SceneView,
+    slice: Option<SliceMap>,
     maps_at: Option<Instant>,
     maps_on_cpu: Option<bool>,
     phases: VecDeque<PhaseRecord>,
@@ -168,6 +176,8 @@ impl PlaygroundApp {
             error: None,
             env_view: EnvView::default(),
             maps: GridMaps::empty(),
+            scene: SceneView::default(),
+            slice: None,
             maps_at: None,
             maps_on_cpu: None,
             phases: VecDeque::new(),
@@ -194,6 +204,8 @@ impl PlaygroundApp {
         self.env_view.clear();
         self.phases.clear();
         self.maps = GridMaps::empty();
+        self.scene = SceneView::default();
+        self.slice = None;
         self.maps_at = None;
         self.maps_on_cpu = None;
         self.run = RunView::default();
@@ -265,6 +277,12 @@ impl PlaygroundApp {
         }
         if let Some(m) = u.maps {
             self.maps = m;
+        }
+        if u.scene.is_some() {
+            self.scene.scene = u.scene;
+        }
+        if u.slice.is_some() {
+            self.slice = u.slice;
         }
         self.error = u.error;
         self.steps_rate.add(u.steps_taken as f64);
@@ -445,6 +463,9 @@ impl PlaygroundApp {
             "preset": self.controls.preset,
             "train_in": if self.in_worker() { "worker" } else { "page" },
             "maps_source": self.device_text(),
+            "task": self.controls.env.as_str(),
+            "scene_shapes": self.scene.scene.as_ref().map(|s| s.shapes.len()),
+            "slice_step": self.slice.as_ref().map(|s| s.step),
         })
         .to_string()
     }
@@ -537,7 +558,58 @@ impl PlaygroundApp {
         ui.small(self.device_text());
     }
 
+    /// The continuous task: its bodies with the goal as a ghost, and the success critic
+    /// over a slice of its state.
+    fn scene_ui(&self, ui: &mut Ui) {
+        ui.horizontal(|ui| {
+            ui.vertical(|ui| {
+                ui.label(RichText::new("Environment").strong());
+                self.scene.ui(ui, vec2(360.0, 220.0));
+                ui.horizontal(|ui| {
+                    for (role, name) in [
+                        (Role::Effector, "driven"),
+                        (Role::Body, "bodies"),
+                        (Role::Static, "static"),
+                    ] {
+                        ui.colored_label(role_colour(role), name);
+                    }
+                    ui.colored_label(Color32::from_rgb(60, 200, 90), "goal (ghost)");
+                });
+                let p = self.run.phase;
+                ui.small(format!(
+                    "{} phase, step {}",
+                    p.direction.as_str(),
+                    p.steps
+                ));
+            });
+            match &self.slice {
+                Some(s) => {
+                    let n = s.resolution[0] * s.resolution[1];
+                    ui.vertical(|ui| {
+                        HeatmapPanel::new(
+                            format!("Success critic ({}) over the", s.direction.as_str()),
+                            ValueRange::Fixed(0.0, 1.0),
+                            180.0,
+                        )
+                        .ui(ui, &s.values, &vec![false; n], s.resolution[0]);
+                        ui.small(format!(
+                            "{}\nhorizontal {:.2} to {:.2}, vertical {:.2} to {:.2};\nthe rest of the state as now, the phase goal; step {}",
+                            s.label, s.ranges[0].0, s.ranges[0].1, s.ranges[1].0, s.ranges[1].1, s.step
+                        ));
+                    });
+                }
+                None => {
+                    ui.label("No success critic for this method (risc and risc_no_bootstrap have one).");
+                }
+            }
+        });
+    }
+
     fn maps_ui(&self, ui: &mut Ui) {
+        if self.controls.env.task_kind().is_some() {
+            self.scene_ui(ui);
+            return;
+        }
         let walls = self.layout.walls();
         let side = 150.0;
         // Two fixed rows (wrapping would squeeze a panel into a narrow column).

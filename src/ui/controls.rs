@@ -113,26 +113,22 @@ impl Controls {
     /// # Errors
     /// Unknown preset or out-of-range knobs, naming the key.
     pub fn to_config(&self) -> Result<ExperimentConfig> {
-        if self.env != EnvName::FourRooms {
-            // The playground's trainer, views and maps are 4rooms'; the continuous tasks
-            // train through `risc train --env …` until the playground can draw them.
-            return Err(Error::Config {
-                key: "env".into(),
-                value: self.env.as_str().into(),
-                expected: format!(
-                    "four-rooms (the playground does not train {} yet; `risc train --env {}` does)",
-                    self.env.as_str(),
-                    self.env.as_str()
-                ),
-            });
-        }
+        // The continuous tasks' SAC says "truncations terminal" with its own key.
+        let bootstrap = if self.env.task_kind().is_some() {
+            format!(
+                "sac.trunc_as_terminal={}",
+                self.bootstrap == Bootstrap::Terminal
+            )
+        } else {
+            format!("agent.bootstrap=\"{}\"", snake(&self.bootstrap))
+        };
         let sets = vec![
             format!("switcher.conservative_factor={}", self.beta),
             format!("switcher.minimum_steps={}", self.min_steps),
             format!("switcher.phase_step_limit={}", self.max_steps),
             format!("switcher.trajectory_proportion={}", self.zeta),
             format!("switcher.zeta_gate=\"{}\"", snake(&self.zeta_gate)),
-            format!("agent.bootstrap=\"{}\"", snake(&self.bootstrap)),
+            bootstrap,
             "checkpoint_frequency=0".to_string(),
         ];
         ExperimentConfig::resolve(&ConfigSources {
@@ -144,6 +140,46 @@ impl Controls {
             seed: Some(self.seed),
             train_steps: Some(u64::from(u32::MAX)),
         })
+    }
+
+    /// These controls moved to task `env`: its first preset (the small interactive one for
+    /// 4rooms, `paper` for the others) with that preset's switcher values (β, m, M, ζ, gate)
+    /// and bootstrap; method, seed, speed, play state and devices stay.
+    pub fn with_env(&self, env: EnvName) -> Self {
+        let preset = if env == EnvName::FourRooms {
+            DEFAULT_PRESET
+        } else {
+            PRESETS
+                .iter()
+                .find(|p| p.env == env)
+                .map_or("paper", |p| p.name)
+        };
+        let mut c = Controls {
+            env,
+            preset: preset.to_string(),
+            ..self.clone()
+        };
+        if let Ok(cfg) = ExperimentConfig::resolve(&ConfigSources {
+            env: Some(env),
+            preset: Some(c.preset.clone()),
+            ..ConfigSources::default()
+        }) {
+            let s = &cfg.switcher;
+            c.beta = s.conservative_factor;
+            c.min_steps = s.minimum_steps;
+            c.max_steps = s.phase_step_limit;
+            c.zeta = s.trajectory_proportion;
+            c.zeta_gate = s.zeta_gate;
+            c.bootstrap = if env.task_kind().is_some() && cfg.sac.trunc_as_terminal {
+                Bootstrap::Terminal
+            } else {
+                cfg.agent.bootstrap
+            };
+        }
+        if env.task_kind().is_some() && c.method == Method::Rc {
+            c.method = Method::Risc;
+        }
+        c
     }
 
     /// The URL-hash form (percent-encoded JSON).
@@ -279,15 +315,9 @@ impl Controls {
                 .selected_text(self.env.as_str())
                 .show_ui(ui, |ui| {
                     for e in EnvName::ALL {
-                        let here = e == EnvName::FourRooms;
-                        let r = ui
-                            .add_enabled(here, egui::Button::selectable(self.env == e, e.as_str()))
-                            .on_disabled_hover_text(format!(
-                                "not in the playground yet: `risc train --env {}`",
-                                e.as_str()
-                            ));
-                        if r.clicked() {
-                            self.env = e;
+                        let r = ui.add(egui::Button::selectable(self.env == e, e.as_str()));
+                        if r.clicked() && self.env != e {
+                            *self = self.with_env(e);
                         }
                     }
                 })
@@ -330,7 +360,7 @@ impl Controls {
                 .labelled_by(l.id);
             ui.end_row();
             let l = ui.label("M (phase limit)");
-            ui.add(egui::Slider::new(&mut self.max_steps, 1..=500))
+            ui.add(egui::Slider::new(&mut self.max_steps, 1..=1000))
                 .labelled_by(l.id);
             ui.end_row();
             let l = ui.label("ζ (switch share)");
@@ -415,17 +445,42 @@ mod tests {
         assert_eq!(cfg.agent.bootstrap, Bootstrap::Terminal);
         let bad = Controls { beta: 2.0, ..c };
         assert!(bad.to_config().is_err());
-        // A task the playground cannot train (a URL hash may still name one) is an error
-        // naming the field, not a 4rooms run with another task's settings.
-        let door = Controls {
-            env: EnvName::Door,
-            preset: "paper".into(),
-            ..Controls::default()
+        // Moving to another task takes that task's preset and switcher values; the
+        // bootstrap knob reaches SAC's key there.
+        let door = Controls::default().with_env(EnvName::Door);
+        assert_eq!(door.preset, "paper");
+        assert_eq!((door.max_steps, door.min_steps, door.beta), (300, 225, 0.9));
+        let cfg = door.to_config().expect("valid");
+        assert_eq!(cfg.env, EnvName::Door);
+        assert_eq!(cfg.switcher.phase_step_limit, 300);
+        assert!(!cfg.sac.trunc_as_terminal);
+        let ablation = Controls {
+            bootstrap: Bootstrap::Terminal,
+            ..door.clone()
         };
-        let e = door.to_config().expect_err("rejected").to_string();
-        assert!(
-            e.contains("`env` = door") && e.contains("risc train --env door"),
-            "{e}"
+        assert!(ablation.to_config().expect("valid").sac.trunc_as_terminal);
+        let walker = Controls {
+            method: Method::Rc,
+            ..Controls::default()
+        }
+        .with_env(EnvName::Minitaur);
+        assert_eq!((walker.max_steps, walker.zeta), (1000, 0.25));
+        assert_eq!(
+            walker.method,
+            Method::Risc,
+            "rc does not run on a continuous task"
         );
+        let back = walker.with_env(EnvName::FourRooms);
+        assert_eq!(back.preset, DEFAULT_PRESET);
+        assert_eq!((back.max_steps, back.min_steps), (100, 0));
+        // A preset of another task is an error naming the preset.
+        let e = Controls {
+            preset: "interactive".into(),
+            ..door
+        }
+        .to_config()
+        .expect_err("rejected")
+        .to_string();
+        assert!(e.contains("interactive"), "{e}");
     }
 }

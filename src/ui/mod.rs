@@ -20,4 +20,6 @@ pub mod env_view;
 pub mod figure3;
 pub mod grid_maps;
 pub mod heatmap;
+pub mod scene_view;
 pub mod session;
+pub mod slice_map;

@@ -3,16 +3,22 @@
 //! frame loop (natively, and as the web fallback) and in a web worker, where training has
 //! a core of its own and the page only draws.
 //!
+//! A run is the 4rooms [`Trainer`] (grid views and maps) or, for the other tasks, the
+//! [`ContinuousTrainer`]: its updates carry the task's [`Scene`] (bodies, the goal as a
+//! ghost) and a [`SliceMap`] of the success critic instead of the grid maps.
+//!
 //! Messages cross the worker boundary as bincode bytes ([`Command::encode`],
 //! [`Update::decode`], …): the maps hold NaN on walls, which JSON cannot carry.
 
 use super::controls::Controls;
 use super::env_view::EnvView;
 use super::grid_maps::GridMaps;
+use super::slice_map::SliceMap;
 use crate::env::Cell;
+use crate::env::scene::Scene;
 use crate::metrics::PhaseRecord;
 use crate::platform::Instant;
-use crate::run::{Counters, Phase, Trainer};
+use crate::run::{ContinuousTrainer, Counters, Phase, StepReport, Trainer};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
@@ -86,8 +92,13 @@ pub struct Update {
     pub phase_ends: Vec<PhaseRecord>,
     /// Evaluations `(step, success, return)` since the previous update.
     pub evals: Vec<(u64, f64, f64)>,
-    /// Fresh maps, when they were refreshed.
+    /// Fresh maps, when they were refreshed (4rooms).
     pub maps: Option<GridMaps>,
+    /// The task as it is now, with the phase goal as a ghost (continuous tasks).
+    pub scene: Option<Scene>,
+    /// A fresh success-critic slice, when it was refreshed (continuous tasks with a
+    /// success critic).
+    pub slice: Option<SliceMap>,
     /// Why there is no run (a config the controls cannot make).
     pub error: Option<String>,
 }
@@ -107,9 +118,50 @@ impl Update {
     }
 }
 
+/// The run behind a session.
+enum Run {
+    Grid(Box<Trainer>),
+    Continuous(Box<ContinuousTrainer>),
+}
+
+impl Run {
+    fn steps_done(&self) -> u64 {
+        match self {
+            Run::Grid(t) => t.steps_done(),
+            Run::Continuous(t) => t.steps_done(),
+        }
+    }
+
+    fn counters(&self) -> Counters {
+        match self {
+            Run::Grid(t) => t.counters(),
+            Run::Continuous(t) => t.counters(),
+        }
+    }
+
+    fn evals(&self) -> &[(u64, f64, f64)] {
+        match self {
+            Run::Grid(t) => t.evals(),
+            Run::Continuous(t) => t.evals(),
+        }
+    }
+
+    /// The phase as the counters show it (a continuous goal is not a cell).
+    fn phase(&self) -> Phase {
+        match self {
+            Run::Grid(t) => t.phase(),
+            Run::Continuous(t) => Phase {
+                direction: t.phase().direction,
+                goal: None,
+                steps: t.phase().steps,
+            },
+        }
+    }
+}
+
 /// A playground run that trains on request and reports [`Update`]s.
 pub struct Session {
-    trainer: Option<Trainer>,
+    run: Option<Run>,
     error: Option<String>,
     generation: u64,
     playing: bool,
@@ -122,6 +174,7 @@ pub struct Session {
     steps_taken: u64,
     updates_taken: u64,
     maps: Option<GridMaps>,
+    slice: Option<SliceMap>,
     maps_at: Option<Instant>,
     sent_at: Option<Instant>,
     /// Something changed that the page has not been told.
@@ -140,7 +193,7 @@ impl Session {
     /// No run until the first [`Command::Reset`].
     pub fn new() -> Self {
         Self {
-            trainer: None,
+            run: None,
             error: None,
             generation: 0,
             playing: false,
@@ -153,6 +206,7 @@ impl Session {
             steps_taken: 0,
             updates_taken: 0,
             maps: None,
+            slice: None,
             maps_at: None,
             sent_at: None,
             dirty: false,
@@ -178,16 +232,26 @@ impl Session {
                 self.updates_taken = 0;
                 self.maps_at = None;
                 self.sent_at = None;
-                match controls.to_config() {
-                    Ok(cfg) => {
+                self.maps = None;
+                self.slice = None;
+                let run = controls.to_config().and_then(|cfg| {
+                    Ok(if cfg.env.task_kind().is_some() {
+                        let mut t = ContinuousTrainer::new(cfg)?;
+                        self.slice = SliceMap::from_trainer(&mut t);
+                        Run::Continuous(Box::new(t))
+                    } else {
                         let mut t = Trainer::new(cfg);
                         self.maps = Some(GridMaps::from_trainer(&mut t));
-                        self.trainer = Some(t);
+                        Run::Grid(Box::new(t))
+                    })
+                });
+                match run {
+                    Ok(run) => {
+                        self.run = Some(run);
                         self.error = None;
                     }
                     Err(e) => {
-                        self.trainer = None;
-                        self.maps = None;
+                        self.run = None;
                         self.error = Some(e.to_string());
                     }
                 }
@@ -209,14 +273,28 @@ impl Session {
         Ok(())
     }
 
-    /// The run, if the controls made one.
+    /// The 4rooms run, if the controls made one.
     pub fn trainer(&self) -> Option<&Trainer> {
-        self.trainer.as_ref()
+        match &self.run {
+            Some(Run::Grid(t)) => Some(t),
+            _ => None,
+        }
     }
 
-    /// The run, mutably (the page's GPU maps read its networks).
+    /// The 4rooms run, mutably (the page's GPU maps read its networks).
     pub fn trainer_mut(&mut self) -> Option<&mut Trainer> {
-        self.trainer.as_mut()
+        match &mut self.run {
+            Some(Run::Grid(t)) => Some(t),
+            _ => None,
+        }
+    }
+
+    /// The continuous run, if the controls made one.
+    pub fn continuous(&self) -> Option<&ContinuousTrainer> {
+        match &self.run {
+            Some(Run::Continuous(t)) => Some(t),
+            _ => None,
+        }
     }
 
     /// The tag of the current run.
@@ -226,7 +304,7 @@ impl Session {
 
     /// Whether there is nothing to do until the next command.
     pub fn idle(&self) -> bool {
-        self.trainer.is_none() || (!self.playing && self.pending_steps == 0)
+        self.run.is_none() || (!self.playing && self.pending_steps == 0)
     }
 
     /// Trains within `budget_ms` of wall time: up to `speed` steps while playing, then the
@@ -246,36 +324,52 @@ impl Session {
     }
 
     fn train_steps(&mut self, max: u64, budget_ms: f64, start: Instant) -> u64 {
-        let Some(t) = self.trainer.as_mut() else {
+        let Some(run) = self.run.as_mut() else {
             return 0;
         };
-        let updates0 = t.counters().updates;
+        let updates0 = run.counters().updates;
+        // A SAC step takes milliseconds: look at the clock after every one.
+        let check_every = match run {
+            Run::Grid(_) => 4,
+            Run::Continuous(_) => 1,
+        };
         let mut done = 0;
         while done < max {
-            let direction = t.phase().direction;
-            let report = t.step();
-            let cell = t.agent_cell();
-            self.env_view.record_step(cell, direction);
+            let report: StepReport = match run {
+                Run::Grid(t) => {
+                    let direction = t.phase().direction;
+                    let report = t.step();
+                    let cell = t.agent_cell();
+                    self.env_view.record_step(cell, direction);
+                    if let Some(p) = &report.phase_end {
+                        self.env_view.record_phase_end(cell, p.end);
+                    }
+                    report
+                }
+                Run::Continuous(t) => t.step(),
+            };
             if let Some(p) = report.phase_end {
-                self.env_view.record_phase_end(cell, p.end);
                 if self.phase_ends.len() == PHASES_PER_UPDATE {
                     self.phase_ends.pop_front();
                 }
                 self.phase_ends.push_back(p);
             }
             done += 1;
-            if done % 4 == 0 && start.elapsed().as_secs_f64() * 1000.0 > budget_ms {
+            if done % check_every == 0 && start.elapsed().as_secs_f64() * 1000.0 > budget_ms {
                 break;
             }
         }
         self.steps_taken += done;
-        self.updates_taken += t.counters().updates - updates0;
+        self.updates_taken += run.counters().updates - updates0;
         let stale = self
             .maps_at
             .is_none_or(|at| at.elapsed().as_secs_f64() * 1000.0 > MAPS_EVERY_MS);
         if done > 0 && self.maps_on_cpu && stale {
             self.maps_at = Some(Instant::now());
-            self.maps = Some(GridMaps::from_trainer(t));
+            match run {
+                Run::Grid(t) => self.maps = Some(GridMaps::from_trainer(t)),
+                Run::Continuous(t) => self.slice = SliceMap::from_trainer(t),
+            }
         }
         self.dirty |= done > 0;
         done
@@ -292,17 +386,15 @@ impl Session {
         }
         self.dirty = false;
         self.sent_at = Some(Instant::now());
-        let (steps_done, counters, phase, agent_cell, evals) = match &self.trainer {
+        let (steps_done, counters, phase, agent_cell, evals) = match &self.run {
             Some(t) => {
                 let evals = t.evals()[self.evals_sent.min(t.evals().len())..].to_vec();
                 self.evals_sent = t.evals().len();
-                (
-                    t.steps_done(),
-                    t.counters(),
-                    t.phase(),
-                    t.agent_cell(),
-                    evals,
-                )
+                let cell = match t {
+                    Run::Grid(g) => g.agent_cell(),
+                    Run::Continuous(_) => Cell::new(0, 0),
+                };
+                (t.steps_done(), t.counters(), t.phase(), cell, evals)
             }
             None => (
                 0,
@@ -328,6 +420,10 @@ impl Session {
             phase_ends: self.phase_ends.drain(..).collect(),
             evals,
             maps: self.maps.take(),
+            scene: self
+                .continuous()
+                .map(|t| Scene::of(t.env(), t.phase().goal.as_deref())),
+            slice: self.slice.take(),
             error: self.error.clone(),
         })
     }
@@ -418,6 +514,50 @@ mod tests {
         assert!(maps.q_forward.iter().any(|v| v.is_finite()));
         assert!(s.handle_bytes(&[0xff; 3]).is_err());
         assert!(Update::decode(&[1, 2]).is_err());
+    }
+
+    #[test]
+    fn a_continuous_task_trains_and_reports_its_scene_and_slice() {
+        use crate::config::EnvName;
+        use crate::env::scene::Role;
+        for env in [EnvName::Door, EnvName::Minitaur] {
+            let mut s = Session::new();
+            s.handle(Command::Reset {
+                generation: 1,
+                controls: Controls {
+                    speed: 30,
+                    ..Controls::default().with_env(env)
+                },
+            });
+            let u0 = s.take_update(true).expect("the reset is reported");
+            assert!(u0.error.is_none(), "{env:?}: {:?}", u0.error);
+            assert!(u0.maps.is_none(), "no grid maps for {env:?}");
+            let slice = u0.slice.expect("RISC has a success critic");
+            assert_eq!(slice.values.len(), 32 * 32);
+            assert!(slice.values.iter().all(|v| v.is_finite()));
+            s.handle(Command::Steps(30));
+            assert_eq!(s.train(1e9), 30);
+            let u = s.take_update(true).expect("steps were taken");
+            assert_eq!(u.steps_done, 30);
+            let scene = u.scene.expect("a scene");
+            assert!(
+                scene.shapes.iter().any(|s| s.role == Role::Goal),
+                "{env:?}: the goal ghost"
+            );
+            assert!(s.trainer().is_none() && s.continuous().is_some());
+            assert_eq!(s.continuous().map(|t| t.steps_done()), Some(30));
+        }
+        // Without a success critic there is no slice, and the scene still comes.
+        let mut s = Session::new();
+        s.handle(Command::Reset {
+            generation: 1,
+            controls: Controls {
+                method: crate::config::Method::Fbrl,
+                ..Controls::default().with_env(EnvName::Peg)
+            },
+        });
+        let u = s.take_update(true).expect("the reset is reported");
+        assert!(u.slice.is_none() && u.scene.is_some());
     }
 
     #[test]

@@ -543,6 +543,30 @@ impl SacAgent {
         Some(p)
     }
 
+    /// The success critic at the deterministic policy's action, `min_j S_j(x, tanh(μ(x)))`,
+    /// for `batch` dense inputs `x = observation ⊕ goal` (e.g. a [`StateSlice`] over the
+    /// object's position), in one batched pass; no randomness is drawn, so maps never
+    /// change training. `None` when the success critic is disabled.
+    ///
+    /// [`StateSlice`]: crate::compute::StateSlice
+    pub fn success_map(&mut self, inputs: &[f32], batch: usize) -> Option<Vec<f32>> {
+        let s = self.success.as_ref()?;
+        let w = self.dims.obs + self.dims.goal;
+        let mut sc = std::mem::take(&mut self.scratch);
+        let x = ensure(&mut sc.x, batch * w);
+        x.copy_from_slice(&inputs[..batch * w]);
+        self.actor
+            .forward(&self.actor_params, x, batch, &mut sc.actor_cache);
+        let mut action = vec![0.0; batch * self.dims.action];
+        self.actor
+            .deterministic(batch, &sc.actor_cache, &mut action);
+        let view = &self.critic_params[self.critic.heads_range().len()..];
+        s.forward(view, x, &action, batch, &mut sc.critic_cache);
+        let p = s.min_values(batch, &mut sc.critic_cache).to_vec();
+        self.scratch = sc;
+        Some(p)
+    }
+
     /// Writes a demonstration transition into the replay without counting it as an update
     /// call (demos do not advance `min_replay_history`, spec §1.6).
     pub fn add_demo(&mut self, tr: SacTransition) {
