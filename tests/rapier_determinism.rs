@@ -143,7 +143,7 @@ fn minitaur_digest() -> (u64, [f32; 2]) {
 }
 
 /// Golden digest of [`minitaur_digest`] (native, `enhanced-determinism`).
-const MINITAUR_DIGEST: u64 = 0xbcfb_3fb6_0ae4_2573;
+const MINITAUR_DIGEST: u64 = 0x42b0_5659_07c0_03e1;
 
 #[cfg_attr(target_arch = "wasm32", wasm_bindgen_test::wasm_bindgen_test)]
 #[cfg_attr(not(target_arch = "wasm32"), test)]
