@@ -109,6 +109,6 @@ fn hash_controls_and_play_through_the_test_hook() {
     );
     assert!(status["slice_step"].as_u64().is_some(), "{status}");
     let _ = harness.get_by_label("Environment");
-    let _ = harness.get_by_label("Success critic (forward) over the");
+    let _ = harness.get_by_label("Success critic (forward)");
     let _ = harness.get_by_label("goal (ghost)");
 }

@@ -3,6 +3,7 @@
 //
 //   node web/e2e.mjs [--dist target/dist] [--seconds 20] [--until-success 0.9 --timeout 300]
 //                    [--screenshot e2e.png] [--webgpu] [--train-in worker|page] [--device auto|cpu|gpu]
+//                    [--env door|peg|minitaur|tabletop|…]
 //
 // Serves dist/ on 127.0.0.1, opens the page, presses play through the page's test hook
 // (risc_test_play), waits, and asserts: the step counter advanced, the forward-Q heatmap
@@ -10,7 +11,8 @@
 // With --until-success it also waits (up to --timeout s) for an eval success >= the value
 // and reports the wall time, fps and env steps/s while training. --train-in picks where the
 // run trains (through the URL hash; default: the page's default, a web worker) and the test
-// asserts that the page reports it.
+// asserts that the page reports it. --env opens a continuous task with its paper preset;
+// then the checks are that the scene is drawn and the success-critic slice refreshes.
 import http from 'node:http';
 import fs from 'node:fs';
 import path from 'node:path';
@@ -32,6 +34,7 @@ const timeout = Number(opt('timeout', '300'));
 const shot = opt('screenshot', 'e2e.png');
 const trainIn = opt('train-in', 'worker');
 const device = opt('device', null);
+const env = opt('env', null);
 
 const types = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.png': 'image/png' };
 const server = http.createServer((req, res) => {
@@ -63,6 +66,7 @@ try {
   const controls = {};
   if (trainIn !== 'worker') controls.train_in = trainIn;
   if (device) controls.device = device;
+  if (env) { controls.env = env; controls.preset = 'paper'; }
   const hash = Object.keys(controls).length ? '#' + encodeURIComponent(JSON.stringify(controls)) : '';
   await page.goto(base + hash);
   await page.waitForFunction(() => {
@@ -90,7 +94,11 @@ try {
     if (untilSuccess && s.best_eval_success >= Number(untilSuccess)) { reached = t; break; }
   }
   if (!(s.step > 0)) fail(`the step counter did not advance: ${s.step}`);
-  if (s.q_forward_sum === s0.q_forward_sum) fail('the forward-Q heatmap did not change');
+  if (env) {
+    if (s.task !== env) fail(`the page runs ${s.task}, not ${env}`);
+    if (!(s.scene_shapes > 0)) fail(`no scene drawn: ${s.scene_shapes}`);
+    if (s.slice_step === null || s.slice_step === s0.slice_step) fail(`the success-critic slice did not refresh: ${s0.slice_step} -> ${s.slice_step}`);
+  } else if (s.q_forward_sum === s0.q_forward_sum) fail('the forward-Q heatmap did not change');
   if (s.error) fail(`app error: ${s.error}`);
   console.log(s.maps_source);
   if (device === 'gpu' && flag('webgpu') && /CPU/.test(s.maps_source)) fail(`maps not on the GPU: ${s.maps_source}`);

@@ -587,13 +587,13 @@ impl PlaygroundApp {
                     let n = s.resolution[0] * s.resolution[1];
                     ui.vertical(|ui| {
                         HeatmapPanel::new(
-                            format!("Success critic ({}) over the", s.direction.as_str()),
+                            format!("Success critic ({})", s.direction.as_str()),
                             ValueRange::Fixed(0.0, 1.0),
                             180.0,
                         )
                         .ui(ui, &s.values, &vec![false; n], s.resolution[0]);
                         ui.small(format!(
-                            "{}\nhorizontal {:.2} to {:.2}, vertical {:.2} to {:.2};\nthe rest of the state as now, the phase goal; step {}",
+                            "over the {}\nhorizontal {:.2} to {:.2}, vertical {:.2} to {:.2};\nthe rest of the state as now, the phase goal; step {}",
                             s.label, s.ranges[0].0, s.ranges[0].1, s.ranges[1].0, s.ranges[1].1, s.step
                         ));
                     });

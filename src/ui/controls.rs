@@ -187,7 +187,9 @@ impl Controls {
         encode(&serde_json::to_string(self).unwrap_or_default())
     }
 
-    /// Parses a URL hash; an empty hash gives the defaults.
+    /// Parses a URL hash; an empty hash gives the defaults. Keys the hash leaves out take
+    /// the defaults of its task ([`Controls::with_env`]): `{"env":"door"}` is the door with
+    /// its preset's switcher, not the door with 4rooms' knobs.
     ///
     /// # Errors
     /// [`Error::ConfigParse`] naming what is wrong (bad encoding, unknown key, bad value).
@@ -201,7 +203,21 @@ impl Controls {
             message,
         };
         let json = decode(hash).ok_or_else(|| bad("bad percent-encoding".into()))?;
-        serde_json::from_str(&json).map_err(|e| bad(e.to_string()))
+        let given: serde_json::Value =
+            serde_json::from_str(&json).map_err(|e| bad(e.to_string()))?;
+        let serde_json::Value::Object(given) = given else {
+            return Err(bad("expected a JSON object".into()));
+        };
+        let env = match given.get("env") {
+            Some(e) => serde_json::from_value(e.clone()).map_err(|e| bad(format!("env: {e}")))?,
+            None => EnvName::FourRooms,
+        };
+        let mut merged = match serde_json::to_value(Controls::default().with_env(env)) {
+            Ok(serde_json::Value::Object(m)) => m,
+            _ => serde_json::Map::new(),
+        };
+        merged.extend(given);
+        serde_json::from_value(serde_json::Value::Object(merged)).map_err(|e| bad(e.to_string()))
     }
 
     /// The presets of the selected task, as `(name, description)`.
@@ -416,11 +432,28 @@ mod tests {
             Controls::from_hash("#").expect("parses"),
             Controls::default()
         );
+        // A hash that names only the task gets that task's preset and switcher.
+        let door = Controls::from_hash(&encode(r#"{"env":"door","seed":3}"#)).expect("parses");
+        assert_eq!(
+            door,
+            Controls {
+                seed: 3,
+                ..Controls::default().with_env(EnvName::Door)
+            }
+        );
+        assert_eq!(door.max_steps, 300);
     }
 
     #[test]
     fn bad_hashes_are_errors_not_panics() {
-        for h in ["%zz", "%7B", "notjson", "%7B%22nope%22%3A1%7D"] {
+        for h in [
+            "%zz",
+            "%7B",
+            "notjson",
+            "%7B%22nope%22%3A1%7D",
+            "%5B1%5D",
+            "%7B%22env%22%3A%22mars%22%7D",
+        ] {
             let e = Controls::from_hash(h).expect_err("rejected");
             assert!(e.to_string().contains("URL hash"), "{e}");
         }
