@@ -10,6 +10,7 @@ use crate::agent::DqnConfig;
 use crate::agent::sac::SacConfig;
 use crate::env::TaskKind;
 use crate::env::minitaur::MinitaurOptions;
+use crate::env::peg::PegOptions;
 use crate::env::tabletop::RewardType;
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -260,6 +261,8 @@ pub struct ExperimentConfig {
     pub reward_type: RewardType,
     /// The walker's options (overheat protection, reset randomizer, backward-goal quirk).
     pub minitaur: MinitaurOptions,
+    /// The peg's options (slot, assisted grasp).
+    pub peg: PegOptions,
 }
 
 impl Default for ExperimentConfig {
@@ -284,6 +287,7 @@ impl Default for ExperimentConfig {
             use_demo: true,
             reward_type: RewardType::Sparse,
             minitaur: MinitaurOptions::default(),
+            peg: PegOptions::default(),
         }
     }
 }
@@ -454,6 +458,14 @@ pub struct ConfigSources {
 }
 
 impl ExperimentConfig {
+    /// The task options of the `[minitaur]` and `[peg]` tables.
+    pub fn task_options(&self) -> crate::env::TaskOptions {
+        crate::env::TaskOptions {
+            minitaur: self.minitaur,
+            peg: self.peg,
+        }
+    }
+
     /// Resolves defaults ← preset ← file ← `--set` ← explicit flags, then validates.
     ///
     /// # Errors
@@ -703,6 +715,46 @@ mod tests {
             ..Default::default()
         };
         assert!(ExperimentConfig::resolve(&src).is_err());
+    }
+
+    #[test]
+    fn task_option_tables_reach_the_task() {
+        use crate::env::peg::Slot;
+        let src = ConfigSources {
+            env: Some(EnvName::Peg),
+            preset: Some("paper".into()),
+            sets: vec!["peg.slot=\"hard\"".into(), "peg.assist_grasp=false".into()],
+            ..Default::default()
+        };
+        let cfg = ExperimentConfig::resolve(&src).expect("resolves");
+        assert_eq!((cfg.peg.slot, cfg.peg.assist_grasp), (Slot::Hard, false));
+        let task = crate::env::ContinuousTask::with_options(
+            TaskKind::Peg,
+            cfg.reward_type,
+            cfg.task_options(),
+            &crate::seed::SeedStream::new(0),
+        );
+        assert_eq!(
+            task.sibling().options().peg,
+            cfg.peg,
+            "evaluation envs keep them"
+        );
+        let bad = ConfigSources {
+            sets: vec!["peg.slot=\"narrow\"".into()],
+            ..src.clone()
+        };
+        let e = ExperimentConfig::resolve(&bad)
+            .expect_err("rejected")
+            .to_string();
+        assert!(e.contains("narrow") && e.contains("hard"), "{e}");
+        let bad = ConfigSources {
+            sets: vec!["minitaur.overheat=false".into()],
+            ..src
+        };
+        let e = ExperimentConfig::resolve(&bad)
+            .expect_err("rejected")
+            .to_string();
+        assert!(e.contains("overheat"), "{e}");
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! goal (and its quirk) and the dense reward through `ContinuousTask`.
 
 use rand::Rng as _;
-use risc::env::continuous::{ContinuousTask, TaskKind};
+use risc::env::continuous::{ContinuousTask, TaskKind, TaskOptions};
 use risc::env::minitaur::{
     self, CONTROL_DT, EVAL_HORIZON, GOAL_STATES, MOTORS, Minitaur, MinitaurOptions, STATE_DIM,
     TrotOracle, trot_action,
@@ -222,9 +222,12 @@ fn observation_goals_and_reward_come_through_the_task() {
         ContinuousTask::with_options(
             TaskKind::Minitaur,
             RewardType::Dense,
-            MinitaurOptions {
-                backward_goal_quirk: true,
-                ..MinitaurOptions::default()
+            TaskOptions {
+                minitaur: MinitaurOptions {
+                    backward_goal_quirk: true,
+                    ..MinitaurOptions::default()
+                },
+                ..TaskOptions::default()
             },
             &SeedStream::new(seed),
         )
@@ -247,11 +250,14 @@ fn observation_goals_and_reward_come_through_the_task() {
     let q = ContinuousTask::with_options(
         TaskKind::Minitaur,
         RewardType::Dense,
-        MinitaurOptions {
-            overheat_protection: false,
-            ..MinitaurOptions::default()
+        TaskOptions {
+            minitaur: MinitaurOptions {
+                overheat_protection: false,
+                ..MinitaurOptions::default()
+            },
+            ..TaskOptions::default()
         },
         &SeedStream::new(0),
     );
-    assert!(!q.sibling().minitaur_options().overheat_protection);
+    assert!(!q.sibling().options().minitaur.overheat_protection);
 }

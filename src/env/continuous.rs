@@ -9,7 +9,7 @@
 use super::demos::{self, DemoSet};
 use super::door::{self, Door};
 use super::minitaur::{self, Minitaur, MinitaurOptions};
-use super::peg::{self, Peg};
+use super::peg::{self, Peg, PegOptions};
 use super::point_mass::{self, PointMass};
 use super::tabletop::{self, GOAL_STATES, INITIAL_STATE, RewardType, Tabletop};
 use super::tabletop_physics::{self, TabletopPhysics};
@@ -17,6 +17,15 @@ use crate::agent::sac::SacDims;
 use crate::error::Result;
 use crate::seed::{Rng, SeedStream};
 use serde::{Deserialize, Serialize};
+
+/// The options of the tasks that have some (each task reads its own).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TaskOptions {
+    /// The walker's.
+    pub minitaur: MinitaurOptions,
+    /// The peg's.
+    pub peg: PegOptions,
+}
 
 /// Which continuous task.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -64,15 +73,14 @@ impl ContinuousTask {
     /// [`ContinuousTask::new`] with the task's own random streams (the door's ρ0) derived
     /// from `seeds`, so each run seed sees its own initial states.
     pub fn with_seeds(kind: TaskKind, reward_type: RewardType, seeds: &SeedStream) -> Self {
-        Self::with_options(kind, reward_type, MinitaurOptions::default(), seeds)
+        Self::with_options(kind, reward_type, TaskOptions::default(), seeds)
     }
 
-    /// [`ContinuousTask::with_seeds`] with the walker's options (ignored by the other
-    /// tasks).
+    /// [`ContinuousTask::with_seeds`] with task options (each task reads its own).
     pub fn with_options(
         kind: TaskKind,
         reward_type: RewardType,
-        minitaur: MinitaurOptions,
+        options: TaskOptions,
         seeds: &SeedStream,
     ) -> Self {
         let world = match kind {
@@ -80,8 +88,8 @@ impl ContinuousTask {
             TaskKind::TabletopPhysics => World::TabletopPhysics(TabletopPhysics::default()),
             TaskKind::PointMass => World::PointMass(PointMass::default()),
             TaskKind::Door => World::Door(Box::new(Door::new(seeds))),
-            TaskKind::Peg => World::Peg(Box::new(Peg::new(seeds))),
-            TaskKind::Minitaur => World::Minitaur(Box::new(Minitaur::new(minitaur, seeds))),
+            TaskKind::Peg => World::Peg(Box::new(Peg::new(seeds).with_options(options.peg))),
+            TaskKind::Minitaur => World::Minitaur(Box::new(Minitaur::new(options.minitaur, seeds))),
         };
         Self {
             kind,
@@ -101,17 +109,20 @@ impl ContinuousTask {
         Self::with_options(
             self.kind,
             self.reward_type,
-            self.minitaur_options(),
+            self.options(),
             &SeedStream::new(0),
         )
     }
 
-    /// The walker's options (the defaults for the other tasks).
-    pub fn minitaur_options(&self) -> MinitaurOptions {
+    /// The task's options (defaults for the parts of other tasks).
+    pub fn options(&self) -> TaskOptions {
+        let mut o = TaskOptions::default();
         match &self.world {
-            World::Minitaur(m) => m.options(),
-            _ => MinitaurOptions::default(),
+            World::Minitaur(m) => o.minitaur = m.options(),
+            World::Peg(p) => o.peg = p.options(),
+            _ => {}
         }
+        o
     }
 
     /// The walker, for the diagnostics only it has (falls, motor shutdowns).

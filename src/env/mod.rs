@@ -17,7 +17,7 @@ pub mod scene;
 pub mod tabletop;
 pub mod tabletop_physics;
 
-pub use continuous::{ContinuousTask, TaskKind};
+pub use continuous::{ContinuousTask, TaskKind, TaskOptions};
 pub use four_rooms::{Action, Cell, FourRooms, FourRoomsLayout};
 
 use serde::{Deserialize, Serialize};

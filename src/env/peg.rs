@@ -142,6 +142,25 @@ pub const fn initial_state(i: usize) -> [f32; STATE_DIM] {
 /// The goal state (head 6.6 cm inside the slot); the hand part is EARL's.
 pub const GOAL_STATE: [f32; STATE_DIM] = [0.0, Y, 0.20, 1.0, -0.27, Y, 0.13];
 
+/// Peg2D's options (the `[peg]` table of a config).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PegOptions {
+    /// The slot: `standard` (6 cm, EARL's, default) or `hard` (4.5 cm).
+    pub slot: Slot,
+    /// The contact-gated weld grasp (default true); false: only friction holds the peg.
+    pub assist_grasp: bool,
+}
+
+impl Default for PegOptions {
+    fn default() -> Self {
+        Self {
+            slot: Slot::Standard,
+            assist_grasp: true,
+        }
+    }
+}
+
 /// The slot height.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -300,6 +319,20 @@ impl Peg {
     /// The slot.
     pub fn slot(&self) -> Slot {
         self.slot
+    }
+
+    /// The same task with `options` (slot and assisted grasp).
+    pub fn with_options(self, options: PegOptions) -> Self {
+        self.with_slot(options.slot)
+            .with_assist_grasp(options.assist_grasp)
+    }
+
+    /// The slot and the assisted grasp.
+    pub fn options(&self) -> PegOptions {
+        PegOptions {
+            slot: self.slot,
+            assist_grasp: self.assist_grasp,
+        }
     }
 
     /// A ρ0 draw: head x ~ U[−0.1, 0.1] with the peg resting, hand at home (at rest),

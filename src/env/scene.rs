@@ -110,7 +110,7 @@ impl Scene {
             TaskKind::Tabletop | TaskKind::TabletopPhysics => tabletop_scene(&state, goal),
             TaskKind::PointMass => point_mass_scene(&state, goal),
             TaskKind::Door => door_scene(&state, goal),
-            TaskKind::Peg => peg_scene(&state, goal),
+            TaskKind::Peg => peg_scene(&state, goal, task.options().peg.slot),
             TaskKind::Minitaur => match task.as_minitaur() {
                 Some(m) => minitaur_scene(m, goal),
                 None => unreachable_scene(),
@@ -240,9 +240,9 @@ fn peg_shapes(head: [f32; 2], role: Role, out: &mut Vec<Shape>) {
     out.push(rect([centre[0] + k[0], centre[1] + k[1]], kh, 0.0, role));
 }
 
-fn peg_scene(s: &[f32], goal: Option<&[f32]>) -> Scene {
+fn peg_scene(s: &[f32], goal: Option<&[f32]>, slot: peg::Slot) -> Scene {
     let mut shapes = Vec::new();
-    for (c, h) in peg::static_boxes(peg::Slot::Standard) {
+    for (c, h) in peg::static_boxes(slot) {
         shapes.push(rect(c, h, 0.0, Role::Static));
     }
     if let Some(g) = goal {

@@ -116,7 +116,7 @@ impl ContinuousTrainer {
         })?;
         let seeds = SeedStream::new(config.seed);
         let mut env =
-            ContinuousTask::with_options(kind, config.reward_type, config.minitaur, &seeds);
+            ContinuousTask::with_options(kind, config.reward_type, config.task_options(), &seeds);
         env.reset();
         let dims = env.dims();
         let method = config.method;
