@@ -3,6 +3,9 @@
 //! ending at its first success; replaying every demo's actions through a fresh env
 //! reproduces it transition by transition and ends in success.
 
+mod common;
+
+use common::{Labels, assert_replays};
 use risc::env::Direction;
 use risc::env::demos::DemoTransition;
 use risc::env::peg::{
@@ -11,31 +14,15 @@ use risc::env::peg::{
 };
 
 fn replay(episode: &[DemoTransition], direction: Direction, i: usize) {
-    let name = &format!("{} {i}", direction.as_str());
     let (mut env, _) = scripted_start(0, direction, i);
-    assert_eq!(
-        env.observation().as_slice(),
-        episode[0].obs.as_slice(),
-        "{name} start"
-    );
-    for (k, t) in episode.iter().enumerate() {
-        let next = env.step(&t.action);
-        assert_eq!(next.as_slice(), t.next_obs.as_slice(), "{name} step {k}");
-        let (s, g) = next.split_at(STATE_DIM);
-        assert_eq!(peg::success(s, g), t.terminal, "{name} step {k}");
-        assert_eq!(peg::sparse_reward(s, g), t.reward, "{name} step {k}");
-        if k + 1 < episode.len() {
-            assert!(!t.terminal, "{name}: success only at the last step");
-            assert_eq!(t.next_obs, episode[k + 1].obs, "{name}: chained at {k}");
-        }
-        assert!(t.action.iter().all(|a| (-1.0..=1.0).contains(a)));
-    }
-    assert!(
-        episode
-            .last()
-            .is_some_and(|t| t.terminal && t.reward == 1.0),
-        "{name} succeeds"
-    );
+    let labels = Labels {
+        state_dim: STATE_DIM,
+        success: peg::success,
+        reward: peg::sparse_reward,
+    };
+    let name = format!("{} {i}", direction.as_str());
+    let start = env.observation();
+    assert_replays(&name, episode, &start, |a| env.step(a).to_vec(), &labels);
 }
 
 #[test]

@@ -2,6 +2,9 @@
 //! each starting where earl-envs §C.1 says, each ending at its first success; replaying
 //! every demo's actions through a fresh env reproduces it and ends in success.
 
+mod common;
+
+use common::{Labels, assert_replays};
 use risc::env::demos::DemoTransition;
 use risc::env::tabletop::{self, GOAL_STATES, INITIAL_STATE, STATE_DIM};
 use risc::env::tabletop_physics::{TabletopPhysics, scripted_demos};
@@ -12,25 +15,13 @@ fn replay(episode: &[DemoTransition], name: &str) {
     let mut goal = [0.0; 6];
     goal.copy_from_slice(&episode[0].obs[STATE_DIM..]);
     env.set_goal(goal);
-    for (k, t) in episode.iter().enumerate() {
-        assert_eq!(
-            env.observation().as_slice(),
-            t.obs.as_slice(),
-            "{name} step {k}"
-        );
-        let next = env.step(&t.action);
-        assert_eq!(next.as_slice(), t.next_obs.as_slice(), "{name} step {k}");
-        let (s, g) = next.split_at(STATE_DIM);
-        assert_eq!(tabletop::success(s, g), t.terminal, "{name} step {k}");
-        assert_eq!(tabletop::sparse_reward(s, g), t.reward, "{name} step {k}");
-        if k + 1 < episode.len() {
-            assert!(!t.terminal, "{name}: success only at the last step");
-        }
-    }
-    assert!(
-        episode.last().is_some_and(|t| t.terminal),
-        "{name} succeeds"
-    );
+    let labels = Labels {
+        state_dim: STATE_DIM,
+        success: tabletop::success,
+        reward: tabletop::sparse_reward,
+    };
+    let start = env.observation();
+    assert_replays(name, episode, &start, |a| env.step(a).to_vec(), &labels);
 }
 
 #[test]
