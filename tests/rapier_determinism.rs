@@ -30,6 +30,14 @@ fn fnv(mut h: u64, values: &[f32]) -> u64 {
 
 const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
 
+/// Runs `digest` twice and asserts it reproduces and equals `golden`; the failure message
+/// names the task, the digest it got and the final pose `at`.
+fn assert_golden<T: std::fmt::Debug>(task: &str, digest: fn() -> (u64, T), golden: u64) {
+    let (d, at) = digest();
+    assert_eq!(digest().0, d, "{task}: reproducible within a run");
+    assert_eq!(d, golden, "{task} digest {d:#018x} (final {at:?})");
+}
+
 /// Door2D: the first scripted close and open demos (seed 0), then 120 open-loop steps
 /// that sweep the hand through the door's swing, hashing every transition's next
 /// observation and the full dynamic state at each open-loop step.
@@ -63,12 +71,7 @@ const DOOR_DIGEST: u64 = 0x88fd_e591_e690_1024;
 #[cfg_attr(target_arch = "wasm32", wasm_bindgen_test::wasm_bindgen_test)]
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn door_rollout_matches_the_golden_digest() {
-    let (digest, angle) = door_digest();
-    assert_eq!(door_digest().0, digest, "reproducible within a run");
-    assert_eq!(
-        digest, DOOR_DIGEST,
-        "door digest {digest:#018x} (final angle {angle})"
-    );
+    assert_golden("door", door_digest, DOOR_DIGEST);
 }
 
 /// Peg2D: the first scripted insert and remove demos (seed 0), then 160 open-loop steps
@@ -113,12 +116,7 @@ const PEG_DIGEST: u64 = 0x1219_6565_e7e5_9baa;
 #[cfg_attr(target_arch = "wasm32", wasm_bindgen_test::wasm_bindgen_test)]
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn peg_rollout_matches_the_golden_digest() {
-    let (digest, head) = peg_digest();
-    assert_eq!(peg_digest().0, digest, "reproducible within a run");
-    assert_eq!(
-        digest, PEG_DIGEST,
-        "peg digest {digest:#018x} (final head {head:?})"
-    );
+    assert_golden("peg", peg_digest, PEG_DIGEST);
 }
 
 /// Minitaur2D: a randomized reset (seed 0), 150 steps of the scripted trot, then 150 steps
@@ -148,10 +146,5 @@ const MINITAUR_DIGEST: u64 = 0x42b0_5659_07c0_03e1;
 #[cfg_attr(target_arch = "wasm32", wasm_bindgen_test::wasm_bindgen_test)]
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn minitaur_rollout_matches_the_golden_digest() {
-    let (digest, base) = minitaur_digest();
-    assert_eq!(minitaur_digest().0, digest, "reproducible within a run");
-    assert_eq!(
-        digest, MINITAUR_DIGEST,
-        "minitaur digest {digest:#018x} (final base {base:?})"
-    );
+    assert_golden("minitaur", minitaur_digest, MINITAUR_DIGEST);
 }

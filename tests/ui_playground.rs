@@ -9,6 +9,16 @@ use risc::platform;
 use risc::ui::app::PlaygroundApp;
 use risc::ui::controls::Controls;
 
+/// The playground as the page runs it, with the controls of the current URL hash.
+fn playground() -> Harness<'static, PlaygroundApp> {
+    Harness::builder()
+        .with_size(egui::vec2(1280.0, 900.0))
+        .build_ui_state(
+            |ui, app: &mut PlaygroundApp| app.frame(ui),
+            PlaygroundApp::new(),
+        )
+}
+
 // One test: the hook and the (native) URL hash are process-wide.
 #[test]
 fn hash_controls_and_play_through_the_test_hook() {
@@ -27,12 +37,7 @@ fn hash_controls_and_play_through_the_test_hook() {
         ..Controls::default()
     };
     platform::set_url_hash(&controls.to_hash());
-    let mut harness = Harness::builder()
-        .with_size(egui::vec2(1280.0, 900.0))
-        .build_ui_state(
-            |ui, app: &mut PlaygroundApp| app.frame(ui),
-            PlaygroundApp::new(),
-        );
+    let mut harness = playground();
     harness.step();
     assert_eq!(
         harness.state().controls(),
@@ -78,12 +83,7 @@ fn hash_controls_and_play_through_the_test_hook() {
         ..Controls::default().with_env(risc::config::EnvName::Door)
     };
     platform::set_url_hash(&door.to_hash());
-    let mut harness = Harness::builder()
-        .with_size(egui::vec2(1280.0, 900.0))
-        .build_ui_state(
-            |ui, app: &mut PlaygroundApp| app.frame(ui),
-            PlaygroundApp::new(),
-        );
+    let mut harness = playground();
     harness.step();
     assert!(
         harness.state().error().is_none(),
