@@ -191,3 +191,56 @@ fn report_writes_figures_auc_and_iqm_progress() {
     );
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// The walker is scored by its eval return, as the paper scores Minitaur: the per-task table,
+/// the ranks and the curves read the `return` column, not the success fraction.
+#[test]
+fn the_walker_is_scored_by_its_return() {
+    let root = std::env::temp_dir().join(format!("risc-report-walker-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let config = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/results/continuous-smoke/runs/minitaur-risc-paper-s0/config.toml");
+    let mut dirs = Vec::new();
+    for (method, returns) in [
+        ("risc", [-700.0, -500.0, -300.0]),
+        ("fbrl", [-900.0, -900.0, -800.0]),
+    ] {
+        let dir = root.join(format!("minitaur-{method}-s0"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let text = std::fs::read_to_string(&config)
+            .unwrap()
+            .replace("method = \"risc\"", &format!("method = \"{method}\""));
+        std::fs::write(dir.join("config.toml"), text).unwrap();
+        let mut eval = String::from("step,success,return,success_all_states\n");
+        for (i, r) in returns.iter().enumerate() {
+            // success is the same for both: only the return can rank them
+            eval.push_str(&format!("{},0.5,{r},\n", 1000 * (i + 1)));
+        }
+        std::fs::write(dir.join("eval.csv"), eval).unwrap();
+        dirs.push(dir);
+    }
+    let out = root.join("report");
+    let status = Command::new(env!("CARGO_BIN_EXE_risc"))
+        .arg("report")
+        .args(&dirs)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let md = std::fs::read_to_string(out.join("runs.md")).unwrap();
+    let row = |m: &str| {
+        md.lines()
+            .find(|l| l.starts_with(&format!("| minitaur | {m} |")))
+            .unwrap_or_else(|| panic!("no {m} row in\n{md}"))
+            .to_string()
+    };
+    assert!(row("risc").contains("| 1 | -500.00"), "{}", row("risc"));
+    assert!(row("fbrl").contains("| 2 | -866.67"), "{}", row("fbrl"));
+    assert!(out.join("figures/curves-minitaur.svg").exists());
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -94,8 +94,23 @@ fn load_run(dir: &Path) -> Result<RunData> {
     })
 }
 
-fn last5(evals: &[(u64, f64, f64)], upto: u64) -> Option<f64> {
-    let v: Vec<f64> = evals.iter().filter(|e| e.0 <= upto).map(|e| e.1).collect();
+/// The score an evaluation gives a run's task: its success fraction, or for the dense walker
+/// its return (as the paper scores Minitaur).
+fn score_of(r: &RunData, e: &(u64, f64, f64)) -> f64 {
+    match CurveMetric::for_env(r.config.env) {
+        CurveMetric::Success => e.1,
+        CurveMetric::Return => e.2,
+    }
+}
+
+/// The mean score of the run's last 5 evaluations at steps `≤ upto`.
+fn last5(r: &RunData, upto: u64) -> Option<f64> {
+    let v: Vec<f64> = r
+        .evals
+        .iter()
+        .filter(|e| e.0 <= upto)
+        .map(|e| score_of(r, e))
+        .collect();
     let tail = &v[v.len().saturating_sub(5)..];
     mean(tail)
 }
@@ -114,7 +129,8 @@ pub struct RunsOptions<'a> {
     pub compare_paper: Option<&'a Path>,
 }
 
-/// Tables and figures of our runs: per task × method, the last-5 eval success (mean over
+/// Tables and figures of our runs: per task × method, the last-5 eval score (success; the
+/// walker's return) (mean over
 /// seeds with a 95 % bootstrap interval), per-seed scores, the optimal-Q gap near `gap_step`,
 /// the aggregates, learning curves, areas under them and the IQM-progress curve (see
 /// [`super::report_figures`]); plus a long CSV `task,method,preset_dir,seed,step,metric,value`
@@ -143,7 +159,7 @@ pub fn runs(dirs: &[PathBuf], out: &Path, opts: &RunsOptions<'_>) -> Result<()> 
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "| task | method | seeds | rank in task | last-5 eval success (mean [95% CI]) | per seed | first step with success ≥ 0.9 (per seed) | optimal-Q gap % over ({}k, {}k], mean ± s.e. (per seed) |",
+        "| task | method | seeds | rank in task | last-5 eval score: success, return for minitaur (mean [95% CI]) | per seed | first step with success ≥ 0.9 (per seed) | optimal-Q gap % over ({}k, {}k], mean ± s.e. (per seed) |",
         gap_step.saturating_sub(10_000) / 1000,
         gap_step / 1000
     );
@@ -151,7 +167,7 @@ pub fn runs(dirs: &[PathBuf], out: &Path, opts: &RunsOptions<'_>) -> Result<()> 
     let ranks = task_ranks(&groups, upto);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     for ((task, method), rs) in &groups {
-        let scores: Vec<f64> = rs.iter().filter_map(|r| last5(&r.evals, upto)).collect();
+        let scores: Vec<f64> = rs.iter().filter_map(|r| last5(r, upto)).collect();
         let m = mean(&scores).unwrap_or(f64::NAN);
         let ci = percentile_bootstrap_ci(
             &scores,
@@ -236,7 +252,6 @@ fn figure_groups(groups: &BTreeMap<(String, String), Vec<&RunData>>, upto: u64) 
         .filter_map(|((_, label), rs)| {
             let first = rs.first()?;
             let task = first.config.env;
-            let metric = CurveMetric::for_env(task);
             let seeds = rs
                 .iter()
                 .map(|r| SeedRun {
@@ -246,13 +261,7 @@ fn figure_groups(groups: &BTreeMap<(String, String), Vec<&RunData>>, upto: u64) 
                         .evals
                         .iter()
                         .filter(|e| e.0 <= upto)
-                        .map(|e| {
-                            let v = match metric {
-                                CurveMetric::Success => e.1,
-                                CurveMetric::Return => e.2,
-                            };
-                            (e.0 as f64, v)
-                        })
+                        .map(|e| (e.0 as f64, score_of(r, e)))
                         .collect(),
                     gaps: r
                         .gaps
@@ -292,7 +301,7 @@ fn task_ranks(
     let means: BTreeMap<&(String, String), f64> = groups
         .iter()
         .filter_map(|(k, rs)| {
-            let scores: Vec<f64> = rs.iter().filter_map(|r| last5(&r.evals, upto)).collect();
+            let scores: Vec<f64> = rs.iter().filter_map(|r| last5(r, upto)).collect();
             mean(&scores).map(|m| (k, m))
         })
         .collect();
@@ -327,7 +336,10 @@ fn aggregate_table(
             let vals = groups
                 .iter()
                 .filter(|(k, _)| &k.0 == t)
-                .flat_map(|(_, rs)| rs.iter().flat_map(|r| r.evals.iter().map(|e| e.1)));
+                .flat_map(|(_, rs)| {
+                    rs.iter()
+                        .flat_map(|r| r.evals.iter().map(|e| score_of(r, e)))
+                });
             let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
                 (a.min(v), b.max(v))
             });
@@ -346,7 +358,7 @@ fn aggregate_table(
                 let span = if hi > lo { hi - lo } else { 1.0 };
                 Some(
                     rs.iter()
-                        .filter_map(|r| last5(&r.evals, upto))
+                        .filter_map(|r| last5(r, upto))
                         .map(|v| (v - lo) / span)
                         .collect(),
                 )
