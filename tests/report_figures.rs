@@ -59,6 +59,21 @@ fn run_dir(
 }
 
 /// Pixels that are not (nearly) white, and pixels close to `rgb`.
+/// `risc report DIRS --out OUT [--compare-paper PAPER]`, asserting it succeeds.
+fn report(dirs: &[PathBuf], out: &Path, compare_paper: Option<&Path>) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_risc"));
+    cmd.arg("report").args(dirs).arg("--out").arg(out);
+    if let Some(p) = compare_paper {
+        cmd.arg("--compare-paper").arg(p);
+    }
+    let status = cmd.output().unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+}
+
 fn pixel_counts(path: &Path, rgb: [u8; 3]) -> (usize, usize) {
     let img = image::open(path).unwrap().to_rgb8();
     assert!(
@@ -104,20 +119,7 @@ fn report_writes_figures_auc_and_iqm_progress() {
     ];
     let out = root.join("report");
     let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/paper");
-    let status = Command::new(env!("CARGO_BIN_EXE_risc"))
-        .arg("report")
-        .args(&dirs)
-        .arg("--out")
-        .arg(&out)
-        .arg("--compare-paper")
-        .arg(&paper)
-        .output()
-        .unwrap();
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
-    );
+    report(&dirs, &out, Some(&paper));
 
     // Figures: SVG and PNG, PNGs decode, show ink and the methods' colours.
     for stem in ["curves-four-rooms", "iqm-progress", "gap-four-rooms"] {
@@ -220,18 +222,7 @@ fn the_walker_is_scored_by_its_return() {
         dirs.push(dir);
     }
     let out = root.join("report");
-    let status = Command::new(env!("CARGO_BIN_EXE_risc"))
-        .arg("report")
-        .args(&dirs)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
-    );
+    report(&dirs, &out, None);
     let md = std::fs::read_to_string(out.join("runs.md")).unwrap();
     let row = |m: &str| {
         md.lines()

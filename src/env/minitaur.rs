@@ -222,6 +222,18 @@ fn leg_side(k: usize) -> (f32, bool) {
     }
 }
 
+/// `p` rotated by `angle` (counter-clockwise), through `libm`.
+fn rotate(angle: f32, p: [f32; 2]) -> [f32; 2] {
+    let (s, c) = (libm::sinf(angle), libm::cosf(angle));
+    [c * p[0] - s * p[1], s * p[0] + c * p[1]]
+}
+
+/// The bodies motor `i` acts between, `(parent, child)` indices into the body list: a hip
+/// (even `i`) between the body and the thigh, a knee (odd `i`) between thigh and shank.
+fn motor_bodies(i: usize) -> (usize, usize) {
+    (if i.is_multiple_of(2) { 0 } else { i }, i + 1)
+}
+
 /// Two-link IK: the (hip, knee) joint angles that put leg `k`'s foot at swing `psi` from
 /// vertical and distance `len` from the hip, knee pointing inward.
 pub fn leg_ik(k: usize, psi: f32, len: f32) -> [f32; 2] {
@@ -391,11 +403,11 @@ impl Minitaur {
         } else {
             Physical::default()
         };
-        self.spawn(0.0, SPAWN_Y, 0.0, motor_targets(&[]));
+        let neutral = motor_targets(&[]);
+        self.spawn(0.0, SPAWN_Y, 0.0, neutral);
         self.enabled = [true; MOTORS];
         self.overheat = [0; MOTORS];
         self.torque = [0.0; MOTORS];
-        let neutral = motor_targets(&[]);
         self.simulate(neutral, SETTLE_SUBSTEPS);
         self.state()
     }
@@ -409,16 +421,12 @@ impl Minitaur {
             ..BodyState::default()
         };
         self.bodies[0] = body;
-        let rot = |a: f32, v: [f32; 2]| {
-            let (s, c) = (libm::sinf(a), libm::cosf(a));
-            [c * v[0] - s * v[1], s * v[0] + c * v[1]]
-        };
         for k in 0..LEGS {
             let hip_local = [leg_side(k).0, 0.0];
-            let h = rot(pitch, hip_local);
+            let h = rotate(pitch, hip_local);
             let hip = [x + h[0], y + h[1]];
             let thigh_angle = pitch + q[2 * k];
-            let kn = rot(thigh_angle, [0.0, -THIGH]);
+            let kn = rotate(thigh_angle, [0.0, -THIGH]);
             let knee = [hip[0] + kn[0], hip[1] + kn[1]];
             self.bodies[1 + 2 * k] = BodyState {
                 pos: hip,
@@ -479,10 +487,23 @@ impl Minitaur {
     pub fn feet(&self) -> [[f32; 2]; LEGS] {
         std::array::from_fn(|k| {
             let s = self.bodies[2 + 2 * k];
-            [
-                s.pos[0] + SHANK * libm::sinf(s.angle),
-                s.pos[1] - SHANK * libm::cosf(s.angle),
-            ]
+            let f = rotate(s.angle, [0.0, -SHANK]);
+            [s.pos[0] + f[0], s.pos[1] + f[1]]
+        })
+    }
+
+    /// Every link's rod as `(world centre, half-extents, angle)`, thigh then shank per leg
+    /// in [FL, BL, FR, BR] order (the colliders of the simulation, for drawing).
+    pub fn links(&self) -> [([f32; 2], [f32; 2], f32); 2 * LEGS] {
+        std::array::from_fn(|i| {
+            let b = self.bodies[1 + i];
+            let len = if i.is_multiple_of(2) { THIGH } else { SHANK };
+            let mid = rotate(b.angle, [0.0, -0.5 * len]);
+            (
+                [b.pos[0] + mid[0], b.pos[1] + mid[1]],
+                [LINK_HALF_WIDTH, 0.5 * len],
+                b.angle,
+            )
         })
     }
 
@@ -578,15 +599,12 @@ impl Minitaur {
         ip.dt = SUBSTEP_DT;
         ip.num_solver_iterations = 8;
         let ground_only = |g: Group| InteractionGroups::new(g, GROUND, InteractionTestMode::And);
+        let pen = InteractionGroups::new(GROUND, BODY | LEG, InteractionTestMode::And);
         world.insert_collider(
             ColliderBuilder::cuboid(PEN_X + 1.0, 0.5)
                 .translation(Vector::new(0.0, -0.5))
                 .friction(1.0)
-                .collision_groups(InteractionGroups::new(
-                    GROUND,
-                    BODY | LEG,
-                    InteractionTestMode::And,
-                )),
+                .collision_groups(pen),
             None,
         );
         for side in [-1.0f32, 1.0] {
@@ -594,11 +612,7 @@ impl Minitaur {
                 ColliderBuilder::cuboid(0.05, 0.5 * PEN_HEIGHT)
                     .translation(Vector::new(side * (PEN_X + 0.05), 0.5 * PEN_HEIGHT))
                     .friction(1.0)
-                    .collision_groups(InteractionGroups::new(
-                        GROUND,
-                        BODY | LEG,
-                        InteractionTestMode::And,
-                    )),
+                    .collision_groups(pen),
                 None,
             );
         }
@@ -676,12 +690,10 @@ impl Minitaur {
             handles[1 + 2 * k] = thigh;
             handles[2 + 2 * k] = shank;
         }
-        let parent = |i: usize| if i.is_multiple_of(2) { 0 } else { i };
         for _ in 0..substeps {
             let mut torques = [0.0f32; 1 + 2 * LEGS];
-            for i in 0..MOTORS {
-                let (mut actual, observed) =
-                    motor_torque(self.q[i], self.qd[i], target[i], &self.physical);
+            for (i, &t) in target.iter().enumerate() {
+                let (mut actual, observed) = motor_torque(self.q[i], self.qd[i], t, &self.physical);
                 self.torque[i] = observed;
                 if self.options.overheat_protection && self.enabled[i] {
                     if actual.abs() > OVERHEAT_TORQUE {
@@ -697,11 +709,9 @@ impl Minitaur {
                 if !self.enabled[i] {
                     actual = 0.0;
                 }
-                // motor i: hip (even) between body and thigh, knee (odd) between thigh
-                // and shank.
-                let child = 1 + i;
+                let (parent, child) = motor_bodies(i);
                 torques[child] += actual;
-                torques[parent(i)] -= actual;
+                torques[parent] -= actual;
             }
             for (h, &t) in handles.iter().zip(&torques) {
                 if let Some(b) = world.bodies.get_mut(*h) {
@@ -727,11 +737,8 @@ impl Minitaur {
             }
         }
         for i in 0..MOTORS {
-            let (p, c) = if i.is_multiple_of(2) {
-                (self.bodies[0], self.bodies[1 + i])
-            } else {
-                (self.bodies[i], self.bodies[1 + i])
-            };
+            let (parent, child) = motor_bodies(i);
+            let (p, c) = (self.bodies[parent], self.bodies[child]);
             let rel = c.angle - p.angle;
             let d = wrap(rel - self.q[i]);
             self.q[i] += d;

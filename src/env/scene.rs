@@ -95,12 +95,6 @@ fn circle(center: [f32; 2], radius: f32, role: Role) -> Shape {
     }
 }
 
-/// `p` rotated by `angle`.
-fn rotate(angle: f32, p: [f32; 2]) -> [f32; 2] {
-    let (s, c) = (libm::sinf(angle), libm::cosf(angle));
-    [c * p[0] - s * p[1], s * p[0] + c * p[1]]
-}
-
 impl Scene {
     /// The scene of `task` now, with the goal `goal` (a goal vector of the task) drawn as a
     /// ghost when given.
@@ -292,28 +286,15 @@ fn minitaur_scene(m: &minitaur::Minitaur, goal: Option<&[f32]>) -> Scene {
             Role::Goal,
         ));
     }
-    let b = m.bodies();
-    for pair in b[1..].chunks_exact(2) {
-        for (link, len) in pair.iter().zip([minitaur::THIGH, minitaur::SHANK]) {
-            let mid = rotate(link.angle, [0.0, -0.5 * len]);
-            shapes.push(rect(
-                [link.pos[0] + mid[0], link.pos[1] + mid[1]],
-                [minitaur::LINK_HALF_WIDTH, 0.5 * len],
-                link.angle,
-                Role::Body,
-            ));
-        }
+    for (center, half, angle) in m.links() {
+        shapes.push(rect(center, half, angle, Role::Body));
     }
     for f in m.feet() {
         shapes.push(circle(f, minitaur::FOOT_RADIUS, Role::Body));
     }
-    shapes.push(rect(
-        b[0].pos,
-        minitaur::BODY_HALF,
-        b[0].angle,
-        Role::Effector,
-    ));
-    let x = b[0].pos[0].clamp(-minitaur::PEN_X + 0.6, minitaur::PEN_X - 0.6);
+    let b = m.bodies()[0];
+    shapes.push(rect(b.pos, minitaur::BODY_HALF, b.angle, Role::Effector));
+    let x = b.pos[0].clamp(-minitaur::PEN_X + 0.6, minitaur::PEN_X - 0.6);
     Scene {
         bounds: [x - 0.7, -0.15, x + 0.7, 0.55],
         shapes,
