@@ -121,15 +121,20 @@ fn discounted_success(agent: &mut SacAgent, start: [f32; 2], goal: [f32; 2], n: 
     total / n as f32
 }
 
+/// 16 000 steps, not 8 000: the success head `(1 − cos x)/2` is flat where it reads 0, so
+/// where the critic first learned "no success" from the start state it climbs back only
+/// slowly as the bootstrapped targets reach it. At 8 000 steps 2 of 7 seeds still read
+/// 0.03–0.22 at one or two goals whose Monte-Carlo value was 0.77; at 16 000 the same
+/// seeds are within 0.03 at every goal, so the 0.15 tolerance below has a wide margin.
 #[test]
 fn sac_reaches_every_goal_and_its_success_critic_tracks_discounted_success() {
     let seeds = SeedStream::new(1);
     let mut agent = new_agent(&seeds);
     let mut episodes = Episodes::new(&seeds);
     let t0 = std::time::Instant::now();
-    episodes.run(&mut agent, 8_000);
+    episodes.run(&mut agent, 16_000);
     println!(
-        "8000 steps ({} episodes) in {:.1}s, α = {:.3}",
+        "16000 steps ({} episodes) in {:.1}s, α = {:.3}",
         episodes.episodes,
         t0.elapsed().as_secs_f64(),
         agent.alpha()

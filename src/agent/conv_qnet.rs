@@ -871,11 +871,7 @@ impl ConvQNet {
             for bgi in 0..nbg {
                 let bg_act = &cache.backgrounds[bgi].acts[l - 1];
                 let next = &mut cache.sum_g_next[bgi];
-                for (g, &a) in next.iter_mut().zip(bg_act) {
-                    if a <= 0.0 {
-                        *g = 0.0;
-                    }
-                }
+                activation::relu_backward(bg_act, next);
             }
             let lrows: usize = cache.windows[l - 1].iter().map(Window::len).sum();
             cache.g_rows_next.resize(lrows * loc, 0.0);

@@ -8,19 +8,21 @@ pub fn relu(x: &mut [f32]) {
 }
 
 /// `dx = dy · [y > 0]` in place on `dy` (PyTorch's convention: the derivative at 0 is 0).
+///
+/// Every element is stored, selected rather than branched on: a store only where `y ≤ 0`
+/// compiles to a branch per element (mispredicted half the time on ReLU outputs) instead of
+/// a vector blend, and was 9 % of a SAC update.
 pub fn relu_backward(y: &[f32], dy: &mut [f32]) {
     for (d, &v) in dy.iter_mut().zip(y) {
-        if v <= 0.0 {
-            *d = 0.0;
-        }
+        *d = if v <= 0.0 { 0.0 } else { *d };
     }
 }
 
-/// `x ← tanh(x)` in place.
+/// `x ← tanh(x)` in place, vectorised (`rten-vecmath`, within 3 ulp of `f32::tanh`; the
+/// scalar libm call was 10 % of a SAC update, for the trunks' `batch × 50` outputs).
 pub fn tanh(x: &mut [f32]) {
-    for v in x {
-        *v = v.tanh();
-    }
+    use rten_simd::SimdUnaryOp;
+    rten_vecmath::Tanh {}.map_mut(x);
 }
 
 /// `dx = dy · (1 − y²)` in place on `dy`.
