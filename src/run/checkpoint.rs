@@ -2,7 +2,14 @@
 //! atomically (temp file, fsync, rename) and verified on load.
 //!
 //! Format: `RISCCKPT` · format version (u32 LE) · payload length (u64 LE) · CRC-32 of the
-//! payload (u32 LE) · payload (bincode of [`Checkpoint`]).
+//! payload (u32 LE) · payload (bincode of [`Checkpoint`], whose first field is the version
+//! of the crate that wrote it, so that a checkpoint this build cannot decode still says
+//! where it came from).
+//!
+//! The payload is the trainer's state as laid out in memory by the build that wrote it: a
+//! build that adds a config field or a network changes the layout, and its checkpoints load
+//! only into a build with the same layout. Resume long runs with the binary that started
+//! them (copy it aside).
 
 use super::{RunTrainer, Trainer};
 use crate::error::{Error, Result};
@@ -12,18 +19,19 @@ use std::io::Write;
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"RISCCKPT";
-const FORMAT: u32 = 1;
+/// 2: the version leads the payload (1 had it last).
+const FORMAT: u32 = 2;
 
 /// Everything needed to continue a run byte for byte (`T` is the 4rooms [`Trainer`] or
 /// the [`super::ContinuousTrainer`]).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Checkpoint<T = Trainer> {
-    /// The trainer (networks, optimisers, replays, schedules, RNG streams, controller).
-    pub trainer: T,
-    /// Lengths of the metric files when the checkpoint was taken.
-    pub offsets: FileOffsets,
     /// Crate version that wrote it.
     pub version: String,
+    /// Lengths of the metric files when the checkpoint was taken.
+    pub offsets: FileOffsets,
+    /// The trainer (networks, optimisers, replays, schedules, RNG streams, controller).
+    pub trainer: T,
 }
 
 /// An `io::Write` that only feeds a CRC-32.
@@ -42,9 +50,9 @@ impl std::io::Write for CrcWriter {
 /// Borrowed form of [`Checkpoint`] for writing without a copy of the trainer.
 #[derive(Serialize)]
 struct CheckpointRef<'a, T> {
-    trainer: &'a T,
-    offsets: FileOffsets,
     version: &'a str,
+    offsets: FileOffsets,
+    trainer: &'a T,
 }
 
 /// Writes a checkpoint of `trainer` and `offsets` to `path` atomically.
@@ -111,7 +119,10 @@ pub fn load_checkpoint_as<T: RunTrainer>(path: &Path) -> Result<Checkpoint<T>> {
     }
     let format = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
     if format != FORMAT {
-        return Err(bad(format!("format {format}, expected {FORMAT}")));
+        return Err(bad(format!(
+            "format {format}, this build reads format {FORMAT}: it was written by another build \
+             of risc; resume it with the binary that wrote it"
+        )));
     }
     let mut len8 = [0u8; 8];
     len8.copy_from_slice(&bytes[12..20]);
@@ -127,8 +138,47 @@ pub fn load_checkpoint_as<T: RunTrainer>(path: &Path) -> Result<Checkpoint<T>> {
     if crc32fast::hash(payload) != crc {
         return Err(bad("corrupt: checksum mismatch".into()));
     }
-    let mut ckpt: Checkpoint<T> =
-        bincode::deserialize(payload).map_err(|e| bad(format!("cannot decode: {e}")))?;
+    let mut ckpt: Checkpoint<T> = bincode::deserialize(payload).map_err(|e| {
+        let writer = bincode::deserialize::<String>(payload)
+            .map_or_else(|_| "an unknown version".into(), |v| format!("risc {v}"));
+        bad(format!(
+            "cannot decode ({e}). It was written by {writer}, and this build \
+             (risc {}) lays the training state out differently (a config field or a network \
+             was added or changed): resume it with the binary that wrote it",
+            env!("CARGO_PKG_VERSION")
+        ))
+    })?;
     ckpt.trainer.after_load();
     Ok(ckpt)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("risc-ckpt-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join("checkpoint.bin")
+    }
+
+    /// A checkpoint whose training state this build lays out differently (here: not a
+    /// trainer at all) is refused with the writer's version and what to do, and a
+    /// format-1 file (an earlier build's) says so.
+    #[test]
+    fn checkpoints_of_another_layout_name_their_writer() {
+        let path = scratch("layout");
+        save_checkpoint(&path, &(7u8, "not a trainer"), FileOffsets::default()).unwrap();
+        let err = load_checkpoint(&path).unwrap_err().to_string();
+        assert!(err.contains(&path.display().to_string()), "{err}");
+        assert!(err.contains(concat!("written by risc ", env!("CARGO_PKG_VERSION"))), "{err}");
+        assert!(err.contains("binary that wrote it"), "{err}");
+        let mut bytes = std::fs::read(&path).unwrap();
+        bytes[8..12].copy_from_slice(&1u32.to_le_bytes());
+        std::fs::write(&path, &bytes).unwrap();
+        let err = load_checkpoint(&path).unwrap_err().to_string();
+        assert!(err.contains("format 1, this build reads format 2"), "{err}");
+        let _ = std::fs::remove_file(&path);
+    }
 }
