@@ -161,6 +161,10 @@ enum Command {
         /// the agents' own networks. Training itself always runs on the CPU.
         #[arg(long, value_enum, default_value = "auto")]
         device: DeviceArg,
+        /// Resolve and validate the config (building the task and agents too), print it as
+        /// TOML and exit without training or writing anything.
+        #[arg(long, conflicts_with = "resume")]
+        check: bool,
     },
     /// Step a continuous task with recorded actions; one CSV row per step
     /// (observation s' ⊕ g, reward, success).
@@ -314,6 +318,7 @@ fn main() -> Result<()> {
             resume,
             threads,
             device,
+            check,
         } => {
             let stop = Arc::new(AtomicBool::new(false));
             let flag = stop.clone();
@@ -340,6 +345,11 @@ fn main() -> Result<()> {
                     train_steps: steps,
                 };
                 let cfg = ExperimentConfig::resolve(&src)?;
+                if check {
+                    cli::train::check(&cfg)?;
+                    print!("{}", cfg.to_toml());
+                    return Ok(());
+                }
                 let dir = out.unwrap_or_else(|| default_dir(&cfg));
                 cli::train::start(cfg, &dir, stop, threads, device.into())?
             };

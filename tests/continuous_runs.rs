@@ -190,11 +190,20 @@ fn risc_learns_the_point_mass_in_seconds() {
             t.step();
         }
         let evals = t.evals();
-        assert!(evals[0].1 < 0.5, "seed {seed}: solved before learning: {evals:?}");
+        assert!(
+            evals[0].1 < 0.5,
+            "seed {seed}: solved before learning: {evals:?}"
+        );
         let best = evals.iter().map(|e| e.1).fold(0.0, f64::max);
-        assert!(best >= 0.5, "seed {seed}: RISC learns the point mass: {evals:?}");
+        assert!(
+            best >= 0.5,
+            "seed {seed}: RISC learns the point mass: {evals:?}"
+        );
         let c = t.counters();
-        assert!(c.switches > 0 && c.backward_successes > 0, "seed {seed}: {c:?}");
+        assert!(
+            c.switches > 0 && c.backward_successes > 0,
+            "seed {seed}: {c:?}"
+        );
         last5.push(evals[evals.len() - 5..].iter().map(|e| e.1).sum::<f64>() / 5.0);
     }
     let mean = last5.iter().sum::<f64>() / last5.len() as f64;

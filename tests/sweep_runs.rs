@@ -1,6 +1,7 @@
 //! Contract of `risc sweep`: a plan expands to stable run directories; all runs finish on
 //! the worker pool; a rerun skips finished runs without touching them; a failing run is
-//! recorded without stopping the others; `--dry-run` lists the runs and their state.
+//! recorded without stopping the others; `--dry-run` lists the runs and their state and
+//! checks every run's config (`risc train --check`), so every committed plan must pass it.
 
 use std::process::Command;
 
@@ -28,9 +29,20 @@ fn sweep_runs_skips_finished_and_records_failures() {
         .arg(&plan)
         .output()
         .expect("runs");
-    assert!(dry.status.success());
+    // The broken group's config is refused by the dry run already, naming the key.
+    assert!(!dry.status.success());
     let listing = String::from_utf8_lossy(&dry.stdout);
     assert!(listing.contains("9 runs"), "{listing}");
+    let invalid = listing
+        .lines()
+        .filter(|l| l.starts_with("invalid "))
+        .count();
+    assert_eq!(invalid, 1, "{listing}");
+    assert!(
+        listing.contains("invalid  four-rooms-naive-paper-broken-s0")
+            && listing.contains("minimum_steps"),
+        "{listing}"
+    );
     assert!(
         listing.contains("four-rooms-risc-paper-conservative_factor=0.9-s1"),
         "{listing}"
@@ -98,4 +110,30 @@ fn sweep_runs_skips_finished_and_records_failures() {
         }
     }
     let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn every_committed_plan_passes_the_dry_run() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sweeps");
+    let mut plans: Vec<_> = std::fs::read_dir(&dir)
+        .expect("assets/sweeps")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    plans.sort();
+    assert!(plans.len() >= 8, "{plans:?}");
+    for plan in plans {
+        let out = risc()
+            .args(["sweep", "--dry-run"])
+            .arg(&plan)
+            .output()
+            .expect("runs");
+        let listing = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success() && !listing.lines().any(|l| l.starts_with("invalid ")),
+            "{}: {listing}{}",
+            plan.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
 }

@@ -193,7 +193,12 @@ fn state_of(dir: &Path) -> &'static str {
 
 /// The error message of a failed run's log (from `Error:` to the backtrace), else its tail.
 fn tail(path: &Path, lines: usize) -> String {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
+    error_text(&std::fs::read_to_string(path).unwrap_or_default(), lines)
+}
+
+/// The error message in `text` (from `Error:` to the backtrace, at most `lines` + 2
+/// lines), else its last `lines` lines; joined by ` | `.
+fn error_text(text: &str, lines: usize) -> String {
     let v: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
     if let Some(i) = v.iter().position(|l| l.starts_with("Error:")) {
         return v[i..]
@@ -225,15 +230,35 @@ pub fn run(
         .unwrap_or_else(|| PathBuf::from("runs/sweeps").join(&plan.name));
     let runs = plan.expand();
     if dry_run {
+        // Each run's arguments go through `risc train --check`, so a plan with a bad key,
+        // value or task option fails here rather than hours into a sweep.
+        let exe = std::env::current_exe().context("locating the risc binary")?;
+        let mut invalid = 0;
         for r in &runs {
-            println!(
-                "{:<8} {}  risc train {}",
-                state_of(&out.join(&r.name)),
-                r.name,
-                r.args.join(" ")
-            );
+            let checked = std::process::Command::new(&exe)
+                .arg("train")
+                .args(&r.args)
+                .arg("--check")
+                .output()
+                .with_context(|| format!("checking {}", r.name))?;
+            let state = if checked.status.success() {
+                state_of(&out.join(&r.name))
+            } else {
+                invalid += 1;
+                "invalid"
+            };
+            println!("{state:<8} {}  risc train {}", r.name, r.args.join(" "));
+            if !checked.status.success() {
+                println!(
+                    "         {}",
+                    error_text(&String::from_utf8_lossy(&checked.stderr), 4)
+                );
+            }
         }
         println!("{} runs in {}", runs.len(), out.display());
+        if invalid > 0 {
+            bail!("{invalid} of the plan's runs have an invalid config (above)");
+        }
         return Ok(());
     }
     std::fs::create_dir_all(out.join("logs"))

@@ -61,6 +61,20 @@ pub enum Outcome {
     Interrupted,
 }
 
+/// Builds the run's task and agents without training (`risc train --check`): catches what
+/// only construction validates (task options, demonstrations) before a long run starts.
+///
+/// # Errors
+/// What [`start`] would fail with before its first step.
+pub fn check(config: &ExperimentConfig) -> Result<()> {
+    if config.env.task_kind().is_some() {
+        ContinuousTrainer::new(config.clone())?;
+    } else {
+        let _ = Trainer::new(config.clone());
+    }
+    Ok(())
+}
+
 /// Starts a new run in `dir`.
 pub fn start(
     config: ExperimentConfig,

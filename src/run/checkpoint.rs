@@ -172,7 +172,10 @@ mod tests {
         save_checkpoint(&path, &(7u8, "not a trainer"), FileOffsets::default()).unwrap();
         let err = load_checkpoint(&path).unwrap_err().to_string();
         assert!(err.contains(&path.display().to_string()), "{err}");
-        assert!(err.contains(concat!("written by risc ", env!("CARGO_PKG_VERSION"))), "{err}");
+        assert!(
+            err.contains(concat!("written by risc ", env!("CARGO_PKG_VERSION"))),
+            "{err}"
+        );
         assert!(err.contains("binary that wrote it"), "{err}");
         let mut bytes = std::fs::read(&path).unwrap();
         bytes[8..12].copy_from_slice(&1u32.to_le_bytes());
