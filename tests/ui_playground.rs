@@ -108,6 +108,12 @@ fn hash_controls_and_play_through_the_test_hook() {
         "{status}"
     );
     assert!(status["slice_step"].as_u64().is_some(), "{status}");
+    // The handle's trail, one point per step so far.
+    let trail = status["scene_trail"].as_u64().unwrap_or(0);
+    assert!(
+        trail >= 40 && trail <= status["step"].as_u64().unwrap_or(0),
+        "{status}"
+    );
     let _ = harness.get_by_label("Environment");
     let _ = harness.get_by_label("Success critic (forward)");
     let _ = harness.get_by_label("goal (ghost)");

@@ -71,16 +71,60 @@ fn rapier_scenes_snapshot() {
     use risc::env::continuous::{ContinuousTask, TaskKind};
     use risc::env::scene::Scene;
     use risc::env::tabletop::RewardType;
+    use risc::env::{Direction, EpisodeEnd, Truncation};
     use risc::ui::scene_view::SceneView;
-    // Door at ρ0 with the closed door as the ghost, the peg at rest with the inserted peg as
-    // the ghost, the walker standing with its goal at x = 0.4.
+    use risc::ui::trail::Trail;
+    // Door and peg after their first scripted forward demo (closing the door, inserting
+    // the peg) replayed from its start, the walker after 60 steps of a fixed action (the
+    // last 20 counted as backward). Each shows its object's trail with the phase ends the
+    // demo would have: a phase limit a third of the way, a switch at two thirds, success at
+    // the end. The ghosts are the closed door, the inserted peg and the walker at x = 0.4.
     let views: Vec<SceneView> = [TaskKind::Door, TaskKind::Peg, TaskKind::Minitaur]
         .into_iter()
         .map(|kind| {
-            let t = ContinuousTask::new(kind, RewardType::Sparse);
+            let mut t = ContinuousTask::new(kind, RewardType::Sparse);
             let goal = t.goal_states()[0].clone();
+            let state_dim = t.state().len();
+            let actions: Vec<Vec<f32>> = match kind {
+                TaskKind::Door | TaskKind::Peg => {
+                    let demos = if kind == TaskKind::Door {
+                        risc::env::door::scripted_demos(0)
+                    } else {
+                        risc::env::peg::scripted_demos(0)
+                    }
+                    .expect("demos");
+                    let first = demos.forward.episodes()[0].to_vec();
+                    t.set_state(&first[0].obs[..state_dim]);
+                    first.into_iter().map(|d| d.action).collect()
+                }
+                _ => vec![vec![0.6; 8]; 60],
+            };
+            let n = actions.len();
+            let mut trail = Trail::new(n, 10);
+            for (k, a) in actions.iter().enumerate() {
+                t.step(a);
+                let d = if 3 * k < 2 * n {
+                    Direction::Forward
+                } else {
+                    Direction::Backward
+                };
+                trail.record_step(Scene::tracked_point(&t), d);
+                let end = if k == n / 3 {
+                    Some(EpisodeEnd::Truncated(Truncation::PhaseLimit))
+                } else if k == 2 * n / 3 {
+                    Some(EpisodeEnd::Truncated(Truncation::Switch))
+                } else if k + 1 == n {
+                    Some(EpisodeEnd::Terminated)
+                } else {
+                    None
+                };
+                if let Some(e) = end {
+                    trail.record_phase_end(Scene::tracked_point(&t), e);
+                }
+            }
             SceneView {
                 scene: Some(Scene::of(&t, Some(&goal))),
+                trail,
             }
         })
         .collect();

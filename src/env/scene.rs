@@ -112,6 +112,24 @@ impl Scene {
         }
     }
 
+    /// Where the thing the goals are about is now, in the scene's world coordinates: the
+    /// mug, the point, the door's handle, the peg's head, the walker's body (the playground
+    /// draws its trail).
+    pub fn tracked_point(task: &ContinuousTask) -> [f32; 2] {
+        if let Some(m) = task.as_minitaur() {
+            return m.bodies()[0].pos;
+        }
+        let s = task.state();
+        let [i, j] = match task.kind() {
+            TaskKind::Tabletop | TaskKind::TabletopPhysics => [2, 3],
+            TaskKind::PointMass => [0, 1],
+            TaskKind::Door => [4, 5],
+            TaskKind::Peg => [4, 6],
+            TaskKind::Minitaur => return [0.0, 0.0],
+        };
+        [s[i], s[j]]
+    }
+
     /// The two state coordinates a success-critic slice of `kind` spans.
     pub fn slice_axes(kind: TaskKind) -> SliceAxes {
         match kind {
@@ -335,6 +353,21 @@ mod tests {
             let axes = Scene::slice_axes(kind);
             let d = t.dims().obs;
             assert!(axes.index.iter().all(|&i| i < d), "{kind:?}");
+            // The tracked point is inside the view, and it is the centre of a body shape.
+            let p = Scene::tracked_point(&t);
+            assert!(
+                p[0] > x0 && p[0] < x1 && p[1] > y0 && p[1] < y1,
+                "{kind:?} {p:?}"
+            );
+            let on_a_body = with.shapes.iter().any(|s| match s.geometry {
+                Geometry::Circle { center, .. } | Geometry::Rect { center, .. } => {
+                    s.role != Role::Goal
+                        && s.role != Role::Static
+                        && (center[0] - p[0]).abs() < 0.2
+                        && (center[1] - p[1]).abs() < 0.2
+                }
+            });
+            assert!(on_a_body, "{kind:?} {p:?}");
         }
     }
 

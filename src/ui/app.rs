@@ -281,6 +281,7 @@ impl PlaygroundApp {
         if u.scene.is_some() {
             self.scene.scene = u.scene;
         }
+        self.scene.trail = u.scene_trail;
         if u.slice.is_some() {
             self.slice = u.slice;
         }
@@ -465,6 +466,7 @@ impl PlaygroundApp {
             "maps_source": self.device_text(),
             "task": self.controls.env.as_str(),
             "scene_shapes": self.scene.scene.as_ref().map(|s| s.shapes.len()),
+            "scene_trail": self.scene.trail.steps().len(),
             "slice_step": self.slice.as_ref().map(|s| s.step),
         })
         .to_string()
@@ -575,6 +577,9 @@ impl PlaygroundApp {
                     }
                     ui.colored_label(Color32::from_rgb(60, 200, 90), "goal (ghost)");
                 });
+                ui.small(
+                    "trail of the object: forward blue, backward orange;\ndot: success, cross: switch, square: phase limit",
+                );
                 let p = self.run.phase;
                 ui.small(format!(
                     "{} phase, step {}",

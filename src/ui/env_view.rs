@@ -1,70 +1,16 @@
 //! [`EnvView`]: the live 4rooms picture — walls, goal, start, the agent, a fading trail
 //! coloured by direction, and markers where phases ended, by reason.
 
-use crate::env::{Cell, Direction, EpisodeEnd, FourRoomsLayout, Truncation};
+pub use super::trail::{BACKWARD, FORWARD};
+use super::trail::{MarkerKind, Trail, trail_colour};
+use crate::env::{Cell, Direction, EpisodeEnd, FourRoomsLayout};
 use egui::{Color32, Rect, Sense, Stroke, Ui, Vec2, vec2};
 use serde::{Deserialize, Serialize};
-use std::collections::VecDeque;
-
-/// Colour of the forward controller (trail, labels).
-pub const FORWARD: Color32 = Color32::from_rgb(31, 119, 180);
-/// Colour of the backward controller.
-pub const BACKWARD: Color32 = Color32::from_rgb(255, 127, 14);
-
-/// Why a phase ended, as drawn.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum MarkerKind {
-    /// The phase reached its goal (filled green circle).
-    Success,
-    /// The switcher handed over (red cross).
-    Switch,
-    /// The phase hit `M` steps (grey square).
-    PhaseLimit,
-}
-
-impl MarkerKind {
-    /// The marker of an episode end.
-    pub fn of(end: EpisodeEnd) -> Self {
-        match end {
-            EpisodeEnd::Terminated => MarkerKind::Success,
-            EpisodeEnd::Truncated(Truncation::Switch) => MarkerKind::Switch,
-            EpisodeEnd::Truncated(_) => MarkerKind::PhaseLimit,
-        }
-    }
-
-    /// Its colour.
-    pub fn colour(self) -> Color32 {
-        match self {
-            MarkerKind::Success => Color32::from_rgb(44, 160, 44),
-            MarkerKind::Switch => Color32::from_rgb(214, 39, 40),
-            MarkerKind::PhaseLimit => Color32::from_gray(120),
-        }
-    }
-}
-
-/// The trail colour of a step by `direction`, `age` steps old out of `len` kept: newest
-/// opaque, oldest nearly transparent.
-pub fn trail_colour(direction: Direction, age: usize, len: usize) -> Color32 {
-    let base = match direction {
-        Direction::Forward => FORWARD,
-        Direction::Backward => BACKWARD,
-    };
-    let fresh = if len <= 1 {
-        1.0
-    } else {
-        1.0 - age as f32 / len as f32
-    };
-    let alpha = (30.0 + 225.0 * fresh.clamp(0.0, 1.0)).round() as u8;
-    Color32::from_rgba_unmultiplied(base.r(), base.g(), base.b(), alpha)
-}
 
 /// Recent history of the agent for drawing.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EnvView {
-    trail: VecDeque<(Cell, Direction)>,
-    markers: VecDeque<(Cell, MarkerKind)>,
-    trail_len: usize,
-    marker_len: usize,
+    history: Trail<Cell>,
 }
 
 impl Default for EnvView {
@@ -77,38 +23,28 @@ impl EnvView {
     /// Keeps the last `trail_len` cells and `marker_len` phase ends.
     pub fn new(trail_len: usize, marker_len: usize) -> Self {
         Self {
-            trail: VecDeque::with_capacity(trail_len),
-            markers: VecDeque::with_capacity(marker_len),
-            trail_len,
-            marker_len,
+            history: Trail::new(trail_len, marker_len),
         }
     }
 
     /// Records where the agent is after a step by the `direction` controller.
     pub fn record_step(&mut self, cell: Cell, direction: Direction) {
-        if self.trail.len() == self.trail_len {
-            self.trail.pop_front();
-        }
-        self.trail.push_back((cell, direction));
+        self.history.record_step(cell, direction);
     }
 
     /// Records a phase end at `cell`.
     pub fn record_phase_end(&mut self, cell: Cell, end: EpisodeEnd) {
-        if self.markers.len() == self.marker_len {
-            self.markers.pop_front();
-        }
-        self.markers.push_back((cell, MarkerKind::of(end)));
+        self.history.record_phase_end(cell, end);
     }
 
     /// Forgets the history.
     pub fn clear(&mut self) {
-        self.trail.clear();
-        self.markers.clear();
+        self.history.clear();
     }
 
     /// The trail, oldest first.
     pub fn trail(&self) -> impl Iterator<Item = &(Cell, Direction)> {
-        self.trail.iter()
+        self.history.steps()
     }
 
     /// Draws the grid `side` points wide; `agent` and the phase `goal` are highlighted.
@@ -161,9 +97,9 @@ impl EnvView {
                 egui::StrokeKind::Inside,
             );
         }
-        let len = self.trail.len();
+        let len = self.history.steps().len();
         let mut prev: Option<Cell> = None;
-        for (k, &(cell, d)) in self.trail.iter().enumerate() {
+        for (k, &(cell, d)) in self.history.steps().enumerate() {
             let colour = trail_colour(d, len - 1 - k, len);
             if let Some(p) = prev {
                 painter.line_segment(
@@ -173,7 +109,7 @@ impl EnvView {
             }
             prev = Some(cell);
         }
-        for &(cell, kind) in &self.markers {
+        for &(cell, kind) in self.history.markers() {
             let r = cell_rect(cell);
             let col = kind.colour();
             match kind {
@@ -202,32 +138,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn markers_follow_the_reason() {
-        assert_eq!(MarkerKind::of(EpisodeEnd::Terminated), MarkerKind::Success);
-        assert_eq!(
-            MarkerKind::of(EpisodeEnd::Truncated(Truncation::Switch)),
-            MarkerKind::Switch
-        );
-        assert_eq!(
-            MarkerKind::of(EpisodeEnd::Truncated(Truncation::PhaseLimit)),
-            MarkerKind::PhaseLimit
-        );
-    }
-
-    #[test]
-    fn trail_fades_with_age_and_keeps_direction_colours() {
-        let new = trail_colour(Direction::Forward, 0, 10);
-        let old = trail_colour(Direction::Forward, 9, 10);
-        assert!(new.a() > old.a(), "{new:?} vs {old:?}");
-        assert_eq!(new.a(), 255);
-        let back = trail_colour(Direction::Backward, 0, 10);
-        assert_eq!(
-            (back.r(), back.g(), back.b()),
-            (BACKWARD.r(), BACKWARD.g(), BACKWARD.b())
-        );
-    }
-
-    #[test]
     fn history_is_bounded() {
         let mut v = EnvView::new(3, 2);
         for x in 1..=5u8 {
@@ -236,6 +146,6 @@ mod tests {
         }
         let xs: Vec<u8> = v.trail().map(|(c, _)| c.x).collect();
         assert_eq!(xs, vec![3, 4, 5]);
-        assert_eq!(v.markers.len(), 2);
+        assert_eq!(v.history.markers().len(), 2);
     }
 }

@@ -3,6 +3,7 @@
 //!
 //! * [`heatmap`]: pure `values → ColorImage` (viridis, walls, NaN colour) and the panel
 //!   with its colour bar;
+//! * [`trail`]: the recent steps by direction and the phase ends by reason, for drawing;
 //! * [`env_view`]: the live grid with the agent, a fading trail and phase-end markers;
 //! * [`curves`]: line plots drawn with the `Painter` (ticks, labels, legend);
 //! * [`grid_maps`]: the per-cell maps and the one function that reads them off a run;
@@ -23,3 +24,4 @@ pub mod heatmap;
 pub mod scene_view;
 pub mod session;
 pub mod slice_map;
+pub mod trail;

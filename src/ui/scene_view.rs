@@ -1,6 +1,8 @@
 //! [`SceneView`]: draws a continuous task's [`Scene`]: the rapier bodies, the hand or the
-//! walker, and the phase goal as a translucent ghost.
+//! walker, the phase goal as a translucent ghost, and over them the object's recent trail
+//! by direction with markers where phases ended (success, switch, phase limit).
 
+use super::trail::{MarkerKind, Trail, trail_colour};
 use crate::env::scene::{Geometry, Role, Scene};
 use egui::{Color32, Pos2, Rect, Sense, Shape as EShape, Stroke, Ui, Vec2, pos2, vec2};
 
@@ -52,11 +54,27 @@ impl SceneTransform {
 }
 
 /// The view of a continuous task.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct SceneView {
     /// The scene to draw.
     pub scene: Option<Scene>,
+    /// The tracked object's recent positions and phase ends, in world coordinates
+    /// ([`Scene::tracked_point`]).
+    pub trail: Trail<[f32; 2]>,
 }
+
+impl Default for SceneView {
+    fn default() -> Self {
+        Self {
+            scene: None,
+            trail: Trail::new(0, 0),
+        }
+    }
+}
+
+/// A trail segment longer than this fraction of the view's diagonal is a jump (an
+/// intervention put the task back at its start), not motion, and is not drawn.
+const JUMP: f32 = 0.15;
 
 impl SceneView {
     /// Paints the scene into `rect`.
@@ -93,6 +111,7 @@ impl SceneView {
                 }
             }
         }
+        self.paint_trail(&clipped, &tf, rect);
         clipped.text(
             rect.left_bottom() + vec2(4.0, -4.0),
             egui::Align2::LEFT_BOTTOM,
@@ -100,6 +119,41 @@ impl SceneView {
             egui::FontId::proportional(10.0),
             Color32::from_gray(160),
         );
+    }
+
+    fn paint_trail(&self, painter: &egui::Painter, tf: &SceneTransform, rect: Rect) {
+        let jump = JUMP * rect.size().length();
+        let len = self.trail.steps().len();
+        let mut prev: Option<Pos2> = None;
+        for (k, &(p, d)) in self.trail.steps().enumerate() {
+            let here = tf.point(p);
+            if let Some(q) = prev
+                && (here - q).length() < jump
+            {
+                painter.line_segment(
+                    [q, here],
+                    Stroke::new(2.0, trail_colour(d, len - 1 - k, len)),
+                );
+            }
+            prev = Some(here);
+        }
+        for &(p, kind) in self.trail.markers() {
+            let c = tf.point(p);
+            let col = kind.colour();
+            match kind {
+                MarkerKind::Success => {
+                    painter.circle_filled(c, 4.0, col);
+                }
+                MarkerKind::Switch => {
+                    let st = Stroke::new(2.0, col);
+                    painter.line_segment([c + vec2(-4.0, -4.0), c + vec2(4.0, 4.0)], st);
+                    painter.line_segment([c + vec2(4.0, -4.0), c + vec2(-4.0, 4.0)], st);
+                }
+                MarkerKind::PhaseLimit => {
+                    painter.rect_filled(Rect::from_center_size(c, vec2(6.0, 6.0)), 0.0, col);
+                }
+            }
+        }
     }
 
     /// Allocates `size` and paints the scene there; returns the rect.

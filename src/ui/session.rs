@@ -14,6 +14,7 @@ use super::controls::Controls;
 use super::env_view::EnvView;
 use super::grid_maps::GridMaps;
 use super::slice_map::SliceMap;
+use super::trail::Trail;
 use crate::env::Cell;
 use crate::env::scene::Scene;
 use crate::metrics::PhaseRecord;
@@ -26,6 +27,10 @@ use std::collections::VecDeque;
 pub const PHASES_PER_UPDATE: usize = 4000;
 /// The maps are refreshed at most this often while training (ms).
 pub const MAPS_EVERY_MS: f64 = 500.0;
+/// Steps of a continuous task's trail (a phase is 200–1000 steps).
+pub const SCENE_TRAIL_STEPS: usize = 300;
+/// Phase ends marked on a continuous task's scene.
+pub const SCENE_TRAIL_MARKERS: usize = 40;
 /// An update is produced at most this often while training (ms), however short the ticks.
 pub const UPDATE_EVERY_MS: f64 = 50.0;
 /// The wall-clock length of one "frame" for the speed control when no frames pace the
@@ -96,6 +101,9 @@ pub struct Update {
     pub maps: Option<GridMaps>,
     /// The task as it is now, with the phase goal as a ghost (continuous tasks).
     pub scene: Option<Scene>,
+    /// Where the object was over the last steps and where phases ended (continuous
+    /// tasks; the whole, small history).
+    pub scene_trail: Trail<[f32; 2]>,
     /// A fresh success-critic slice, when it was refreshed (continuous tasks with a
     /// success critic).
     pub slice: Option<SliceMap>,
@@ -169,6 +177,7 @@ pub struct Session {
     pending_steps: u64,
     maps_on_cpu: bool,
     env_view: EnvView,
+    scene_trail: Trail<[f32; 2]>,
     phase_ends: VecDeque<PhaseRecord>,
     evals_sent: usize,
     steps_taken: u64,
@@ -201,6 +210,7 @@ impl Session {
             pending_steps: 0,
             maps_on_cpu: true,
             env_view: EnvView::default(),
+            scene_trail: Trail::new(SCENE_TRAIL_STEPS, SCENE_TRAIL_MARKERS),
             phase_ends: VecDeque::new(),
             evals_sent: 0,
             steps_taken: 0,
@@ -226,6 +236,7 @@ impl Session {
                 self.speed = controls.speed;
                 self.pending_steps = 0;
                 self.env_view.clear();
+                self.scene_trail.clear();
                 self.phase_ends.clear();
                 self.evals_sent = 0;
                 self.steps_taken = 0;
@@ -346,7 +357,16 @@ impl Session {
                     }
                     report
                 }
-                Run::Continuous(t) => t.step(),
+                Run::Continuous(t) => {
+                    let direction = t.phase().direction;
+                    let report = t.step();
+                    let at = Scene::tracked_point(t.env());
+                    self.scene_trail.record_step(at, direction);
+                    if let Some(p) = &report.phase_end {
+                        self.scene_trail.record_phase_end(at, p.end);
+                    }
+                    report
+                }
             };
             if let Some(p) = report.phase_end {
                 if self.phase_ends.len() == PHASES_PER_UPDATE {
@@ -417,6 +437,7 @@ impl Session {
             phase,
             agent_cell,
             env_view: self.env_view.clone(),
+            scene_trail: self.scene_trail.clone(),
             phase_ends: self.phase_ends.drain(..).collect(),
             evals,
             maps: self.maps.take(),
@@ -546,7 +567,25 @@ mod tests {
             );
             assert!(s.trainer().is_none() && s.continuous().is_some());
             assert_eq!(s.continuous().map(|t| t.steps_done()), Some(30));
+            // One trail point per step, the last where the object is now.
+            assert_eq!(u.scene_trail.steps().len(), 30, "{env:?}");
+            let last = u.scene_trail.steps().last().map(|&(p, _)| p);
+            let now = s.continuous().map(|t| Scene::tracked_point(t.env()));
+            assert_eq!(last, now, "{env:?}");
         }
+        // The trail keeps its last SCENE_TRAIL_STEPS steps, and marks a phase end where
+        // it happened: the door's first phase ends at its limit (M = 300) at the latest.
+        let mut s = Session::new();
+        s.handle(Command::Reset {
+            generation: 1,
+            controls: Controls::default().with_env(EnvName::Door),
+        });
+        s.handle(Command::Steps(320));
+        assert_eq!(s.train(1e9), 320);
+        let u = s.take_update(true).expect("steps were taken");
+        assert_eq!(u.scene_trail.steps().len(), SCENE_TRAIL_STEPS);
+        let ends = u.phase_ends.len();
+        assert!(ends >= 1 && u.scene_trail.markers().len() == ends, "{ends}");
         // Without a success critic there is no slice, and the scene still comes.
         let mut s = Session::new();
         s.handle(Command::Reset {
