@@ -97,6 +97,7 @@ try {
   if (env) {
     if (s.task !== env) fail(`the page runs ${s.task}, not ${env}`);
     if (!(s.scene_shapes > 0)) fail(`no scene drawn: ${s.scene_shapes}`);
+    if (!(s.scene_trail > 0 && s.scene_trail <= s.step)) fail(`no object trail: ${s.scene_trail} points after ${s.step} steps`);
     if (s.slice_step === null || s.slice_step === s0.slice_step) fail(`the success-critic slice did not refresh: ${s0.slice_step} -> ${s.slice_step}`);
   } else if (s.q_forward_sum === s0.q_forward_sum) fail('the forward-Q heatmap did not change');
   if (s.error) fail(`app error: ${s.error}`);
