@@ -2,7 +2,7 @@
 //! coloured by direction, and markers where phases ended, by reason.
 
 pub use super::trail::{BACKWARD, FORWARD};
-use super::trail::{MarkerKind, Trail, trail_colour};
+use super::trail::{Trail, paint_marker, trail_colour};
 use crate::env::{Cell, Direction, EpisodeEnd, FourRoomsLayout};
 use egui::{Color32, Rect, Sense, Stroke, Ui, Vec2, vec2};
 use serde::{Deserialize, Serialize};
@@ -110,22 +110,7 @@ impl EnvView {
             prev = Some(cell);
         }
         for &(cell, kind) in self.history.markers() {
-            let r = cell_rect(cell);
-            let col = kind.colour();
-            match kind {
-                MarkerKind::Success => {
-                    painter.circle_filled(r.center(), c * 0.3, col);
-                }
-                MarkerKind::Switch => {
-                    let s = r.shrink(c * 0.25);
-                    let st = Stroke::new(2.0, col);
-                    painter.line_segment([s.left_top(), s.right_bottom()], st);
-                    painter.line_segment([s.right_top(), s.left_bottom()], st);
-                }
-                MarkerKind::PhaseLimit => {
-                    painter.rect_filled(r.shrink(c * 0.3), 0.0, col);
-                }
-            }
+            paint_marker(&painter, cell_rect(cell).center(), kind, c);
         }
         let a = cell_rect(agent);
         painter.circle_filled(a.center(), c * 0.42, Color32::from_rgb(220, 30, 30));

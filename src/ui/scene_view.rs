@@ -2,7 +2,7 @@
 //! walker, the phase goal as a translucent ghost, and over them the object's recent trail
 //! by direction with markers where phases ended (success, switch, phase limit).
 
-use super::trail::{MarkerKind, Trail, trail_colour};
+use super::trail::{Trail, paint_marker, trail_colour};
 use crate::env::scene::{Geometry, Role, Scene};
 use egui::{Color32, Pos2, Rect, Sense, Shape as EShape, Stroke, Ui, Vec2, pos2, vec2};
 
@@ -76,6 +76,9 @@ impl Default for SceneView {
 /// intervention put the task back at its start), not motion, and is not drawn.
 const JUMP: f32 = 0.15;
 
+/// The phase-end markers are drawn as on a 16-point grid cell.
+const MARKER_UNIT: f32 = 16.0;
+
 impl SceneView {
     /// Paints the scene into `rect`.
     pub fn paint(&self, painter: &egui::Painter, rect: Rect) {
@@ -138,21 +141,7 @@ impl SceneView {
             prev = Some(here);
         }
         for &(p, kind) in self.trail.markers() {
-            let c = tf.point(p);
-            let col = kind.colour();
-            match kind {
-                MarkerKind::Success => {
-                    painter.circle_filled(c, 4.0, col);
-                }
-                MarkerKind::Switch => {
-                    let st = Stroke::new(2.0, col);
-                    painter.line_segment([c + vec2(-4.0, -4.0), c + vec2(4.0, 4.0)], st);
-                    painter.line_segment([c + vec2(4.0, -4.0), c + vec2(-4.0, 4.0)], st);
-                }
-                MarkerKind::PhaseLimit => {
-                    painter.rect_filled(Rect::from_center_size(c, vec2(6.0, 6.0)), 0.0, col);
-                }
-            }
+            paint_marker(painter, tf.point(p), kind, MARKER_UNIT);
         }
     }
 

@@ -43,6 +43,27 @@ impl MarkerKind {
     }
 }
 
+/// Paints the marker of `kind` centred at `at`, `unit` points across (a grid cell, or its
+/// equivalent in a scene): a dot for success, a cross for a switch, a square for a phase
+/// limit.
+pub fn paint_marker(painter: &egui::Painter, at: egui::Pos2, kind: MarkerKind, unit: f32) {
+    let col = kind.colour();
+    match kind {
+        MarkerKind::Success => {
+            painter.circle_filled(at, unit * 0.3, col);
+        }
+        MarkerKind::Switch => {
+            let (h, st) = (unit * 0.25, egui::Stroke::new(2.0, col));
+            painter.line_segment([at + egui::vec2(-h, -h), at + egui::vec2(h, h)], st);
+            painter.line_segment([at + egui::vec2(h, -h), at + egui::vec2(-h, h)], st);
+        }
+        MarkerKind::PhaseLimit => {
+            let side = egui::Vec2::splat(unit * 0.4);
+            painter.rect_filled(egui::Rect::from_center_size(at, side), 0.0, col);
+        }
+    }
+}
+
 /// The trail colour of a step by `direction`, `age` steps old out of `len` kept: newest
 /// opaque, oldest nearly transparent.
 pub fn trail_colour(direction: Direction, age: usize, len: usize) -> Color32 {
