@@ -95,6 +95,17 @@ pub const SETTLE_SUBSTEPS: usize = 100;
 pub const PEN_X: f32 = 1.5;
 /// Pen wall height (m).
 pub const PEN_HEIGHT: f32 = 0.5;
+/// The pen's static boxes as (centre, half-extents), in the order they enter the world:
+/// the ground (1 m deep, its top at y = 0) and the walls at x = −[`PEN_X`] and +[`PEN_X`]
+/// (0.1 m thick). The physics and the playground's scene both read them.
+pub const PEN_BOXES: [([f32; 2], [f32; 2]); 3] = [
+    ([0.0, -0.5], [PEN_X + 1.0, 0.5]),
+    (
+        [-(PEN_X + 0.05), 0.5 * PEN_HEIGHT],
+        [0.05, 0.5 * PEN_HEIGHT],
+    ),
+    ([PEN_X + 0.05, 0.5 * PEN_HEIGHT], [0.05, 0.5 * PEN_HEIGHT]),
+];
 /// Substep length (s).
 pub const SUBSTEP_DT: f32 = 0.002;
 /// Substeps per control step.
@@ -600,17 +611,10 @@ impl Minitaur {
         ip.num_solver_iterations = 8;
         let ground_only = |g: Group| InteractionGroups::new(g, GROUND, InteractionTestMode::And);
         let pen = InteractionGroups::new(GROUND, BODY | LEG, InteractionTestMode::And);
-        world.insert_collider(
-            ColliderBuilder::cuboid(PEN_X + 1.0, 0.5)
-                .translation(Vector::new(0.0, -0.5))
-                .friction(1.0)
-                .collision_groups(pen),
-            None,
-        );
-        for side in [-1.0f32, 1.0] {
+        for (c, h) in PEN_BOXES {
             world.insert_collider(
-                ColliderBuilder::cuboid(0.05, 0.5 * PEN_HEIGHT)
-                    .translation(Vector::new(side * (PEN_X + 0.05), 0.5 * PEN_HEIGHT))
+                ColliderBuilder::cuboid(h[0], h[1])
+                    .translation(Vector::new(c[0], c[1]))
                     .friction(1.0)
                     .collision_groups(pen),
                 None,

@@ -177,12 +177,7 @@ fn unreachable_scene() -> Scene {
 fn tabletop_scene(s: &[f32], goal: Option<&[f32]>) -> Scene {
     let wall = tabletop_physics::WALL;
     let mut shapes = Vec::new();
-    for (c, h) in [
-        ([0.0, wall + 0.05], [wall + 0.1, 0.05]),
-        ([0.0, -wall - 0.05], [wall + 0.1, 0.05]),
-        ([wall + 0.05, 0.0], [0.05, wall]),
-        ([-wall - 0.05, 0.0], [0.05, wall]),
-    ] {
+    for (c, h) in tabletop_physics::WALL_BOXES {
         shapes.push(rect(c, h, 0.0, Role::Static));
     }
     if let Some(g) = goal {
@@ -280,19 +275,9 @@ fn peg_scene(s: &[f32], goal: Option<&[f32]>, slot: peg::Slot) -> Scene {
 }
 
 fn minitaur_scene(m: &minitaur::Minitaur, goal: Option<&[f32]>) -> Scene {
-    let mut shapes = vec![rect(
-        [0.0, -0.05],
-        [minitaur::PEN_X + 0.1, 0.05],
-        0.0,
-        Role::Static,
-    )];
-    for side in [-1.0f32, 1.0] {
-        shapes.push(rect(
-            [side * (minitaur::PEN_X + 0.05), 0.5 * minitaur::PEN_HEIGHT],
-            [0.05, 0.5 * minitaur::PEN_HEIGHT],
-            0.0,
-            Role::Static,
-        ));
+    let mut shapes = Vec::new();
+    for (c, h) in minitaur::PEN_BOXES {
+        shapes.push(rect(c, h, 0.0, Role::Static));
     }
     if let Some(g) = goal {
         let r = minitaur::SUCCESS_RADIUS;

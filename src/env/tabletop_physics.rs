@@ -32,6 +32,15 @@ use serde::{Deserialize, Serialize};
 
 /// Inner face of the walls.
 pub const WALL: f32 = 3.0;
+/// The four static walls as (centre, half-extents), in the order they enter the world
+/// (+x, −x, +y, −y): 1 m thick, their inner faces at ±[`WALL`]. The physics and the
+/// playground's scene both read them.
+pub const WALL_BOXES: [([f32; 2], [f32; 2]); 4] = [
+    ([WALL + 0.5, 0.0], [0.5, WALL + 1.0]),
+    ([-WALL - 0.5, 0.0], [0.5, WALL + 1.0]),
+    ([0.0, WALL + 0.5], [WALL + 1.0, 0.5]),
+    ([0.0, -WALL - 0.5], [WALL + 1.0, 0.5]),
+];
 /// Servo targets are clipped to `[−TARGET_BOUND, TARGET_BOUND]²`.
 pub const TARGET_BOUND: f32 = 2.8;
 /// Gripper radius (m).
@@ -171,16 +180,10 @@ impl TabletopPhysics {
             ..PhysicsWorld::default()
         };
         world.integration_parameters.dt = SUBSTEP_DT;
-        let walls = [
-            (Vector::new(WALL + 0.5, 0.0), 0.5, WALL + 1.0),
-            (Vector::new(-WALL - 0.5, 0.0), 0.5, WALL + 1.0),
-            (Vector::new(0.0, WALL + 0.5), WALL + 1.0, 0.5),
-            (Vector::new(0.0, -WALL - 0.5), WALL + 1.0, 0.5),
-        ];
-        for (c, hx, hy) in walls {
+        for (c, h) in WALL_BOXES {
             world.insert_collider(
-                ColliderBuilder::cuboid(hx, hy)
-                    .translation(c)
+                ColliderBuilder::cuboid(h[0], h[1])
+                    .translation(Vector::new(c[0], c[1]))
                     .friction(0.5)
                     .restitution(0.0),
                 None,
