@@ -1,8 +1,8 @@
 //! [`EnvView`]: the live 4rooms picture — walls, goal, start, the agent, a fading trail
 //! coloured by direction, and markers where phases ended, by reason.
 
+use super::trail::Trail;
 pub use super::trail::{BACKWARD, FORWARD};
-use super::trail::{Trail, paint_marker, trail_colour};
 use crate::env::{Cell, Direction, EpisodeEnd, FourRoomsLayout};
 use egui::{Color32, Rect, Sense, Stroke, Ui, Vec2, vec2};
 use serde::{Deserialize, Serialize};
@@ -97,21 +97,15 @@ impl EnvView {
                 egui::StrokeKind::Inside,
             );
         }
-        let len = self.history.steps().len();
-        let mut prev: Option<Cell> = None;
-        for (k, &(cell, d)) in self.history.steps().enumerate() {
-            let colour = trail_colour(d, len - 1 - k, len);
-            if let Some(p) = prev {
-                painter.line_segment(
-                    [cell_rect(p).center(), cell_rect(cell).center()],
-                    Stroke::new(c * 0.25, colour),
-                );
-            }
-            prev = Some(cell);
-        }
-        for &(cell, kind) in self.history.markers() {
-            paint_marker(&painter, cell_rect(cell).center(), kind, c);
-        }
+        // One step moves at most one cell; a longer segment is an intervention's reset.
+        let jump = 1.5 * c;
+        self.history.paint(
+            &painter,
+            |&cell| cell_rect(cell).center(),
+            c * 0.25,
+            c,
+            jump,
+        );
         let a = cell_rect(agent);
         painter.circle_filled(a.center(), c * 0.42, Color32::from_rgb(220, 30, 30));
         painter.circle_stroke(a.center(), c * 0.42, Stroke::new(1.0, Color32::BLACK));

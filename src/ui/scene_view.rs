@@ -2,7 +2,7 @@
 //! walker, the phase goal as a translucent ghost, and over them the object's recent trail
 //! by direction with markers where phases ended (success, switch, phase limit).
 
-use super::trail::{Trail, paint_marker, trail_colour};
+use super::trail::Trail;
 use crate::env::scene::{Geometry, Role, Scene};
 use egui::{Color32, Pos2, Rect, Sense, Shape as EShape, Stroke, Ui, Vec2, pos2, vec2};
 
@@ -126,23 +126,8 @@ impl SceneView {
 
     fn paint_trail(&self, painter: &egui::Painter, tf: &SceneTransform, rect: Rect) {
         let jump = JUMP * rect.size().length();
-        let len = self.trail.steps().len();
-        let mut prev: Option<Pos2> = None;
-        for (k, &(p, d)) in self.trail.steps().enumerate() {
-            let here = tf.point(p);
-            if let Some(q) = prev
-                && (here - q).length() < jump
-            {
-                painter.line_segment(
-                    [q, here],
-                    Stroke::new(2.0, trail_colour(d, len - 1 - k, len)),
-                );
-            }
-            prev = Some(here);
-        }
-        for &(p, kind) in self.trail.markers() {
-            paint_marker(painter, tf.point(p), kind, MARKER_UNIT);
-        }
+        self.trail
+            .paint(painter, |&p| tf.point(p), 2.0, MARKER_UNIT, jump);
     }
 
     /// Allocates `size` and paints the scene there; returns the rect.

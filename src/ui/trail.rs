@@ -132,6 +132,35 @@ impl<P> Trail<P> {
     pub fn markers(&self) -> impl ExactSizeIterator<Item = &(P, MarkerKind)> {
         self.markers.iter()
     }
+
+    /// Paints the trail as segments `width` points wide that fade with age, then the
+    /// phase-end markers `unit` points across; `to_screen` places a position. A segment
+    /// longer than `max_jump` points is a jump (an intervention put the task back at its
+    /// start), not motion, and is left out.
+    pub fn paint(
+        &self,
+        painter: &egui::Painter,
+        to_screen: impl Fn(&P) -> egui::Pos2,
+        width: f32,
+        unit: f32,
+        max_jump: f32,
+    ) {
+        let len = self.steps.len();
+        let mut prev: Option<egui::Pos2> = None;
+        for (k, (p, d)) in self.steps.iter().enumerate() {
+            let here = to_screen(p);
+            if let Some(q) = prev
+                && (here - q).length() <= max_jump
+            {
+                let colour = trail_colour(*d, len - 1 - k, len);
+                painter.line_segment([q, here], egui::Stroke::new(width, colour));
+            }
+            prev = Some(here);
+        }
+        for (p, kind) in &self.markers {
+            paint_marker(painter, to_screen(p), *kind, unit);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -177,5 +206,40 @@ mod tests {
         assert_eq!(ms, vec![4, 5]);
         v.clear();
         assert_eq!((v.steps().len(), v.markers().len()), (0, 0));
+    }
+
+    #[test]
+    fn paint_joins_steps_leaves_out_jumps_and_marks_phase_ends() {
+        let mut v = Trail::new(10, 4);
+        for x in [0.0f32, 1.0, 2.0, 50.0, 51.0] {
+            v.record_step(x, Direction::Forward);
+        }
+        v.record_phase_end(2.0, EpisodeEnd::Terminated);
+        v.record_phase_end(51.0, EpisodeEnd::Truncated(Truncation::Switch));
+        let ctx = egui::Context::default();
+        let mut out = ctx.run_ui(egui::RawInput::default(), |ui| {
+            let painter = ui.ctx().layer_painter(egui::LayerId::background());
+            v.paint(&painter, |&x| egui::pos2(10.0 * x, 0.0), 2.0, 16.0, 15.0);
+        });
+        let segments: Vec<[f32; 2]> = out
+            .shapes
+            .iter()
+            .filter_map(|c| match &c.shape {
+                egui::Shape::LineSegment { points, .. } if points[0].y == 0.0 => {
+                    Some([points[0].x, points[1].x])
+                }
+                _ => None,
+            })
+            .collect();
+        // 0→1, 1→2 and 50→51 are motion; 2→50 is a jump. The switch's cross is two more
+        // segments, off the y = 0 line.
+        assert_eq!(segments, vec![[0.0, 10.0], [10.0, 20.0], [500.0, 510.0]]);
+        let dots = out
+            .shapes
+            .iter()
+            .filter(|c| matches!(&c.shape, egui::Shape::Circle(d) if d.center.x == 20.0))
+            .count();
+        assert_eq!(dots, 1, "the success dot at x = 2");
+        out.textures_delta.clear();
     }
 }
