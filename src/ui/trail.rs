@@ -46,7 +46,7 @@ impl MarkerKind {
 /// Paints the marker of `kind` centred at `at`, `unit` points across (a grid cell, or its
 /// equivalent in a scene): a dot for success, a cross for a switch, a square for a phase
 /// limit.
-pub fn paint_marker(painter: &egui::Painter, at: egui::Pos2, kind: MarkerKind, unit: f32) {
+fn paint_marker(painter: &egui::Painter, at: egui::Pos2, kind: MarkerKind, unit: f32) {
     let col = kind.colour();
     match kind {
         MarkerKind::Success => {
@@ -66,7 +66,7 @@ pub fn paint_marker(painter: &egui::Painter, at: egui::Pos2, kind: MarkerKind, u
 
 /// The trail colour of a step by `direction`, `age` steps old out of `len` kept: newest
 /// opaque, oldest nearly transparent.
-pub fn trail_colour(direction: Direction, age: usize, len: usize) -> Color32 {
+fn trail_colour(direction: Direction, age: usize, len: usize) -> Color32 {
     let base = match direction {
         Direction::Forward => FORWARD,
         Direction::Backward => BACKWARD,
