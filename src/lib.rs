@@ -1,8 +1,8 @@
 //! # risc — reset-free RL with an intelligently switching controller
 //!
 //! A Rust implementation of RISC (Patil, Rajendran, Berseth, Chandar, ICLR 2024), faithful
-//! to the original code where the paper is silent (see `shared/docs/risc-spec.md` and the
-//! README's list of deviations).
+//! to the original code where the paper is silent (chandar-lab/RISC at commit `7194290`;
+//! the README's *Sources* names the code these docs cite, its *Deviations* where we differ).
 //!
 //! Data flow, one module per stage:
 //!

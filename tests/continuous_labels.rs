@@ -1,5 +1,6 @@
-//! Exact phase and episode-end labelling of the continuous reset-free trainer (spec §1.3),
-//! checked transition by transition against what the agent stored in its replay:
+//! Exact phase and episode-end labelling of the continuous reset-free trainer (as in
+//! `risc/agents/gc_rf_agent.py` and `risc/runners/reset_free_runner.py`), checked
+//! transition by transition against what the agent stored in its replay:
 //! * reward and `terminated` are the task's pure functions of `(s', g)` with the phase goal;
 //! * a phase ends exactly at its stored `terminated ∨ truncated` transition, with the label
 //!   `success` iff terminated, `env_horizon` iff the intervention period was reached,

@@ -1,4 +1,4 @@
-//! Door2D's seeded scripted demos (earl-envs §C.1): 5 forward (close from ρ0) and 5
+//! Door2D's seeded scripted demos (EARL's counts): 5 forward (close from ρ0) and 5
 //! backward (open from a closed door, θ ~ U(−π/20, 0), hand home), each ending at its
 //! first success; replaying every demo's actions through a fresh env reproduces it
 //! transition by transition and ends in success.

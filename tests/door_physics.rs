@@ -1,4 +1,4 @@
-//! Door2D physics (earl-envs §B.2): the door has no spring and stays where it is left;
+//! Door2D physics (`src/env/door.rs`): the door has no spring and stays where it is left;
 //! a push on the bar's robot-facing side closes it; hooking the pocket and pulling opens
 //! it; the hand cannot get behind the safe; the force-capped drive bounds the wind-up.
 

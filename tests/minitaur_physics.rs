@@ -1,4 +1,4 @@
-//! Minitaur2D physics (earl-envs §B.4): the walker stands under neutral commands; the
+//! Minitaur2D physics (`src/env/minitaur.rs`): the walker stands under neutral commands; the
 //! scripted trot reaches every goal on both sides (and its closed-loop "oracle" return beats
 //! standing still); a bad gait flips it onto its back, where it stays whatever the legs do;
 //! an overheated motor stays off until the next reset, and never shuts down with the

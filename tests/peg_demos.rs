@@ -1,4 +1,4 @@
-//! Peg2D's seeded scripted demos (earl-envs §C.1): 10 forward (insert from ρ0) and 20
+//! Peg2D's seeded scripted demos (EARL's counts): 10 forward (insert from ρ0) and 20
 //! backward (remove an inserted peg and set it down at `initial_states[i mod 15]`), each
 //! ending at its first success; replaying every demo's actions through a fresh env
 //! reproduces it transition by transition and ends in success.

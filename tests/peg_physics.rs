@@ -1,4 +1,4 @@
-//! Peg2D physics (earl-envs §B.3): the peg cannot pass the block outside the slot and
+//! Peg2D physics (`src/env/peg.rs`): the peg cannot pass the block outside the slot and
 //! cannot be pushed through it (the knob jams at the face, the palm stops at the hard
 //! stop inside the success ball); the assisted weld engages only with both fingers on the
 //! knob and lets go when the gripper opens; success detection; the observation layout;

@@ -1,10 +1,12 @@
-//! Pins the RISC paper's headline numbers (spec §9) recomputed from `assets/paper/`.
+//! Pins the RISC paper's headline numbers (`assets/results/paper/paper.md`) recomputed from
+//! `assets/paper/`.
 //!
 //! Expected values come from running the original `create_figures.py` pipeline (pandas 3.1,
 //! NumPy 2.4, rliable 1.2) on the same CSVs; the point estimates agree to floating-point
 //! precision because the synthetic Minitaur draws replicate NumPy bit for bit. Confidence
 //! intervals come from a different (seeded) random stream than the paper's unseeded one, so
-//! they are only checked against the spec's intervals within bootstrap noise.
+//! they are only checked against independently bootstrapped reference intervals within
+//! bootstrap noise.
 
 #![allow(clippy::unwrap_used)]
 
@@ -58,12 +60,12 @@ fn loads_the_paper_csvs() {
     assert!(report().1 < Duration::from_secs(10), "{:?}", report().1);
 }
 
-/// Spec §9 table: mean over seeds of the last-5 scores, rank with ties, and CIs.
+/// The per-environment table: mean over seeds of the last-5 scores, rank with ties, and CIs.
 #[test]
 fn per_environment_table() {
     use PaperEnv::{Minitaur, SawyerDoor as SD, SawyerPeg as SP, Tabletop as TM};
     let main = &report().0.main;
-    // (method, env, mean, rank, spec CI)
+    // (method, env, mean, rank, reference CI)
     type Expected = (&'static str, PaperEnv, f64, usize, (f64, f64));
     #[rustfmt::skip]
     let cells: [Expected; 30] = [
@@ -136,7 +138,7 @@ fn per_environment_table() {
     for method in [MEDAL, VAPRL] {
         assert_eq!(*main.row(method).unwrap().cell(Minitaur), Cell::Missing);
     }
-    // Fig. 6 windows (spec §9 notes): TM 500k and SD 1M.
+    // Fig. 6 windows (`create_figures.py`): TM 500k and SD 1M.
     let ablation = &report().0.ablation;
     for (method, tm, sd) in [
         (RISC, 0.988, 0.968),
@@ -196,7 +198,7 @@ fn synthetic_minitaur_draws() {
 #[test]
 fn aggregate_iqm_and_mean() {
     let main = &report().0.main;
-    // Reference: the original pipeline (full precision), spec §9 rounded in comments.
+    // Reference: the original pipeline (full precision), rounded values in comments.
     #[rustfmt::skip]
     let expected: [(&str, usize, f64, f64); 9] = [
         (EPISODIC, 4, 0.9999820925953837, 0.9589693665313094), // 1.000 / 0.959
@@ -233,7 +235,7 @@ fn aggregate_iqm_and_mean() {
             );
         }
     }
-    // Spec: RISC 0.906 [0.897, 0.916] / 0.743 [0.707, 0.784].
+    // Reference intervals: RISC 0.906 [0.897, 0.916] / 0.743 [0.707, 0.784].
     let risc = main.aggregate(RISC).unwrap();
     assert!((risc.iqm.ci_low - 0.897).abs() < 0.01 && (risc.iqm.ci_high - 0.916).abs() < 0.01);
     assert!((risc.mean.ci_low - 0.707).abs() < 0.02 && (risc.mean.ci_high - 0.784).abs() < 0.02);
@@ -287,8 +289,8 @@ fn four_rooms_optimal_q_gap() {
         .iter()
         .find(|s| s.method == "Reverse Curriculum")
         .unwrap();
-    // Spec §9: mean over the last 5k steps, RISC 7.7 % vs RC 17.5 %; both start at ≈ 82–84 %;
-    // RC is lower in 30–35k (6 % vs 48 %).
+    // `minigrid_optimal_pd.csv`: mean over the last 5k steps, RISC 7.7 % vs RC 17.5 %; both
+    // start at ≈ 82–84 %; RC is lower in 30–35k (6 % vs 48 %).
     assert!((risc.last_5k_mean.unwrap() - 7.7).abs() < 0.05);
     assert!((rc.last_5k_mean.unwrap() - 17.5).abs() < 0.05);
     assert!((risc.first_5k_mean.unwrap() - 81.6).abs() < 0.05);

@@ -1,9 +1,9 @@
-//! Contract (spec §1.3): every phase end is labelled exactly — success ⇒ stored
-//! `terminated`, switch or phase limit ⇒ stored `truncated`, never both, and every other
-//! transition of a phase neither; rewards and terminals are recomputed from the phase goal;
-//! forward phases use the goal state and backward phases the initial state; directions
-//! alternate (RISC, FBRL, RC) or stay forward (naive, episodic); the RISC switcher decides
-//! on the *pre-action* state.
+//! Contract (`GCResetFree.update` in `risc/agents/gc_rf_agent.py`): every phase end is
+//! labelled exactly — success ⇒ stored `terminated`, switch or phase limit ⇒ stored
+//! `truncated`, never both, and every other transition of a phase neither; rewards and
+//! terminals are recomputed from the phase goal; forward phases use the goal state and
+//! backward phases the initial state; directions alternate (RISC, FBRL, RC) or stay forward
+//! (naive, episodic); the RISC switcher decides on the *pre-action* state.
 
 use risc::agent::{GridInput, GridTransition};
 use risc::config::{ConfigSources, ExperimentConfig, Method};

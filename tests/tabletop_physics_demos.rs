@@ -1,6 +1,7 @@
 //! The rapier2d tabletop's seeded scripted demos: 12 forward (3 per goal) and 12 backward,
-//! each starting where earl-envs §C.1 says, each ending at its first success; replaying
-//! every demo's actions through a fresh env reproduces it and ends in success.
+//! forward ones from the initial state, backward ones from a forward demo's end state, each
+//! ending at its first success; replaying every demo's actions through a fresh env
+//! reproduces it and ends in success.
 
 mod common;
 

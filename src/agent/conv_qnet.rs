@@ -1,4 +1,4 @@
-//! The 4rooms conv network (spec §5.1) with two exact evaluation paths.
+//! The 4rooms conv network (`risc/configs/risc_4r.yaml`) with two exact evaluation paths.
 //!
 //! Architecture (from `risc_4r.yaml`): the input is `observation ⊕ desired_goal`, three
 //! channels of 19×19 — agent map, wall map, goal map — divided by 255 (so 0 or 1); then
@@ -68,7 +68,7 @@ pub enum Evaluation {
 pub enum Head {
     /// Q-values: identity.
     Linear,
-    /// Success probabilities: `σ(x − correction)` (spec §3.1, correction 2).
+    /// Success probabilities: `σ(x − correction)` (`risc/agents/dqn.py`, correction 2).
     ShiftedSigmoid(f32),
 }
 
@@ -333,8 +333,8 @@ impl ConvQNet {
         self.head.out_dim
     }
 
-    /// Fresh parameters with PyTorch's default initialisation (the DQN's `init_fn` is
-    /// None, spec §3.1).
+    /// Fresh parameters with PyTorch's default initialisation (the original DQN's
+    /// `init_fn` is None).
     pub fn init_params(&self, rng: &mut impl Rng) -> Vec<f32> {
         let mut p = vec![0.0; self.num_params];
         for c in &self.convs {

@@ -1,4 +1,5 @@
-//! Goal-conditioned DQN with its success critic, faithful to spec §5.1 and §3.1.
+//! Goal-conditioned DQN with its success critic, faithful to the original
+//! `risc/agents/dqn.py` (on RLHive's DQN) with `risc/configs/risc_4r.yaml`.
 //!
 //! * Q-net and success net are separate [`ConvQNet`]s over `observation ⊕ goal`; the success
 //!   net ends in `σ(x − 2)`.
@@ -55,7 +56,7 @@ impl Default for EpsilonSchedule {
 #[serde(default, deny_unknown_fields)]
 pub struct DqnConfig {
     /// Discount γ of both the Q-net and the success critic (default 0.95; there is no
-    /// separate γ for the success critic, spec §3).
+    /// separate γ for the success critic in `risc/agents/dqn.py`).
     pub discount_rate: f32,
     /// Transitions per gradient step (default 128).
     pub batch_size: usize,
@@ -73,7 +74,7 @@ pub struct DqnConfig {
     pub epsilon_schedule: EpsilonSchedule,
     /// Q-net and success-net architecture.
     pub representation_net: ConvQNetConfig,
-    /// Offset `c` of the success head `σ(x − c)` (default 2.0, spec §3.1).
+    /// Offset `c` of the success head `σ(x − c)` (default 2.0, `SuccessNet`'s `correction`).
     pub success_correction: f32,
     /// What the Q target does at truncations (default `nonterminal`: bootstrap through
     /// them, the paper's timeout-nonterminal bootstrapping). The success critic always

@@ -1,4 +1,4 @@
-//! RLHive's schedules, with their exact counting semantics (spec §5.1).
+//! RLHive's schedules (`hive/utils/schedule.py`), with their exact counting semantics.
 
 use serde::{Deserialize, Serialize};
 

@@ -2,9 +2,9 @@
 //! reset-free trainer and `risc rollout` drive them through it).
 //!
 //! Every task keeps its state and goal apart and exposes `success(s', g)` and
-//! `reward(s', g)` as pure functions of the vectors (earl-envs §A.0), its goal states
-//! (forward goals), its initial states (backward goals and the reset state) and its
-//! demonstrations.
+//! `reward(s', g)` as pure functions of the vectors (RISC relabels every transition with
+//! them, `risc/envs/earl.py`), its goal states (forward goals), its initial states
+//! (backward goals and the reset state) and its demonstrations.
 
 use super::demos::{self, DemoSet};
 use super::door::{self, Door};

@@ -1,6 +1,7 @@
-//! Demonstrations in EARL's format (earl-envs §A.0): transitions with the observation
-//! `state ⊕ goal`, the action, the reward and terminal **as stored** (reward 1 and
-//! terminal only on each episode's first success step) and the next observation.
+//! Demonstrations in EARL's format (the `demo_data.pkl` files of
+//! `earl_benchmark/demonstrations/`): transitions with the observation `state ⊕ goal`,
+//! the action, the reward and terminal **as stored** (reward 1 and terminal only on each
+//! episode's first success step) and the next observation.
 //!
 //! The EARL tabletop demos (`assets/demos/`, Apache-2.0, see its README) are embedded;
 //! [`Demos::parse_csv`] reads that CSV layout (`obs,action,reward,terminal,next_obs`,

@@ -1,4 +1,5 @@
-//! `Door`: Door2D, the rapier2d slice of EARL's Sawyer-Door at z = 0.10 (earl-envs §B.2).
+//! `Door`: Door2D, the rapier2d slice at z = 0.10 of EARL's Sawyer-Door
+//! (`earl_benchmark/envs/sawyer_door.py`).
 //!
 //! * **Door**: a dynamic body (0.2 kg) with its origin at the hinge H = (−0.085, 0.85),
 //!   angle θ, on a revolute joint with limits [−1.4, 0] (0 = closed). The hinge damping
@@ -27,7 +28,7 @@
 //! Angles go through rapier's rotation type, which uses `libm` under
 //! `enhanced-determinism`, so native and wasm agree bit for bit.
 //!
-//! [`scripted_demos`] drives it with the waypoint controllers of earl-envs §C.1.
+//! [`scripted_demos`] drives it with the seeded waypoint controllers of [`Script`].
 
 use super::Direction;
 use super::demos::{DemoSet, DemoTransition, Demos};
@@ -140,8 +141,8 @@ pub fn sparse_reward(state: &[f32], goal: &[f32]) -> f32 {
     if success(state, goal) { 1.0 } else { 0.0 }
 }
 
-/// Dense reward (EARL's override of door-close, earl-envs §A.2, in 2D):
-/// `3·tol(‖hand − handle‖, (0, 0.0125), ‖hand_init − handle‖ + 0.1) +
+/// Dense reward (EARL's override of door-close in `earl_benchmark/envs/sawyer_door.py`, in
+/// 2D): `3·tol(‖hand − handle‖, (0, 0.0125), ‖hand_init − handle‖ + 0.1) +
 /// 6·tol(‖handle − target‖, (0, 0.05), ‖safe − target‖)`, and 10 once
 /// `‖handle − target‖ < 0.05`; `hand_init` = [`HOME`], `safe` = [`SAFE_POS`], target = the
 /// goal's handle.
@@ -440,14 +441,14 @@ const WAYPOINT_TOLERANCE: f32 = 0.01;
 /// Which scripted controller.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Script {
-    /// Close: pre-point, contact point outside the bar, push (earl-envs §C.1).
+    /// Close: pre-point, contact point outside the bar, push.
     Close,
-    /// Open: around the free edge, into the pocket, pull (earl-envs §C.1).
+    /// Open: around the free edge, into the pocket, pull.
     Open,
 }
 
 /// The door-frame waypoints of a script, then its per-step "drive" point (door frame)
-/// and the angle bias it is taken at. Opening deviates from earl-envs §C.1's numbers
+/// and the angle bias it is taken at. Opening does not use the first planned numbers
 /// (inside point v = −0.05, bias −0.03): with those the 2 cm palm stops 1.3 cm short of
 /// the bar's inner face (v = −0.095) and never pulls, so it uses v = −0.06 and −0.06 rad.
 fn script_plan(script: Script) -> (&'static [[f32; 2]], [f32; 2], f32) {
@@ -549,7 +550,7 @@ pub fn scripted_start(seed: u64, direction: Direction, i: usize) -> (Door, Rng) 
     (env, rng)
 }
 
-/// The seeded scripted demos (earl-envs §C.1): 5 forward episodes (close) and 5 backward
+/// The seeded scripted demos (EARL's counts): 5 forward episodes (close) and 5 backward
 /// episodes (open), each from [`scripted_start`].
 ///
 /// # Errors

@@ -1,4 +1,5 @@
-//! The 4rooms gridworld of the paper (MiniGrid `FourRooms`, RISC's fixed layout; spec §6.1).
+//! The 4rooms gridworld of the paper (MiniGrid `FourRooms`, RISC's fixed layout;
+//! `risc/envs/minigrid_envs.py`, `risc/envs/minigrid_rf.py`).
 //!
 //! 19×19 cells with outer walls, a wall row at y = 9 and a wall column at x = 9, and doors
 //! at (x, y) = (9, 7), (9, 12), (6, 9) and (14, 9). The agent starts at (1, 1); the goal is
@@ -64,7 +65,8 @@ impl Default for FourRoomsLayout {
 }
 
 impl FourRoomsLayout {
-    /// The layout every run of the paper uses (spec §6.1).
+    /// The layout every run of the paper uses (RISC reseeds every reset with seed 0,
+    /// `risc/envs/minigrid_rf.py`; minigrid 2.1.0 then places these doors).
     pub fn paper() -> Self {
         let mut walls = vec![false; SIZE * SIZE];
         for i in 0..SIZE {
@@ -254,7 +256,7 @@ impl FourRooms {
         (next, if entered_goal { 1.0 } else { 0.0 })
     }
 
-    /// `success(s', g)`: the agent map equals the goal map (spec §1.8).
+    /// `success(s', g)`: the agent map equals the goal map (as in `risc/envs/minigrid_rf.py`).
     pub fn success(next: Cell, goal: Cell) -> bool {
         next == goal
     }

@@ -1,5 +1,5 @@
 //! `Minitaur`: Minitaur2D, the sagittal-plane quadruped analog of EARL's Minitaur-Pen
-//! (earl-envs §A.4, §B.4), on rapier2d.
+//! (`earl_benchmark/envs/minitaur_gym_env.py`), on rapier2d.
 //!
 //! * **Ground and pen**: a static ground with its top at y = 0 (friction 1) and two walls
 //!   whose inner faces are at x = ±1.5 ([`PEN_X`]), 0.5 m tall, so they collide.
@@ -38,7 +38,8 @@
 //!
 //! Forward goals are x ∈ {0.4, 0.2, −0.2, −0.4}; the backward goal is the start x = 0, or,
 //! with [`MinitaurOptions::backward_goal_quirk`], one forward goal drawn once per run, as
-//! RISC's adapter does (spec §6.2, §10 #9).
+//! RISC's adapter does (`risc/envs/earl.py` keeps the goal part of one reset observation
+//! as the backward goal).
 //!
 //! As the other rapier tasks, the world is rebuilt from the task's plain state (every
 //! body's pose and velocity, the motor state) at every control step, so the task is a
@@ -158,7 +159,7 @@ pub struct MinitaurOptions {
     /// (default true, as EARL).
     pub randomize: bool,
     /// The backward goal is one forward goal drawn once per run instead of the start x = 0,
-    /// as RISC's adapter does (default false; spec §10 #9).
+    /// as RISC's adapter does (default false; `risc/envs/earl.py`).
     pub backward_goal_quirk: bool,
 }
 
@@ -761,14 +762,14 @@ fn wrap(x: f32) -> f32 {
     y - PI
 }
 
-/// Trot frequency (Hz). earl-envs §C.1 suggests 1.5 Hz; at 1.5 Hz the direction the
+/// Trot frequency (Hz), not the 1.5 Hz first planned: at 1.5 Hz the direction the
 /// trot walks flips with the randomizer's foot friction, at 2 Hz it walks the commanded
 /// way (0.6–1.3 m in 4 s) on every randomized robot tried.
 pub const TROT_HZ: f32 = 2.0;
 
 /// A scripted open-loop trot at time `t` (s) walking towards `direction` (+1 or −1):
 /// `a_swing = direction·0.5·sin(2π·f·t + φ_k)`, `a_ext = 0.4·cos(2π·f·t + φ_k)` with
-/// f = [`TROT_HZ`], diagonal pairs (FL+BR, BL+FR) in phase (earl-envs §C.1).
+/// f = [`TROT_HZ`], diagonal pairs (FL+BR, BL+FR) in phase.
 pub fn trot_action(t: f32, direction: f32) -> [f32; ACTION_DIM] {
     let w = 2.0 * std::f32::consts::PI * TROT_HZ * t;
     let mut a = [0.0; ACTION_DIM];

@@ -1,4 +1,5 @@
-//! `Peg`: Peg2D, the rapier2d side slice of EARL's Sawyer-Peg at y = 0.6 (earl-envs §B.3).
+//! `Peg`: Peg2D, the rapier2d side slice at y = 0.6 of EARL's Sawyer-Peg
+//! (`earl_benchmark/envs/sawyer_peg.py`).
 //!
 //! x is horizontal and EARL's z is rapier's "up"; gravity is (0, −9.81).
 //!
@@ -13,7 +14,7 @@
 //!   (0.01, 0.0175) at local (+0.04, +0.0325). Shaft plus knob is 6.5 cm tall, more than
 //!   the slot, so the peg cannot be pushed through the block. The observed `pegHead` is
 //!   local (−0.1, 0).
-//! * **Hand**: the planar Sawyer of §B.0 with fingers: a palm cuboid of half-extents
+//! * **Hand**: the planar Sawyer of [`super::hand2d`] with fingers: a palm cuboid of half-extents
 //!   (0.03, 0.01), 0.5 kg, rotation locked, no gravity, joined to a fixed anchor by a
 //!   generic joint whose `LIN_X`/`LIN_Y` axes carry force-based position motors towards the
 //!   mocap point p* (stiffness 5000 N/m, damping 100 N·s/m, target velocity Δp*/dt_env,
@@ -37,7 +38,7 @@
 //! step (the weld is part of that state: the peg's offset from the palm), so the task is a
 //! serialisable value and each step a pure function of it.
 //!
-//! [`scripted_demos`] drives it with the waypoint controllers of earl-envs §C.1.
+//! [`scripted_demos`] drives it with the seeded waypoint controllers of [`Script`].
 
 use super::Direction;
 use super::demos::{DemoSet, DemoTransition, Demos};
@@ -90,7 +91,7 @@ pub const HAND_MASS: f32 = 0.5;
 pub const FINGER_HALF: [f32; 2] = [0.005, 0.0175];
 /// Finger centre below the palm centre (the fingers hang 0.01–0.045 m below it).
 pub const FINGER_DROP: f32 = 0.0275;
-/// Finger mass (kg, each; not in §B.3, small against the palm).
+/// Finger mass (kg, each; our choice, small against the palm).
 pub const FINGER_MASS: f32 = 0.02;
 /// Finger offset range s (m).
 pub const FINGER_RANGE: [f32; 2] = [0.010, 0.050];
@@ -124,7 +125,7 @@ pub const EVAL_HORIZON: usize = 200;
 /// Steps between interventions (EARL train_horizon).
 pub const TRAIN_HORIZON: u64 = 100_000;
 
-/// The head x of EARL's 15 `initial_states` (earl-envs §A.3).
+/// The head x of EARL's 15 `initial_states` (`earl_benchmark/envs/sawyer_peg.py`).
 pub const INITIAL_HEAD_X: [f32; 15] = [
     0.00313, -0.04035, 0.02531, 0.05957, -0.07566, -0.01177, 0.02780, 0.01835, 0.02691, 0.01766,
     0.05602, -0.03951, -0.03217, 0.01266, 0.05077,
@@ -227,7 +228,7 @@ pub fn grasp_point(head: [f32; 2]) -> [f32; 2] {
 /// Palm height above the peg centre when grasping (palm z 0.078 for a resting peg).
 pub const GRASP_DZ: f32 = 0.063;
 
-/// Dense reward, a pure function of `state ⊕ goal` (earl-envs §B.3; Meta-World's action-
+/// Dense reward, a pure function of `state ⊕ goal` (our design; Meta-World's action-
 /// and hidden-state-dependent reward is not ported): 10 at success, else
 /// `3·tol(‖hand − grasp_point(head)‖, (0, 0.01), 0.3) + 6·tol(‖head − goal_head‖, (0, 0),
 /// 0.3)`, with the weights of the door's dense reward.
@@ -665,13 +666,13 @@ impl Peg {
     }
 }
 
-/// The assisted grasp's engage rule (§B.0): `a_grip > 0`, both fingers at s ≤ 0.02 and
+/// The assisted grasp's engage rule: `a_grip > 0`, both fingers at s ≤ 0.02 and
 /// **both** pressing the knob (`on_knob`: an active contact with a non-zero impulse).
 pub fn grasp_engages(grip: f32, s: [f32; 2], on_knob: [bool; 2]) -> bool {
     grip > 0.0 && s.iter().all(|&x| x <= WELD_ENGAGE_S) && on_knob.iter().all(|&c| c)
 }
 
-/// The assisted grasp's release rule (§B.0): `a_grip ≤ 0` or either finger at s > 0.025.
+/// The assisted grasp's release rule: `a_grip ≤ 0` or either finger at s > 0.025.
 pub fn grasp_releases(grip: f32, s: [f32; 2]) -> bool {
     grip <= 0.0 || s.iter().any(|&x| x > WELD_RELEASE_S)
 }
@@ -707,7 +708,7 @@ fn clip_workspace(p: [f32; 2]) -> [f32; 2] {
 pub const DEMO_MAX_STEPS: usize = 300;
 /// Standard deviation of the Gaussian noise on the scripted xz actions.
 pub const DEMO_NOISE: f32 = 0.1;
-/// Steps the scripts hold the gripper closed before moving (earl-envs §C.1: 8).
+/// Steps the scripts hold the gripper closed before moving.
 pub const CLOSE_STEPS: usize = 8;
 /// Palm height while carrying the peg through the slot (the peg centre at 0.13).
 pub const INSERT_Z: f32 = 0.193;
@@ -715,10 +716,10 @@ pub const INSERT_Z: f32 = 0.193;
 /// Which scripted controller.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Script {
-    /// Insert: over the knob, descend, close, lift, push −x into the slot (§C.1).
+    /// Insert: over the knob, descend, close, lift, push −x into the slot.
     Insert,
     /// Remove: over the knob of the inserted peg, descend, close, pull +x, carry over the
-    /// goal's head x and lower it onto the table (§C.1).
+    /// goal's head x and lower it onto the table.
     Remove,
 }
 
@@ -898,7 +899,7 @@ pub const FORWARD_DEMOS: usize = 10;
 /// Number of backward (remove) demos.
 pub const BACKWARD_DEMOS: usize = 20;
 
-/// The seeded scripted demos (earl-envs §C.1): 10 forward episodes (insert) and 20
+/// The seeded scripted demos (EARL's counts): 10 forward episodes (insert) and 20
 /// backward episodes (remove, towards `initial_states[i mod 15]`), each from
 /// [`scripted_start`].
 ///

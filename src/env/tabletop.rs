@@ -1,5 +1,5 @@
 //! `Tabletop`: EARL's `tabletop_manipulation` ("Tabletop-Organization"), reproduced exactly
-//! (earl-envs §A.1, §B.1 variant A).
+//! (`earl_benchmark/envs/tabletop_manipulation.py`).
 //!
 //! There is no physics in the original: the gripper and the mug are teleported.
 //! * An action `a ∈ [−1, 1]³` (clipped) is rescaled to `Δ = −0.2 + (a + 1)·0.5·0.4` (the
@@ -92,7 +92,7 @@ pub fn sparse_reward(state: &[f32], goal: &[f32]) -> f32 {
 
 /// EARL's dense reward with `m` the mug, `g_m` its goal, `p` the gripper and
 /// `d = ½‖p − m‖`: `−‖m − g_m‖ + 2·exp(−‖m − g_m‖²/0.01) − d + 0.5·exp(−d²/0.01)`
-/// (earl-envs §A.1; `tabletop_manipulation.py: compute_reward`, task `rc_o`, at the EARL
+/// (`earl_benchmark/envs/tabletop_manipulation.py: compute_reward`, task `rc_o`, at the EARL
 /// commit RISC pins).
 ///
 /// # Panics

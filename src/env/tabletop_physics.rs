@@ -1,4 +1,5 @@
-//! `TabletopPhysics`: the rapier2d variant of the tabletop (earl-envs §B.1, variant B).
+//! `TabletopPhysics`: the rapier2d variant of the tabletop (not in the paper: EARL's task has
+//! no physics).
 //!
 //! Same observation, goals, initial state and success as [`super::tabletop`], but the
 //! gripper and the mug are bodies that collide, so the mug can be shoved:
@@ -17,7 +18,7 @@
 //! function of it (bit-identical across clones, checkpoints and `enhanced-determinism`
 //! platforms); only contact warm-starting between control steps is dropped.
 //!
-//! [`scripted_demos`] drives it with the waypoint controller of earl-envs §C.1.
+//! [`scripted_demos`] drives it with a seeded scripted waypoint controller.
 
 use super::demos::{DemoSet, DemoTransition, Demos};
 use super::tabletop::{
@@ -343,7 +344,7 @@ fn avoiding_mug(grip: [f32; 2], w: [f32; 2], mug: [f32; 2]) -> [f32; 2] {
     [grip[0] + 0.3 * away[0], grip[1] + 0.3 * away[1]]
 }
 
-/// Runs the scripted controller of earl-envs §C.1 from the env's current state towards
+/// Runs the scripted waypoint controller from the env's current state towards
 /// mug target `mug_goal` (goal `g = [0, 0, mug_goal, −1, −1]`): move, around the mug, to
 /// a grasp point [`DEMO_GRASP_OFFSET`] from it (grip −1), grip +1 there (it attaches inside 0.4), carry the
 /// mug until `‖m − g_m‖ < 0.05`, release (grip −1) and move the gripper home; the episode
@@ -412,7 +413,7 @@ pub fn scripted_episode(
     })
 }
 
-/// The seeded scripted demos (earl-envs §C.1): 12 forward episodes from the initial state,
+/// The seeded scripted demos (EARL's counts): 12 forward episodes from the initial state,
 /// 3 per goal state (goal `i mod 4`), and 12 backward episodes, backward episode `i`
 /// starting at forward episode `i`'s end state with the initial state as goal. Episode
 /// streams are `demo/forward/<i>` and `demo/backward/<i>` of `SeedStream::new(seed)`.

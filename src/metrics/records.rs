@@ -3,7 +3,7 @@
 use crate::env::{Direction, EpisodeEnd};
 use serde::{Deserialize, Serialize};
 
-/// One deployed-policy evaluation (spec §7).
+/// One deployed-policy evaluation (`run_testing` in `risc/runners/single_agent_runner.py`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EvalRecord {
     /// Train step after which it ran (`train_steps + 1` for the final one).

@@ -32,7 +32,8 @@ pub fn tanh_backward(y: &[f32], dy: &mut [f32]) {
     }
 }
 
-/// The DQN success head `σ(x − c)` (spec §3.1, `correction = 2`), in place.
+/// The DQN success head `σ(x − c)` (`SuccessNet` in `risc/agents/dqn.py`, `correction = 2`),
+/// in place.
 pub fn shifted_sigmoid(x: &mut [f32], correction: f32) {
     for v in x {
         *v = 1.0 / (1.0 + (-(*v - correction)).exp());
@@ -46,7 +47,8 @@ pub fn shifted_sigmoid_backward(y: &[f32], dy: &mut [f32]) {
     }
 }
 
-/// The SAC success head `(1 − cos x)/2 ∈ [0, 1]` (spec §3.2), in place.
+/// The SAC success head `(1 − cos x)/2 ∈ [0, 1]` (`SACSuccessCriticNetwork` in
+/// `risc/agents/sac.py`), in place.
 pub fn half_cosine(x: &mut [f32]) {
     for v in x {
         *v = 0.5 * (1.0 - v.cos());

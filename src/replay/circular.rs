@@ -1,5 +1,6 @@
-//! A circular replay buffer with uniform sampling with replacement (spec §5.1,
-//! `circular_replay.py`): indices `rng.integers(size, size=B)` over the stored items.
+//! A circular replay buffer with uniform sampling with replacement
+//! (`risc/replays/circular_replay.py`): indices `rng.integers(size, size=B)` over the
+//! stored items.
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};

@@ -1,7 +1,7 @@
 //! The RISC paper's scoring pipeline on its published raw curves.
 //!
 //! A re-implementation of `visualization/create_figures.py` and `plot_utils.py` of
-//! chandar-lab/RISC (spec §7 and §9), on `risc.csv`, `baselines.csv` and
+//! chandar-lab/RISC (commit `7194290`), on `risc.csv`, `baselines.csv` and
 //! `minigrid_optimal_pd.csv` (shipped in `assets/paper/`):
 //!
 //! 1. **Window.** Keep evaluations with `train_step ≤ limit[env]` ([`Windows::FIG4`]:
@@ -22,8 +22,9 @@
 //! 5. **Aggregates.** rliable's `aggregate_iqm` and `aggregate_mean` over the `tasks × seeds`
 //!    matrix of normalised scores, with stratified-bootstrap 95 % percentile CIs
 //!    (2000 resamples). MEDAL and VapRL have three tasks.
-//! 6. **Per-environment table** (spec §9, raw units): mean over seeds of the per-seed scores,
-//!    95 % percentile-bootstrap CI over seeds (20 000 resamples), rank by mean with ties.
+//! 6. **Per-environment table** (raw units; `assets/results/paper/paper.md`): mean over
+//!    seeds of the per-seed scores, 95 % percentile-bootstrap CI over seeds (20 000
+//!    resamples), rank by mean with ties.
 //! 7. **Figure 6.** The same at the Figure 6 windows, plus rliable's probability of improvement
 //!    `P(RISC > Y)` (its CI resamples `Y` only, as the original lambda does).
 //! 8. **Figure 3 (bottom).** The 4rooms optimal-Q percentage gap per method, with pandas'
@@ -68,7 +69,7 @@ pub mod methods {
     pub const R3L: &str = "R3L";
     /// Naive reset-free SAC.
     pub const NAIVE: &str = "Naive";
-    /// Display order of the spec §9 table.
+    /// Display order of the per-environment table (`assets/results/paper/paper.md`).
     pub const ORDER: [&str; 9] = [
         RISC,
         RISC_NO_SWITCHING,
@@ -161,7 +162,7 @@ pub struct Windows {
 }
 
 impl Windows {
-    /// Figures 4 and 5 and the spec §9 table (`create_figures.py:39-45`).
+    /// Figures 4 and 5 and the per-environment table (`create_figures.py:39-45`).
     pub const FIG4: Windows = Windows {
         tabletop: 3_000_000.0,
         sawyer_door: 5_000_000.0,
@@ -778,7 +779,7 @@ pub struct FourRoomsSummary {
     pub steps_30k_35k_mean: Option<f64>,
 }
 
-/// The reproduction of the paper's numbers (spec §9).
+/// The reproduction of the paper's numbers (its output: `assets/results/paper/paper.md`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PaperReport {
     /// The parameters used.

@@ -1,10 +1,11 @@
 //! The IQM-vs-training-progress curve (the paper's Figure 4, right).
 //!
-//! Spec §7: every run is padded to its task's step limit with its last value
-//! (`process_to_size`), and at evenly spaced fractions of that limit the aggregate IQM over
-//! tasks of the per-task min–max normalised values is taken, with a stratified-bootstrap
-//! percentile interval. Here a run's value at step `s` is its last evaluation at or before
-//! `s` ([`value_at`]); a run with no evaluation yet at `s` is left out of that point.
+//! As in the original `visualization/plot_utils.py`: every run is padded to its task's step
+//! limit with its last value (`process_to_size`), and at evenly spaced fractions of that
+//! limit the aggregate IQM over tasks of the per-task min–max normalised values is taken,
+//! with a stratified-bootstrap percentile interval. Here a run's value at step `s` is its
+//! last evaluation at or before `s` ([`value_at`]); a run with no evaluation yet at `s` is
+//! left out of that point.
 
 use rand::Rng;
 use serde::Serialize;

@@ -1,5 +1,6 @@
-//! `FBGoalGenerator` (spec §1.4): forward phases draw a goal uniformly from the goal
-//! states, backward phases from the initial states; drawn lazily at a phase's first act.
+//! `FBGoalGenerator` (`risc/agents/goal_generators.py`): forward phases draw a goal
+//! uniformly from the goal states, backward phases from the initial states; drawn lazily
+//! at a phase's first act.
 
 use crate::env::{Cell, Direction};
 use crate::seed::Rng;

@@ -1,4 +1,5 @@
-//! `ReverseCurriculumGoalSwitcher` (spec §4.3): never switches in forward phases; in a
+//! `ReverseCurriculumGoalSwitcher` (`risc/agents/goal_generators.py`; the RC of the
+//! paper's Fig. 3): never switches in forward phases; in a
 //! backward phase, switches to forward as soon as the *forward* agent's success
 //! probability for a randomly drawn goal state falls below `success_threshold`, so forward
 //! phases start at the frontier of the forward agent's competence. (The released class

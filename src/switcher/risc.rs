@@ -1,4 +1,4 @@
-//! `SuccessProbabilityGoalSwitcher` (spec §4.1): switch with hazard
+//! `SuccessProbabilityGoalSwitcher` (`risc/agents/goal_generators.py`): switch with hazard
 //! `h_t = p(s_{t−1}, g)·(1 − βᵗ)` for `t ≥ m`, in a proportion ζ of phases (or, in the
 //! original code's per-step semantics, with the hazard thinned by ζ at every step).
 

@@ -1,4 +1,4 @@
-//! The goal-conditioned SAC agent with its success critic (spec §5.2 and §3.2).
+//! The goal-conditioned SAC agent with its success critic (`risc/agents/sac.py`).
 
 use super::critic::{CriticCache, HeadOutput, TrunkPlacement, TwinCritic};
 use super::gaussian::{ActorCache, GaussianActor, fill_standard_normal, squashed_sample};
@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 #[serde(default, deny_unknown_fields)]
 pub struct SacConfig {
     /// Discount γ of the Q-critic and of the success critic (default 0.99; there is no
-    /// separate γ for the success critic, spec §3).
+    /// separate γ for the success critic in `risc/agents/sac.py`).
     pub discount_rate: f32,
     /// Transitions per gradient step (default 256: hard-coded in `ReplayDataset`,
     /// `sac.py:243-250`; the yaml's `batch_size` of 256 agrees).
@@ -62,7 +62,8 @@ pub struct SacConfig {
     pub trunk_dim: usize,
     /// Whether truncations are terminal in the Q target (default false: RISC's
     /// timeout-nonterminal bootstrapping; true is the Fig. 6 ablation, and what the
-    /// released yamls say, spec §2). The success critic always bootstraps through them.
+    /// released `risc/configs/risc_*.yaml` say). The success critic always bootstraps
+    /// through them.
     pub trunc_as_terminal: bool,
     /// Whether the success critic is built and trained (default true, as in every EARL
     /// yaml; `sac.py`'s own default is false).
@@ -231,8 +232,8 @@ struct Scratch {
 ///
 /// # Networks and the shared trunk
 /// The actor has its own trunk. The Q-critic and the success critic share **one** critic
-/// trunk, as in the original, where both optimisers step it (`sac.py:385,391-394`; spec
-/// §3.2). This is modelled with one flat vector `[Q heads | trunk | success heads]`:
+/// trunk, as in the original, where both optimisers step it (`risc/agents/sac.py:385,391-394`).
+/// This is modelled with one flat vector `[Q heads | trunk | success heads]`:
 /// the Q-critic (and its Adam, with its own moments) owns the slice
 /// `[Q heads | trunk]`, the success critic (and its Adam) the overlapping slice
 /// `[trunk | success heads]`. Each target network is a separate copy of its slice.
@@ -244,7 +245,7 @@ struct Scratch {
 /// Add the transition; if learning (more than `min_replay_history` calls), draw
 /// `batch_size` indices uniformly with replacement over the **live** replay (the
 /// index stream of [`CircularReplay::sample_into`], gathered without cloning; the
-/// original's CUDA `DataLoader` froze a snapshot at learning start, spec §5.2), then:
+/// original's CUDA `DataLoader` froze a snapshot at learning start, `sac.py:645-661`), then:
 /// 1. Q-critic: `a' ~ π(s')`, `y = scale·r + γ(1−d)(min_j Q̄_j(s',a') − α log π(a'|s'))`,
 ///    `d = terminated` (or `terminated ∨ truncated` with `trunc_as_terminal`), one Adam
 ///    step on `0.5·Σ_j MSE(Q_j(s,a), y)`;
@@ -568,7 +569,8 @@ impl SacAgent {
     }
 
     /// Writes a demonstration transition into the replay without counting it as an update
-    /// call (demos do not advance `min_replay_history`, spec §1.6).
+    /// call (demos do not advance `min_replay_history`, which counts update calls, as in
+    /// the original's `load_demos`).
     pub fn add_demo(&mut self, tr: SacTransition) {
         self.replay.add(tr);
     }

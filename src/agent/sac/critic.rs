@@ -1,6 +1,5 @@
 //! Twin critics on one shared trunk: the SAC Q-critic and the SAC success critic
-//! (`SACSuccessCriticNetwork` and `SACContinuousCriticNetwork` in `sac.py`, spec §3.2
-//! and §5.2).
+//! (`SACSuccessCriticNetwork` and `SACContinuousCriticNetwork` in `risc/agents/sac.py`).
 //!
 //! `obs ⊕ goal → trunk → ⊕ action → n heads`, each head an MLP with ReLUs and a final
 //! `Linear(·, 1)`. The Q-critic's heads are linear; the success critic's heads end in

@@ -1,5 +1,5 @@
 //! The SAC actor: a tanh-squashed Gaussian policy (`GaussianPolicyHead` and `SACActorNetwork`
-//! in `sac.py`, spec §5.2).
+//! in `risc/agents/sac.py`).
 //!
 //! `obs ⊕ goal → trunk → MLP (ReLU) → (mean, log_std)` with two separate linear heads;
 //! `log_std` is clamped to `[−20, 10]` (the original's maximum is 10, not the usual 2).

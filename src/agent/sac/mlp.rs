@@ -20,7 +20,7 @@ pub(crate) fn ensure(v: &mut Vec<f32>, n: usize) -> &mut [f32] {
     &mut v[..n]
 }
 
-/// Xavier-uniform weight and zero bias for `layer` (SAC's `weight_init`, spec §5.2).
+/// Xavier-uniform weight and zero bias for `layer` (`weight_init` in `risc/agents/sac.py`).
 pub fn init_linear(layer: &Linear, params: &mut [f32], rng: &mut Rng) {
     let (o, i) = (layer.out_dim, layer.in_dim);
     let (w, b) = params[layer.offset..layer.offset + layer.num_params()].split_at_mut(o * i);

@@ -1,5 +1,5 @@
 //! Goal-conditioned soft actor-critic with the RISC success critic, for the continuous
-//! (EARL) tasks; faithful to `R:risc/agents/sac.py` (spec §5.2 and §3.2).
+//! (EARL) tasks; faithful to the original `risc/agents/sac.py`.
 //!
 //! * [`mlp`]: the trunk `Linear → LayerNorm → Tanh` and ReLU MLPs;
 //! * [`gaussian`]: the tanh-squashed Gaussian actor and its exact log-probability;
