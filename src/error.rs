@@ -16,6 +16,14 @@ pub enum Error {
         /// What would have been accepted.
         expected: String,
     },
+    /// A key was set that the chosen task or method would not read.
+    #[error("`{key}` is set, but this run would not read it: {reason}")]
+    UnreadKey {
+        /// Dotted key path.
+        key: String,
+        /// Why the run does not read it.
+        reason: String,
+    },
     /// A configuration file or override could not be parsed.
     #[error("could not parse config {source_name}: {message}")]
     ConfigParse {

@@ -6,14 +6,13 @@
 
 mod cli;
 
-use anyhow::{Context, Result};
-use clap::{Parser, Subcommand, ValueEnum};
-use cli::train::{Outcome, default_dir};
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use cli::bench::BenchWhat;
 use risc::compute::DevicePref;
-use risc::config::{ConfigSources, EnvName, ExperimentConfig, Method, PRESETS};
+use risc::config::{EnvName, Method};
+use risc::env::RewardType;
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 #[derive(Parser)]
 #[command(
@@ -26,111 +25,16 @@ struct Cli {
     command: Command,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-enum EnvArg {
-    FourRooms,
-    Tabletop,
-    TabletopPhysics,
-    PointMass,
-    Door,
-    Peg,
-    Minitaur,
-}
-
-impl From<EnvArg> for EnvName {
-    fn from(e: EnvArg) -> Self {
-        match e {
-            EnvArg::FourRooms => EnvName::FourRooms,
-            EnvArg::Tabletop => EnvName::Tabletop,
-            EnvArg::TabletopPhysics => EnvName::TabletopPhysics,
-            EnvArg::PointMass => EnvName::PointMass,
-            EnvArg::Door => EnvName::Door,
-            EnvArg::Peg => EnvName::Peg,
-            EnvArg::Minitaur => EnvName::Minitaur,
-        }
-    }
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum ContinuousEnvArg {
-    Tabletop,
-    TabletopPhysics,
-    PointMass,
-    Door,
-    Peg,
-    Minitaur,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum RewardArg {
-    Sparse,
-    Dense,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum MethodArg {
-    Risc,
-    Fbrl,
-    Naive,
-    Rc,
-    Episodic,
-    RiscNoSwitching,
-    RiscNoBootstrap,
-}
-
-impl From<MethodArg> for Method {
-    fn from(m: MethodArg) -> Self {
-        match m {
-            MethodArg::Risc => Method::Risc,
-            MethodArg::Fbrl => Method::Fbrl,
-            MethodArg::Naive => Method::Naive,
-            MethodArg::Rc => Method::Rc,
-            MethodArg::Episodic => Method::Episodic,
-            MethodArg::RiscNoSwitching => Method::RiscNoSwitching,
-            MethodArg::RiscNoBootstrap => Method::RiscNoBootstrap,
-        }
-    }
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum DeviceArg {
-    Auto,
-    Cpu,
-    Gpu,
-}
-
-impl From<DeviceArg> for DevicePref {
-    fn from(d: DeviceArg) -> Self {
-        match d {
-            DeviceArg::Auto => DevicePref::Auto,
-            DeviceArg::Cpu => DevicePref::Cpu,
-            DeviceArg::Gpu => DevicePref::Gpu,
-        }
-    }
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum BenchWhat {
-    All,
-    Gemm,
-    Env,
-    Dqn,
-    Sac,
-    Train,
-    /// Batched network evaluation, CPU against GPU (not part of `all`).
-    Gpu,
-}
-
 #[derive(Subcommand)]
 enum Command {
     /// Train one run and write its results into a run directory.
     Train {
-        /// Task.
-        #[arg(long, value_enum, default_value = "four-rooms")]
-        env: EnvArg,
+        /// Task (default: the `--config` file's, else four-rooms).
+        #[arg(long, value_parser = cli::env_parser())]
+        env: Option<EnvName>,
         /// Method (default: the preset's, `risc`).
-        #[arg(long, value_enum)]
-        method: Option<MethodArg>,
+        #[arg(long, value_parser = cli::method_parser())]
+        method: Option<Method>,
         /// Master seed.
         #[arg(long)]
         seed: Option<u64>,
@@ -159,8 +63,8 @@ enum Command {
         /// Where the Figure 3 maps and the lock-step evaluation episodes run: `auto` uses a
         /// hardware GPU when one exists, `gpu` any adapter (software ones included), `cpu`
         /// the agents' own networks. Training itself always runs on the CPU.
-        #[arg(long, value_enum, default_value = "auto")]
-        device: DeviceArg,
+        #[arg(long, value_parser = cli::device_parser(), default_value = "auto")]
+        device: DevicePref,
         /// Resolve and validate the config (building the task and agents too), print it as
         /// TOML and exit without training or writing anything.
         #[arg(long, conflicts_with = "resume")]
@@ -169,9 +73,9 @@ enum Command {
     /// Step a continuous task with recorded actions; one CSV row per step
     /// (observation s' ⊕ g, reward, success).
     Rollout {
-        /// Task.
-        #[arg(long, value_enum)]
-        env: ContinuousEnvArg,
+        /// Task (a continuous one).
+        #[arg(long, value_parser = cli::env_parser())]
+        env: EnvName,
         /// Which goal state (forward goal) the observation carries.
         #[arg(long, default_value_t = 0)]
         goal_index: usize,
@@ -185,8 +89,8 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Reward column.
-        #[arg(long, value_enum, default_value = "sparse")]
-        reward: RewardArg,
+        #[arg(long, value_parser = cli::reward_parser(), default_value = "sparse")]
+        reward: RewardType,
     },
     /// List every task × method × preset with its resolved settings.
     Presets {
@@ -270,6 +174,11 @@ enum Command {
         #[arg(long, default_value = "fig3.png")]
         out: PathBuf,
     },
+    /// Prints whether a hardware GPU adapter works (`hardware: NAME`, or why not) and
+    /// exits; `risc train --device auto` asks it in a child process, so that loading a
+    /// GPU driver costs the run neither memory nor error lines.
+    #[command(hide = true)]
+    GpuProbe,
     /// Throughput benchmarks.
     Bench {
         /// What to measure.
@@ -285,8 +194,8 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         threads: usize,
         /// Adapter for `gpu`: `gpu` takes any adapter (lavapipe too), `auto` hardware only.
-        #[arg(long, value_enum, default_value = "gpu")]
-        device: DeviceArg,
+        #[arg(long, value_parser = cli::device_parser(), default_value = "gpu")]
+        device: DevicePref,
         /// Largest batch for `gpu`.
         #[arg(long, default_value_t = 65_536)]
         max_batch: usize,
@@ -304,8 +213,7 @@ fn main() -> Result<()> {
         )
         .with_writer(std::io::stderr)
         .init();
-    let cli = Cli::parse();
-    match cli.command {
+    match Cli::parse().command {
         Command::Train {
             env,
             method,
@@ -319,55 +227,20 @@ fn main() -> Result<()> {
             threads,
             device,
             check,
-        } => {
-            let stop = Arc::new(AtomicBool::new(false));
-            let flag = stop.clone();
-            ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
-                .context("installing the Ctrl-C handler")?;
-            let outcome = if let Some(dir) = resume {
-                cli::train::resume(&dir, stop, threads, device.into())?
-            } else {
-                let file = match &config {
-                    Some(p) => Some((
-                        std::fs::read_to_string(p)
-                            .with_context(|| format!("reading config {}", p.display()))?,
-                        p.display().to_string(),
-                    )),
-                    None => None,
-                };
-                let src = ConfigSources {
-                    env: Some(env.into()),
-                    preset: Some(preset),
-                    file,
-                    sets,
-                    method: method.map(Into::into),
-                    seed,
-                    train_steps: steps,
-                };
-                let cfg = ExperimentConfig::resolve(&src)?;
-                if check {
-                    cli::train::check(&cfg)?;
-                    print!("{}", cfg.to_toml());
-                    return Ok(());
-                }
-                let dir = out.unwrap_or_else(|| default_dir(&cfg));
-                cli::train::start(cfg, &dir, stop, threads, device.into())?
-            };
-            match outcome {
-                Outcome::Finished((s, dir)) => {
-                    let figs = dir.join("figures");
-                    let steps = [2000, 10000, 18000, 26000, 34000, 50000, 100000];
-                    let written =
-                        cli::figures::write_all(std::slice::from_ref(&dir), &figs, &steps, None)?;
-                    println!("{}", serde_json::to_string_pretty(&s)?);
-                    for p in written {
-                        eprintln!("wrote {}", p.display());
-                    }
-                    Ok(())
-                }
-                Outcome::Interrupted => std::process::exit(130),
-            }
-        }
+        } => cli::train::command(cli::train::TrainArgs {
+            env,
+            method,
+            seed,
+            steps,
+            out,
+            preset,
+            config,
+            sets,
+            resume,
+            threads,
+            device,
+            check,
+        }),
         Command::Rollout {
             env,
             goal_index,
@@ -375,78 +248,20 @@ fn main() -> Result<()> {
             actions,
             out,
             reward,
-        } => {
-            let task = match env {
-                ContinuousEnvArg::Tabletop => risc::env::TaskKind::Tabletop,
-                ContinuousEnvArg::TabletopPhysics => risc::env::TaskKind::TabletopPhysics,
-                ContinuousEnvArg::PointMass => risc::env::TaskKind::PointMass,
-                ContinuousEnvArg::Door => risc::env::TaskKind::Door,
-                ContinuousEnvArg::Peg => risc::env::TaskKind::Peg,
-                ContinuousEnvArg::Minitaur => risc::env::TaskKind::Minitaur,
-            };
-            let reward_type = match reward {
-                RewardArg::Sparse => risc::env::tabletop::RewardType::Sparse,
-                RewardArg::Dense => risc::env::tabletop::RewardType::Dense,
-            };
-            let n = cli::rollout::run(&cli::rollout::RolloutArgs {
-                task,
-                goal_index,
-                start_state: start_state.as_deref(),
-                actions: &actions,
-                out: &out,
-                reward_type,
-            })?;
-            eprintln!("wrote {} ({n} steps)", out.display());
+        } => cli::rollout::command(
+            env,
+            goal_index,
+            start_state.as_deref(),
+            &actions,
+            &out,
+            reward,
+        ),
+        Command::Presets { full } => {
+            cli::presets::print(full);
             Ok(())
         }
-        Command::Presets { full } => {
-            for p in PRESETS {
-                for m in Method::ALL {
-                    let src = ConfigSources {
-                        env: Some(p.env),
-                        preset: Some(p.name.into()),
-                        method: Some(m),
-                        ..Default::default()
-                    };
-                    // Methods that do not apply to a task (e.g. rc on tabletop) are skipped.
-                    let Ok(c) = ExperimentConfig::resolve(&src) else {
-                        continue;
-                    };
-                    println!(
-                        "{:<11} {:<9} {:<6} M={} beta={} m={} zeta={} ({:?}) bootstrap={:?} net={:?}/{:?} steps={}  -- {}",
-                        p.env.as_str(),
-                        m.as_str(),
-                        p.name,
-                        c.switcher.phase_step_limit,
-                        c.switcher.conservative_factor,
-                        c.switcher.minimum_steps,
-                        c.switcher.trajectory_proportion,
-                        c.switcher.zeta_gate,
-                        if c.env.task_kind().is_none() {
-                            c.agent.bootstrap
-                        } else if m.trunc_as_terminal(c.sac.trunc_as_terminal) {
-                            risc::config::Bootstrap::Terminal
-                        } else {
-                            risc::config::Bootstrap::Nonterminal
-                        },
-                        if c.env.task_kind().is_none() {
-                            c.agent.representation_net.channels.clone()
-                        } else {
-                            vec![c.sac.trunk_dim]
-                        },
-                        if c.env.task_kind().is_none() {
-                            c.agent.representation_net.mlp_layers.clone()
-                        } else {
-                            c.sac.hidden_units.clone()
-                        },
-                        c.train_steps,
-                        p.description
-                    );
-                    if full {
-                        println!("{}", c.to_toml());
-                    }
-                }
-            }
+        Command::GpuProbe => {
+            cli::train::print_gpu_probe();
             Ok(())
         }
         Command::Sweep {
@@ -456,10 +271,7 @@ fn main() -> Result<()> {
         } => {
             // Children get Ctrl-C themselves (same process group) and checkpoint; the sweep
             // stops starting new runs.
-            let stop = Arc::new(AtomicBool::new(false));
-            let flag = stop.clone();
-            ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
-                .context("installing the Ctrl-C handler")?;
+            let stop = cli::stop_on_signal()?;
             cli::sweep::run(&plan, workers, dry_run, &stop)
         }
         Command::Plot {
@@ -512,108 +324,6 @@ fn main() -> Result<()> {
             device,
             max_batch,
             budget,
-        } => {
-            if matches!(what, BenchWhat::Gpu) {
-                return cli::bench_gpu::run(device.into(), max_batch, budget);
-            }
-            let needs_peak = matches!(
-                what,
-                BenchWhat::All | BenchWhat::Gemm | BenchWhat::Dqn | BenchWhat::Sac
-            );
-            let peak = if needs_peak {
-                cli::bench::gemm_table()
-            } else {
-                0.0
-            };
-            if matches!(what, BenchWhat::All | BenchWhat::Env) {
-                println!(
-                    "## 4rooms env\n| env steps/s | {:.3e} |",
-                    cli::bench::env_steps_per_second()
-                );
-                println!(
-                    "## door env (rapier2d)\n| env steps/s | {:.3e} |",
-                    door_steps_per_second()
-                );
-                println!(
-                    "## peg env (rapier2d)\n| env steps/s | {:.3e} |",
-                    peg_steps_per_second()
-                );
-                println!(
-                    "## minitaur env (rapier2d)\n| env steps/s | {:.3e} |",
-                    minitaur_steps_per_second()
-                );
-            }
-            if matches!(what, BenchWhat::All | BenchWhat::Dqn) {
-                cli::bench::paths(peak);
-            }
-            if matches!(what, BenchWhat::All | BenchWhat::Sac) {
-                cli::bench::sac(peak)?;
-            }
-            if matches!(what, BenchWhat::All | BenchWhat::Train) {
-                cli::bench::train(steps, Method::Risc, &preset, threads)?;
-            }
-            Ok(())
-        }
+        } => cli::bench::command(what, steps, &preset, threads, device, max_batch, budget),
     }
-}
-
-/// Minitaur2D control steps per second (5 rapier substeps each: body, 8 links, the motor
-/// model) under the scripted trot, with an intervention (randomizer, spawn, 100 settling
-/// substeps) every 1000 steps.
-fn minitaur_steps_per_second() -> f64 {
-    use risc::env::minitaur::{CONTROL_DT, Minitaur, trot_action};
-    let mut env = Minitaur::default();
-    let n = 10_000u32;
-    let t = std::time::Instant::now();
-    for k in 0..n {
-        if k % 1000 == 0 {
-            env.reset_random();
-        }
-        let time = (k % 1000) as f32 * CONTROL_DT;
-        std::hint::black_box(env.step(&trot_action(time, 1.0)));
-    }
-    f64::from(n) / t.elapsed().as_secs_f64()
-}
-
-/// Door2D control steps per second (5 rapier substeps each) under a sweeping open-loop
-/// action that keeps the hand in contact with the door part of the time.
-fn door_steps_per_second() -> f64 {
-    let mut env = risc::env::door::Door::default();
-    let n = 20_000u32;
-    let t = std::time::Instant::now();
-    for k in 0..n {
-        if k % 300 == 0 {
-            env.reset_random();
-        }
-        let phase = (k % 40) as f32 / 40.0;
-        let a = [
-            1.0 - 2.0 * phase,
-            if k % 300 < 150 { 1.0 } else { -1.0 },
-            0.5,
-        ];
-        std::hint::black_box(env.step(&a));
-    }
-    f64::from(n) / t.elapsed().as_secs_f64()
-}
-
-/// Peg2D control steps per second (5 rapier substeps each, palm, two fingers and the peg)
-/// under an open-loop action that sweeps the hand down onto the table and across the peg
-/// while opening and closing the gripper, so contacts (and at times the weld) are active.
-fn peg_steps_per_second() -> f64 {
-    let mut env = risc::env::peg::Peg::default();
-    let n = 20_000u32;
-    let t = std::time::Instant::now();
-    for k in 0..n {
-        if k % 200 == 0 {
-            env.reset_random();
-        }
-        let phase = (k % 40) as f32 / 40.0;
-        let a = [
-            1.0 - 2.0 * phase,
-            if k % 80 < 40 { -1.0 } else { 0.5 },
-            if k % 20 < 10 { 1.0 } else { -1.0 },
-        ];
-        std::hint::black_box(env.step(&a));
-    }
-    f64::from(n) / t.elapsed().as_secs_f64()
 }

@@ -5,6 +5,7 @@
 //! component never shifts another component's draws, and every stream is serialised in
 //! checkpoints.
 
+use rand::Rng as _;
 use rand::SeedableRng;
 pub use rand_chacha::ChaCha8Rng as Rng;
 
@@ -47,4 +48,19 @@ fn splitmix64(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)
+}
+
+/// Fills `out` with independent standard normal draws (Box–Muller on `rng`, both
+/// values of each pair used).
+pub fn fill_standard_normal(rng: &mut Rng, out: &mut [f32]) {
+    for pair in out.chunks_mut(2) {
+        let u1 = 1.0 - rng.random::<f64>(); // (0, 1]
+        let u2: f64 = rng.random();
+        let r = (-2.0 * u1.ln()).sqrt();
+        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+        pair[0] = (r * c) as f32;
+        if let Some(second) = pair.get_mut(1) {
+            *second = (r * s) as f32;
+        }
+    }
 }

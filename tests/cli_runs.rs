@@ -263,3 +263,178 @@ fn presets_list_every_method() {
         assert!(text.contains(&format!(" {m} ")), "{m} missing:\n{text}");
     }
 }
+
+/// Writes `text` over the run's `config.toml` and returns what was there.
+fn swap_config(dir: &Path, text: &str) -> Vec<u8> {
+    let path = dir.join("config.toml");
+    let before = std::fs::read(&path).expect("config.toml");
+    std::fs::write(&path, text).expect("write");
+    before
+}
+
+#[test]
+fn sigterm_and_kill_before_the_first_checkpoint_resume_to_the_same_bytes() {
+    let reference = scratch("ref-term");
+    assert_success(train(&reference, 1500, &[]));
+
+    // SIGTERM (a scheduler's preemption): a checkpoint is written and the run exits.
+    let dir = scratch("sigterm");
+    let mut child = train(&dir, 1500, &[]).spawn().expect("spawn");
+    wait_for_checkpoint(&dir);
+    let status = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill -TERM");
+    assert!(status.success());
+    let status = child.wait().expect("wait");
+    if !dir.join("summary.json").exists() {
+        assert_eq!(status.code(), Some(130), "a signalled run exits with 130");
+    }
+    // The kind of run comes from the checkpoint, not from config.toml.
+    let config = swap_config(&dir, "not a config");
+    let mut resume = risc();
+    resume.args(["train", "--resume"]).arg(&dir);
+    assert_success(resume);
+    std::fs::write(dir.join("config.toml"), config).expect("restore");
+    assert_same_outputs(&reference, &dir);
+
+    // SIGKILL before the first checkpoint: --resume starts again from step 0 and says so.
+    let dir = scratch("early-kill");
+    let mut child = train(&dir, 1500, &["--set", "checkpoint_frequency=100000"])
+        .spawn()
+        .expect("spawn");
+    let t0 = Instant::now();
+    while std::fs::read_to_string(dir.join("phases.csv")).map_or(0, |t| t.lines().count()) < 3 {
+        assert!(t0.elapsed() < Duration::from_secs(60), "no phases appeared");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().expect("SIGKILL");
+    let _ = child.wait();
+    assert!(!dir.join("checkpoint.bin").exists());
+    let out = risc()
+        .args(["train", "--resume"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("starts again from step 0"), "{err}");
+    // The same run but for its checkpoint frequency, so compare the outputs only.
+    for f in ["eval.csv", "phases.csv", "fig3.jsonl"] {
+        assert_eq!(
+            std::fs::read(reference.join(f)).expect("ref"),
+            std::fs::read(dir.join(f)).expect("resumed"),
+            "{f}"
+        );
+    }
+    assert_eq!(
+        deterministic_summary(&reference),
+        deterministic_summary(&dir)
+    );
+    for d in [reference, dir] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn settings_a_run_would_ignore_are_errors_naming_them() {
+    for (args, needle) in [
+        (
+            "--env tabletop --method risc --set sac.compute_success_probability=false",
+            "sac.compute_success_probability",
+        ),
+        (
+            "--env tabletop --method fbrl --set sac.trunc_as_terminal=false",
+            "sac.trunc_as_terminal",
+        ),
+        (
+            "--env four-rooms --method risc-no-switching",
+            "same run as fbrl",
+        ),
+        ("--env four-rooms --set sac.batch_size=8", "sac.batch_size"),
+        ("--env door --set agent.batch_size=8", "agent.batch_size"),
+        (
+            "--env door --method fbrl --set switcher.conservative_factor=0.5",
+            "switcher.conservative_factor",
+        ),
+        (
+            "--env four-rooms --method fbrl --set switcher.success_threshold=0.3",
+            "switcher.success_threshold",
+        ),
+        (
+            "--env four-rooms --method naive --set separate_agents=false",
+            "separate_agents",
+        ),
+        ("--env four-rooms --set train_horizon=100", "train_horizon"),
+        (
+            "--env tabletop --set peg.assist_grasp=false",
+            "peg.assist_grasp",
+        ),
+        ("--env tabletop --threads 2", "--threads"),
+        ("--env door --device gpu", "--device gpu"),
+    ] {
+        let dir = scratch("ignored");
+        let out = risc()
+            .arg("train")
+            .args(args.split(' '))
+            .args(["--steps", "10", "--out"])
+            .arg(&dir)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args} accepted");
+        assert!(err.contains(needle), "{args}: {err}");
+        assert!(!err.contains("panicked"), "{args}: {err}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+#[test]
+fn a_run_directory_records_the_config_that_ran() {
+    let dir = scratch("effective");
+    let mut c = risc();
+    c.args([
+        "train",
+        "--env",
+        "point-mass",
+        "--method",
+        "fbrl",
+        "--steps",
+        "60",
+    ])
+    .args(["--set", "test_frequency=30", "--out"])
+    .arg(&dir);
+    assert_success(c);
+    let text = std::fs::read_to_string(dir.join("config.toml")).expect("config.toml");
+    let cfg: toml::Table = text.parse().expect("toml");
+    let sac = cfg["sac"].as_table().expect("sac");
+    assert_eq!(sac["trunc_as_terminal"].as_bool(), Some(true), "{text}");
+    assert_eq!(
+        sac["compute_success_probability"].as_bool(),
+        Some(false),
+        "{text}"
+    );
+    assert!(text.contains("(risc 0.1.0 ("), "names the build: {text}");
+    // The SAC tasks have no Figure 3 maps: no fig3.jsonl, no optimal-Q gap figure.
+    assert!(!dir.join("fig3.jsonl").exists());
+    assert!(!dir.join("figures/optimal_q_gap.svg").exists());
+    assert!(dir.join("figures/eval_success.svg").exists());
+    // The recorded config runs again as it is, and gives the same run.
+    let again = scratch("effective-again");
+    let mut c = risc();
+    c.args(["train", "--config"])
+        .arg(dir.join("config.toml"))
+        .arg("--out")
+        .arg(&again);
+    assert_success(c);
+    for f in ["eval.csv", "phases.csv", "config.toml"] {
+        assert_eq!(
+            std::fs::read(dir.join(f)).expect("a"),
+            std::fs::read(again.join(f)).expect("b"),
+            "{f}"
+        );
+    }
+    for d in [dir, again] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

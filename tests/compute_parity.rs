@@ -562,7 +562,7 @@ fn success_critic_map_over_a_state_slice() {
 fn trainer_maps_through_the_gpu_match_its_cpu_networks() {
     with_gpu(|gpu| {
         let config = risc::config::ExperimentConfig::default();
-        let mut trainer = risc::run::Trainer::new(config);
+        let mut trainer = risc::run::Trainer::new(config).expect("builds");
         for _ in 0..700 {
             trainer.step(); // past the first update (call 513), so the nets have moved
         }

@@ -12,7 +12,7 @@
 //!   ablations configure the agent as documented.
 #![allow(clippy::unwrap_used)]
 
-use risc::config::{ConfigSources, EnvName, ExperimentConfig, Method};
+use risc::config::{ConfigSources, EnvName, ExperimentConfig, Method, MethodParts, SwitchRule};
 use risc::env::point_mass;
 use risc::env::{Direction, EpisodeEnd, Truncation};
 use risc::metrics::PhaseRecord;
@@ -21,18 +21,22 @@ use risc::run::ContinuousTrainer;
 const HORIZON: u64 = 700;
 
 fn config(method: Method) -> ExperimentConfig {
+    let mut sets = vec![
+        format!("train_horizon={HORIZON}"),
+        "sac.min_replay_history=300".into(),
+        "sac.hidden_units=[16, 16]".into(),
+        "sac.batch_size=16".into(),
+        "test_frequency=1000".into(),
+    ];
+    // Only RISC's switch rule reads m (a key a run would ignore is an error).
+    if MethodParts::of(method, true).switch == SwitchRule::Risc {
+        sets.push("switcher.minimum_steps=3".into());
+    }
     ExperimentConfig::resolve(&ConfigSources {
         env: Some(EnvName::PointMass),
         method: Some(method),
         train_steps: Some(2500),
-        sets: vec![
-            format!("train_horizon={HORIZON}"),
-            "sac.min_replay_history=300".into(),
-            "sac.hidden_units=[16, 16]".into(),
-            "sac.batch_size=16".into(),
-            "test_frequency=1000".into(),
-            "switcher.minimum_steps=3".into(),
-        ],
+        sets,
         ..Default::default()
     })
     .unwrap()
@@ -184,7 +188,11 @@ fn baselines_label_their_phases_exactly() {
         );
         assert!(phases.iter().all(|p| p.success_prob.is_none()));
         let backward = phases.iter().any(|p| p.direction == Direction::Backward);
-        assert_eq!(backward, method.has_backward(), "{method:?}");
+        assert_eq!(
+            backward,
+            MethodParts::of(method, true).has_backward(),
+            "{method:?}"
+        );
     }
     check(Method::RiscNoBootstrap);
 }

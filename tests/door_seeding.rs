@@ -3,8 +3,8 @@
 
 #![allow(clippy::unwrap_used)]
 
+use risc::env::RewardType;
 use risc::env::continuous::{ContinuousTask, TaskKind};
-use risc::env::tabletop::RewardType;
 use risc::seed::SeedStream;
 
 #[test]

@@ -129,7 +129,12 @@ fn run(env: EnvName, method: Method, dir: &Path) -> BTreeMap<String, String> {
     let mut c = Command::new(env!("CARGO_BIN_EXE_risc"));
     let cli_method = method.as_str().replace('_', "-");
     c.args(["train", "--env", env.as_str(), "--method", &cli_method])
-        .args(["--seed", &SEED.to_string(), "--steps", &steps(env).to_string()])
+        .args([
+            "--seed",
+            &SEED.to_string(),
+            "--steps",
+            &steps(env).to_string(),
+        ])
         .args(["--device", "cpu", "--out"])
         .arg(dir)
         .stdin(Stdio::null())
@@ -185,7 +190,9 @@ fn every_task_and_method_reproduces_its_golden_outputs() {
     }
     for (k, files) in &got {
         let Some(expected) = want.get(k) else {
-            problems.push(format!("{k}: no golden (a new pair: write it, see the docs)"));
+            problems.push(format!(
+                "{k}: no golden (a new pair: write it, see the docs)"
+            ));
             continue;
         };
         if files != expected {

@@ -6,12 +6,12 @@
 //! goal (and its quirk) and the dense reward through `ContinuousTask`.
 
 use rand::Rng as _;
+use risc::env::RewardType;
 use risc::env::continuous::{ContinuousTask, TaskKind, TaskOptions};
 use risc::env::minitaur::{
     self, CONTROL_DT, EVAL_HORIZON, GOAL_STATES, MOTORS, Minitaur, MinitaurOptions, STATE_DIM,
     TrotOracle, trot_action,
 };
-use risc::env::tabletop::RewardType;
 use risc::seed::SeedStream;
 
 fn robot(seed: u64) -> Minitaur {

@@ -4,12 +4,12 @@
 //! knob and lets go when the gripper opens; success detection; the observation layout;
 //! the 4.5 cm "hard" slot; ρ0 and the 15 backward goals through `ContinuousTask`.
 
+use risc::env::RewardType;
 use risc::env::continuous::{ContinuousTask, TaskKind};
 use risc::env::peg::{
     self, BLOCK_X, GOAL_STATE, HOME, INITIAL_HEAD_X, OBS_DIM, Peg, REST_HEAD_Z, STATE_DIM, Slot, Y,
     grasp_point, initial_state,
 };
-use risc::env::tabletop::RewardType;
 use risc::seed::SeedStream;
 
 /// `clip((w − hand)/0.01, −1, 1)`.

@@ -31,7 +31,7 @@ fn config(method: Method, sets: &[&str]) -> ExperimentConfig {
 }
 
 fn run(cfg: ExperimentConfig) -> (Trainer, Vec<PhaseRecord>) {
-    let mut t = Trainer::new(cfg);
+    let mut t = Trainer::new(cfg).expect("builds");
     let mut phases = Vec::new();
     while !t.finished() {
         if let Some(p) = t.step().phase_end {

@@ -16,12 +16,13 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use risc::agent::sac::gaussian::{fill_standard_normal, squashed_sample, squashed_sample_backward};
+use risc::agent::sac::gaussian::{squashed_sample, squashed_sample_backward};
 use risc::agent::sac::{
     ActorCache, CriticCache, GaussianActor, HeadOutput, Mlp, MlpCache, Trunk, TrunkCache,
     TrunkPlacement, TwinCritic,
 };
 use risc::seed::SeedStream;
+use risc::seed::fill_standard_normal;
 
 const TOL: f64 = 2e-2;
 const EPS: f32 = 4e-2;

@@ -20,7 +20,7 @@ fn sweep_runs_skips_finished_and_records_failures() {
     std::fs::write(
         &plan,
         format!(
-            "name = \"t\"\nout = {out:?}\n[[group]]\nmethods = [\"risc\", \"fbrl\"]\nseeds = [0, 1]\nsteps = 400\nset = {small}\n[group.grid]\n\"switcher.conservative_factor\" = [0.9, 0.5]\n\n[[group]]\nlabel = \"broken\"\nmethods = [\"naive\"]\nseeds = [0]\nsteps = 400\nset = [\"switcher.minimum_steps=1000\"]\n",
+            "name = \"t\"\nout = {out:?}\n[[group]]\nmethods = [\"risc\", \"fbrl\"]\nseeds = [0, 1]\nsteps = 400\nset = {small}\n[group.grid]\n\"switcher.phase_step_limit\" = [90, 50]\n\n[[group]]\nlabel = \"broken\"\nmethods = [\"naive\"]\nseeds = [0]\nsteps = 400\nset = [\"test_episodes=0\"]\n",
         ),
     )
     .expect("plan");
@@ -40,11 +40,11 @@ fn sweep_runs_skips_finished_and_records_failures() {
     assert_eq!(invalid, 1, "{listing}");
     assert!(
         listing.contains("invalid  four-rooms-naive-paper-broken-s0")
-            && listing.contains("minimum_steps"),
+            && listing.contains("test_episodes"),
         "{listing}"
     );
     assert!(
-        listing.contains("four-rooms-risc-paper-conservative_factor=0.9-s1"),
+        listing.contains("four-rooms-risc-paper-phase_step_limit=90-s1"),
         "{listing}"
     );
 
@@ -59,12 +59,12 @@ fn sweep_runs_skips_finished_and_records_failures() {
     );
     let status = std::fs::read_to_string(out.join("sweep_status.json")).expect("status");
     assert!(
-        status.contains("failed") && status.contains("minimum_steps"),
+        status.contains("failed") && status.contains("test_episodes"),
         "{status}"
     );
     let done = status.matches("\"done").count();
     assert_eq!(done, 8, "{status}");
-    let summary = out.join("four-rooms-fbrl-paper-conservative_factor=0.5-s0/summary.json");
+    let summary = out.join("four-rooms-fbrl-paper-phase_step_limit=50-s0/summary.json");
     let mtime = std::fs::metadata(&summary)
         .expect("summary")
         .modified()

@@ -68,9 +68,9 @@ fn figure3_sheet_snapshot() {
 
 #[test]
 fn rapier_scenes_snapshot() {
+    use risc::env::RewardType;
     use risc::env::continuous::{ContinuousTask, TaskKind};
     use risc::env::scene::Scene;
-    use risc::env::tabletop::RewardType;
     use risc::env::{Direction, EpisodeEnd, Truncation};
     use risc::ui::scene_view::SceneView;
     use risc::ui::trail::Trail;

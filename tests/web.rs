@@ -112,7 +112,7 @@ fn short_seeded_run_matches_the_reference() {
         ..Default::default()
     })
     .expect("valid config");
-    let mut trainer = Trainer::new(cfg);
+    let mut trainer = Trainer::new(cfg).expect("builds");
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     while !trainer.finished() {
         let r = trainer.step();

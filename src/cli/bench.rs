@@ -161,7 +161,7 @@ pub fn train(steps: u64, method: Method, preset: &str, threads: usize) -> anyhow
     let mut cfg = ExperimentConfig::resolve(&src)?;
     cfg.test_frequency = u64::MAX / 2;
     cfg.vis_frequency = u64::MAX / 2;
-    let mut trainer = Trainer::new(cfg);
+    let mut trainer = Trainer::new(cfg)?;
     trainer.set_threads(threads);
     for _ in 0..2_000 {
         trainer.step();
@@ -256,4 +256,129 @@ pub fn sac(peak: f64) -> anyhow::Result<()> {
         100.0 * flops * ups / 1e9 / peak
     );
     Ok(())
+}
+
+/// What `risc bench` measures.
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum BenchWhat {
+    All,
+    Gemm,
+    Env,
+    Dqn,
+    Sac,
+    Train,
+    /// Batched network evaluation, CPU against GPU (not part of `all`).
+    Gpu,
+}
+
+/// `risc bench WHAT`: prints the chosen tables.
+///
+/// # Errors
+/// What the chosen benchmark fails with (a bad preset, no GPU adapter for `gpu`).
+pub fn command(
+    what: BenchWhat,
+    steps: u64,
+    preset: &str,
+    threads: usize,
+    device: risc::compute::DevicePref,
+    max_batch: usize,
+    budget: f64,
+) -> anyhow::Result<()> {
+    if matches!(what, BenchWhat::Gpu) {
+        return super::bench_gpu::run(device, max_batch, budget);
+    }
+    let needs_peak = matches!(
+        what,
+        BenchWhat::All | BenchWhat::Gemm | BenchWhat::Dqn | BenchWhat::Sac
+    );
+    let peak = if needs_peak { gemm_table() } else { 0.0 };
+    if matches!(what, BenchWhat::All | BenchWhat::Env) {
+        println!(
+            "## 4rooms env\n| env steps/s | {:.3e} |",
+            env_steps_per_second()
+        );
+        println!(
+            "## door env (rapier2d)\n| env steps/s | {:.3e} |",
+            door_steps_per_second()
+        );
+        println!(
+            "## peg env (rapier2d)\n| env steps/s | {:.3e} |",
+            peg_steps_per_second()
+        );
+        println!(
+            "## minitaur env (rapier2d)\n| env steps/s | {:.3e} |",
+            minitaur_steps_per_second()
+        );
+    }
+    if matches!(what, BenchWhat::All | BenchWhat::Dqn) {
+        paths(peak);
+    }
+    if matches!(what, BenchWhat::All | BenchWhat::Sac) {
+        sac(peak)?;
+    }
+    if matches!(what, BenchWhat::All | BenchWhat::Train) {
+        train(steps, Method::Risc, preset, threads)?;
+    }
+    Ok(())
+}
+
+/// Minitaur2D control steps per second (5 rapier substeps each: body, 8 links, the motor
+/// model) under the scripted trot, with an intervention (randomizer, spawn, 100 settling
+/// substeps) every 1000 steps.
+fn minitaur_steps_per_second() -> f64 {
+    use risc::env::minitaur::{CONTROL_DT, Minitaur, trot_action};
+    let mut env = Minitaur::default();
+    let n = 10_000u32;
+    let t = std::time::Instant::now();
+    for k in 0..n {
+        if k % 1000 == 0 {
+            env.reset_random();
+        }
+        let time = (k % 1000) as f32 * CONTROL_DT;
+        std::hint::black_box(env.step(&trot_action(time, 1.0)));
+    }
+    f64::from(n) / t.elapsed().as_secs_f64()
+}
+
+/// Door2D control steps per second (5 rapier substeps each) under a sweeping open-loop
+/// action that keeps the hand in contact with the door part of the time.
+fn door_steps_per_second() -> f64 {
+    let mut env = risc::env::door::Door::default();
+    let n = 20_000u32;
+    let t = std::time::Instant::now();
+    for k in 0..n {
+        if k % 300 == 0 {
+            env.reset_random();
+        }
+        let phase = (k % 40) as f32 / 40.0;
+        let a = [
+            1.0 - 2.0 * phase,
+            if k % 300 < 150 { 1.0 } else { -1.0 },
+            0.5,
+        ];
+        std::hint::black_box(env.step(&a));
+    }
+    f64::from(n) / t.elapsed().as_secs_f64()
+}
+
+/// Peg2D control steps per second (5 rapier substeps each, palm, two fingers and the peg)
+/// under an open-loop action that sweeps the hand down onto the table and across the peg
+/// while opening and closing the gripper, so contacts (and at times the weld) are active.
+fn peg_steps_per_second() -> f64 {
+    let mut env = risc::env::peg::Peg::default();
+    let n = 20_000u32;
+    let t = std::time::Instant::now();
+    for k in 0..n {
+        if k % 200 == 0 {
+            env.reset_random();
+        }
+        let phase = (k % 40) as f32 / 40.0;
+        let a = [
+            1.0 - 2.0 * phase,
+            if k % 80 < 40 { -1.0 } else { 0.5 },
+            if k % 20 < 10 { 1.0 } else { -1.0 },
+        ];
+        std::hint::black_box(env.step(&a));
+    }
+    f64::from(n) / t.elapsed().as_secs_f64()
 }

@@ -7,6 +7,7 @@ use super::figures::{pick_steps, read_fig3};
 use anyhow::{Context, Result, bail};
 use egui::{Color32, Frame, Margin, Vec2};
 use egui_kittest::Harness;
+use risc::config::{ExperimentConfig, Method};
 use risc::env::FourRoomsLayout;
 use risc::metrics::Fig3Record;
 use risc::ui::env_view::{BACKWARD, FORWARD};
@@ -43,19 +44,13 @@ pub fn render_png(path: &Path, size: Vec2, mut draw: impl FnMut(&mut egui::Ui)) 
     Ok(())
 }
 
+/// The sheet's row label of a run: the paper's names of RISC and RC, else the method.
 fn label_of(dir: &Path) -> String {
-    let method = std::fs::read_to_string(dir.join("config.toml"))
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.trim_start().starts_with("method"))
-                .and_then(|l| l.split('"').nth(1).map(str::to_string))
-        })
-        .unwrap_or_else(|| "run".into());
-    match method.as_str() {
-        "risc" => "RISC".into(),
-        "rc" => "RC".into(),
-        m => m.to_string(),
+    match ExperimentConfig::from_run_dir(dir).map(|c| c.method) {
+        Ok(Method::Risc) => "RISC".into(),
+        Ok(Method::Rc) => "RC".into(),
+        Ok(m) => m.as_str().into(),
+        Err(_) => "run".into(),
     }
 }
 

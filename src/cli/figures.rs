@@ -6,20 +6,25 @@ use super::figure_files::write_svg_png;
 use anyhow::{Context, Result, anyhow};
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
-use risc::config::ExperimentConfig;
+use risc::config::{ExperimentConfig, Method};
 use risc::env::FourRoomsLayout;
 use risc::metrics::Fig3Record;
 use std::path::{Path, PathBuf};
 
-/// Colours per method, the same in every figure.
+/// Colours per method, the same in every figure; a name that is not one of our methods
+/// (a run directory without a readable config) is orange.
 pub fn method_colour(method: &str) -> RGBColor {
-    match method {
-        "risc" => RGBColor(31, 119, 180),
-        "rc" => RGBColor(214, 39, 40),
-        "fbrl" => RGBColor(44, 160, 44),
-        "naive" => RGBColor(148, 103, 189),
-        "episodic" => RGBColor(127, 127, 127),
-        _ => RGBColor(255, 127, 14),
+    let Ok(m) = method.parse::<Method>() else {
+        return RGBColor(255, 127, 14);
+    };
+    match m {
+        Method::Risc => RGBColor(31, 119, 180),
+        Method::Rc => RGBColor(214, 39, 40),
+        Method::Fbrl => RGBColor(44, 160, 44),
+        Method::Naive => RGBColor(148, 103, 189),
+        Method::Episodic => RGBColor(127, 127, 127),
+        Method::RiscNoSwitching => RGBColor(23, 190, 207),
+        Method::RiscNoBootstrap => RGBColor(188, 189, 34),
     }
 }
 
@@ -418,14 +423,7 @@ pub fn read_eval(dir: &Path) -> Result<Vec<(f64, f64)>> {
 }
 
 fn method_of(dir: &Path) -> String {
-    std::fs::read_to_string(dir.join("config.toml"))
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("method"))
-                .and_then(|l| l.split('"').nth(1).map(str::to_string))
-        })
-        .unwrap_or_else(|| "run".into())
+    ExperimentConfig::from_run_dir(dir).map_or_else(|_| "run".into(), |c| c.method.as_str().into())
 }
 
 fn name_of(dir: &Path) -> String {
@@ -468,9 +466,7 @@ fn eval_title(dirs: &[PathBuf]) -> String {
     let protocols: Vec<(String, usize, usize)> = dirs
         .iter()
         .filter_map(|d| {
-            let path = d.join("config.toml");
-            let text = std::fs::read_to_string(&path).ok()?;
-            let c = ExperimentConfig::from_toml(&text, &path.display().to_string()).ok()?;
+            let c = ExperimentConfig::from_run_dir(d).ok()?;
             Some((
                 c.env.as_str().to_string(),
                 c.test_episodes,
@@ -532,17 +528,21 @@ pub fn write_all(
         (0.0, 1.02),
         &evals,
     )?);
-    let gmax = gaps
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
-        .fold(10.0f64, f64::max);
-    written.extend(line_chart(
-        &out.join("optimal_q_gap"),
-        "Optimal-Q gap |max Q − γ^d| / γ^d on recent forward transitions",
-        "gap %",
-        (0.0, gmax * 1.05),
-        &gaps,
-    )?);
+    // The optimal-Q gap is a 4rooms measure: no chart when no run (or paper curve) has one.
+    gaps.retain(|s| !s.points.is_empty());
+    if !gaps.is_empty() {
+        let gmax = gaps
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.1))
+            .fold(10.0f64, f64::max);
+        written.extend(line_chart(
+            &out.join("optimal_q_gap"),
+            "Optimal-Q gap |max Q − γ^d| / γ^d on recent forward transitions",
+            "gap %",
+            (0.0, gmax * 1.05),
+            &gaps,
+        )?);
+    }
     let mut rows = Vec::new();
     for (name, recs) in &fig3s {
         if recs.is_empty() {

@@ -5,9 +5,52 @@ pub mod bench_gpu;
 pub mod figure3;
 pub mod figure_files;
 pub mod figures;
+pub mod presets;
 pub mod report;
 pub mod report_figures;
 pub mod rollout;
 pub mod sweep;
 pub mod sys;
 pub mod train;
+
+use anyhow::{Context, Result};
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+use risc::compute::DevicePref;
+use risc::config::{EnvName, Method};
+use risc::env::RewardType;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// `--env`: the task names of [`EnvName`].
+pub fn env_parser() -> impl TypedValueParser<Value = EnvName> {
+    PossibleValuesParser::new(EnvName::ALL.map(EnvName::as_str)).try_map(|s| s.parse::<EnvName>())
+}
+
+/// `--method`: the config names of [`Method`], with their `-` spellings as aliases.
+pub fn method_parser() -> impl TypedValueParser<Value = Method> {
+    let names =
+        Method::ALL.map(|m| PossibleValue::new(m.as_str()).alias(m.as_str().replace('_', "-")));
+    PossibleValuesParser::new(names).try_map(|s| s.parse::<Method>())
+}
+
+/// `--device`.
+pub fn device_parser() -> impl TypedValueParser<Value = DevicePref> {
+    PossibleValuesParser::new(["auto", "cpu", "gpu"]).try_map(|s| s.parse::<DevicePref>())
+}
+
+/// `--reward`.
+pub fn reward_parser() -> impl TypedValueParser<Value = RewardType> {
+    PossibleValuesParser::new(["sparse", "dense"]).try_map(|s| s.parse::<RewardType>())
+}
+
+/// A flag that SIGINT (Ctrl-C), SIGTERM (a scheduler's preemption) and SIGHUP set.
+///
+/// # Errors
+/// If the handler cannot be installed.
+pub fn stop_on_signal() -> Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
+        .context("installing the SIGINT/SIGTERM handler")?;
+    Ok(stop)
+}

@@ -59,10 +59,8 @@ fn expand_sweeps(dirs: &[PathBuf]) -> Result<Vec<PathBuf>> {
 }
 
 fn load_run(dir: &Path) -> Result<RunData> {
-    let cfg_text = std::fs::read_to_string(dir.join("config.toml"))
-        .with_context(|| format!("{}: not a run directory (no config.toml)", dir.display()))?;
-    let config =
-        ExperimentConfig::from_toml(&cfg_text, &dir.join("config.toml").display().to_string())?;
+    let config = ExperimentConfig::from_run_dir(dir)
+        .with_context(|| format!("{}: not a run directory", dir.display()))?;
     let eval_path = dir.join("eval.csv");
     let text = std::fs::read_to_string(&eval_path)
         .with_context(|| format!("reading {}", eval_path.display()))?;

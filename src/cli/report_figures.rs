@@ -7,7 +7,7 @@ use super::figure_files::write_svg_png;
 use super::figures::{Band, ChartText, band_chart, group_colour, paper_gap_series, step_label};
 use anyhow::{Context, Result};
 use plotters::chart::SeriesLabelPosition;
-use risc::config::EnvName;
+use risc::config::{EnvName, Method};
 use risc::report::{
     CurveMetric, MeanCurve, PaperData, PaperEnv, ProgressPoint, ProgressTask, curve_area,
     iqm_progress, mean, progress_fractions, standard_error,
@@ -102,15 +102,15 @@ fn colours(groups: &[GroupRuns]) -> BTreeMap<String, plotters::style::RGBColor> 
 /// The paper's name of our method, on the EARL tasks.
 fn paper_method(method: &str) -> Option<&'static str> {
     use risc::report::paper::methods;
-    Some(match method {
-        "risc" => methods::RISC,
-        "risc_no_switching" => methods::RISC_NO_SWITCHING,
-        "risc_no_bootstrap" => methods::RISC_NO_BOOTSTRAP,
-        "episodic" => methods::EPISODIC,
-        "fbrl" => methods::FBRL,
-        "naive" => methods::NAIVE,
-        _ => return None,
-    })
+    match method.parse::<Method>().ok()? {
+        Method::Risc => Some(methods::RISC),
+        Method::RiscNoSwitching => Some(methods::RISC_NO_SWITCHING),
+        Method::RiscNoBootstrap => Some(methods::RISC_NO_BOOTSTRAP),
+        Method::Episodic => Some(methods::EPISODIC),
+        Method::Fbrl => Some(methods::FBRL),
+        Method::Naive => Some(methods::NAIVE),
+        Method::Rc => None,
+    }
 }
 
 /// The paper's environment that is the same task as ours (only the tasks ported as such).
@@ -126,10 +126,14 @@ fn paper_env(task: EnvName) -> Option<PaperEnv> {
 
 /// The paper's 4rooms gap-curve name of our method.
 fn paper_gap_method(method: &str) -> Option<&'static str> {
-    match method {
-        "risc" => Some("RISC"),
-        "rc" => Some("Reverse Curriculum"),
-        _ => None,
+    match method.parse::<Method>().ok()? {
+        Method::Risc => Some("RISC"),
+        Method::Rc => Some("Reverse Curriculum"),
+        Method::Fbrl
+        | Method::Naive
+        | Method::Episodic
+        | Method::RiscNoSwitching
+        | Method::RiscNoBootstrap => None,
     }
 }
 

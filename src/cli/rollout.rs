@@ -5,8 +5,9 @@
 //! and lines starting with `#` are skipped. Errors name the file, the line and the field.
 
 use anyhow::{Context, Result, bail};
+use risc::config::EnvName;
+use risc::env::RewardType;
 use risc::env::demos::parse_numbers;
-use risc::env::tabletop::RewardType;
 use risc::env::{ContinuousTask, TaskKind};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -25,6 +26,33 @@ pub struct RolloutArgs<'a> {
     pub out: &'a Path,
     /// Reward reported in the `reward` column.
     pub reward_type: RewardType,
+}
+
+/// `risc rollout`: rolls `actions` out through task `env` and writes `out`.
+///
+/// # Errors
+/// A task that is not continuous, and what [`run`] fails with.
+pub fn command(
+    env: EnvName,
+    goal_index: usize,
+    start_state: Option<&str>,
+    actions: &Path,
+    out: &Path,
+    reward_type: RewardType,
+) -> Result<()> {
+    let Some(task) = env.task_kind() else {
+        bail!("--env {}: rollout steps a continuous task", env.as_str());
+    };
+    let n = run(&RolloutArgs {
+        task,
+        goal_index,
+        start_state,
+        actions,
+        out,
+        reward_type,
+    })?;
+    eprintln!("wrote {} ({n} steps)", out.display());
+    Ok(())
 }
 
 /// Parses the actions file: one action of `width` numbers per line.

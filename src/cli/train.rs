@@ -3,10 +3,10 @@
 use super::sys;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use risc::compute::{DevicePref, QEvaluator};
-use risc::config::ExperimentConfig;
+use risc::compute::{DevicePref, GpuEvaluator, GpuOptions, QEvaluator};
+use risc::config::{ConfigSources, EnvName, ExperimentConfig, Method};
 use risc::metrics::{RunFiles, Summary, Timing};
-use risc::run::{ContinuousTrainer, RunTrainer, Trainer, load_checkpoint_as, save_checkpoint};
+use risc::run::{BUILD, Run, Trainer, load_checkpoint, save_checkpoint};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -57,7 +57,7 @@ impl Drop for RunLock {
 pub enum Outcome {
     /// All steps done and the summary written.
     Finished((Box<Summary>, PathBuf)),
-    /// Stopped by Ctrl-C after writing a checkpoint.
+    /// Stopped by SIGINT (Ctrl-C), SIGTERM or SIGHUP after writing a checkpoint.
     Interrupted,
 }
 
@@ -66,13 +66,102 @@ pub enum Outcome {
 ///
 /// # Errors
 /// What [`start`] would fail with before its first step.
-pub fn check(config: &ExperimentConfig) -> Result<()> {
-    if config.env.task_kind().is_some() {
-        ContinuousTrainer::new(config.clone())?;
-    } else {
-        let _ = Trainer::new(config.clone());
-    }
+pub fn check_config(config: &ExperimentConfig) -> Result<()> {
+    Run::new(config.clone())?;
     Ok(())
+}
+
+/// `risc train`'s arguments (see `risc train --help`).
+pub struct TrainArgs {
+    /// `--env`.
+    pub env: Option<EnvName>,
+    /// `--method`.
+    pub method: Option<Method>,
+    /// `--seed`.
+    pub seed: Option<u64>,
+    /// `--steps`.
+    pub steps: Option<u64>,
+    /// `--out`.
+    pub out: Option<PathBuf>,
+    /// `--preset`.
+    pub preset: String,
+    /// `--config`.
+    pub config: Option<PathBuf>,
+    /// `--set`.
+    pub sets: Vec<String>,
+    /// `--resume`.
+    pub resume: Option<PathBuf>,
+    /// `--threads`.
+    pub threads: usize,
+    /// `--device`.
+    pub device: DevicePref,
+    /// `--check`.
+    pub check: bool,
+}
+
+/// `risc train`: a new run, a resumed one, or `--check`; the run's figures at the end.
+///
+/// # Errors
+/// Config, I/O and checkpoint errors, with the file or key they concern.
+pub fn command(args: TrainArgs) -> Result<()> {
+    let TrainArgs {
+        env,
+        method,
+        seed,
+        steps,
+        out,
+        preset,
+        config,
+        sets,
+        resume: resume_dir,
+        threads,
+        device,
+        check,
+    } = args;
+    let stop = super::stop_on_signal()?;
+    let outcome = if let Some(dir) = resume_dir {
+        resume(&dir, stop, threads, device)?
+    } else {
+        let file = match &config {
+            Some(p) => Some((
+                std::fs::read_to_string(p)
+                    .with_context(|| format!("reading config {}", p.display()))?,
+                p.display().to_string(),
+            )),
+            None => None,
+        };
+        let src = ConfigSources {
+            env,
+            preset: Some(preset),
+            file,
+            sets,
+            method,
+            seed,
+            train_steps: steps,
+        };
+        let cfg = ExperimentConfig::resolve(&src)?;
+        if check {
+            check_config(&cfg)?;
+            print!("{}", cfg.to_toml());
+            return Ok(());
+        }
+        let dir = out.unwrap_or_else(|| default_dir(&cfg));
+        start(cfg, &dir, stop, threads, device)?
+    };
+    match outcome {
+        Outcome::Finished((s, dir)) => {
+            let figs = dir.join("figures");
+            let steps = [2000, 10000, 18000, 26000, 34000, 50000, 100000];
+            let written =
+                super::figures::write_all(std::slice::from_ref(&dir), &figs, &steps, None)?;
+            println!("{}", serde_json::to_string_pretty(&s)?);
+            for p in written {
+                eprintln!("wrote {}", p.display());
+            }
+            Ok(())
+        }
+        Outcome::Interrupted => std::process::exit(130),
+    }
 }
 
 /// Starts a new run in `dir`.
@@ -92,24 +181,30 @@ pub fn start(
     }
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let _lock = RunLock::acquire(dir)?;
-    let header = format!(
-        "# Resolved config of this run (risc {}). `risc train --config` accepts it as is.\n",
-        env!("CARGO_PKG_VERSION")
-    );
-    write_atomic(&dir.join("config.toml"), &(header + &config.to_toml()))?;
-    let files = RunFiles::create(dir)?;
-    if config.env.task_kind().is_some() {
-        let mut trainer = ContinuousTrainer::new(config)?;
-        trainer.set_threads(threads);
-        return run(trainer, files, dir, stop);
-    }
-    let mut trainer = Trainer::new(config);
-    trainer.set_threads(threads);
-    attach_device(&mut trainer, device)?;
-    run(trainer, files, dir, stop)
+    begin(config, dir, stop, threads, device)
 }
 
-/// Continues the run in `dir` from its checkpoint.
+/// Writes the config and fresh metric files into `dir` (whose lock the caller holds) and
+/// trains from step 0.
+fn begin(
+    config: ExperimentConfig,
+    dir: &Path,
+    stop: Arc<AtomicBool>,
+    threads: usize,
+    device: DevicePref,
+) -> Result<Outcome> {
+    let header =
+        format!("# Config of this run ({BUILD}). `risc train --config` accepts it as is.\n");
+    write_atomic(&dir.join("config.toml"), &(header + &config.to_toml()))?;
+    let mut run = Run::new(config)?;
+    let files = RunFiles::create(dir, run.has_fig3())?;
+    prepare(&mut run, threads, device)?;
+    drive(run, files, dir, stop)
+}
+
+/// Continues the run in `dir` from its checkpoint; a run stopped before its first
+/// checkpoint starts again from step 0 (runs are deterministic, so the outputs are the
+/// same).
 pub fn resume(
     dir: &Path,
     stop: Arc<AtomicBool>,
@@ -121,29 +216,25 @@ pub fn resume(
         anyhow::bail!("{}: no such run directory", dir.display());
     }
     let _lock = RunLock::acquire(dir)?;
-    // The run's config.toml says which trainer its checkpoint holds.
-    let continuous = std::fs::read_to_string(dir.join("config.toml"))
-        .ok()
-        .and_then(|t| ExperimentConfig::from_toml(&t, "config.toml").ok())
-        .is_some_and(|c| c.env.task_kind().is_some());
-    if continuous {
-        // The continuous tasks' maps do not go through an evaluator yet.
-        resume_as::<ContinuousTrainer>(dir, &path, stop, threads, |_| Ok(()))
-    } else {
-        resume_as::<Trainer>(dir, &path, stop, threads, |t| attach_device(t, device))
+    if !path.exists() {
+        let config_path = dir.join("config.toml");
+        let text = std::fs::read_to_string(&config_path).with_context(|| {
+            format!(
+                "{}: neither a checkpoint nor a config.toml to restart from",
+                dir.display()
+            )
+        })?;
+        let config = ExperimentConfig::from_toml(&text, &config_path.display().to_string())?;
+        eprintln!(
+            "{} has no checkpoint yet: it stopped before its first one, so it starts again \
+             from step 0 (the same outputs)",
+            dir.display()
+        );
+        return begin(config, dir, stop, threads, device);
     }
-}
-
-fn resume_as<T: RunTrainer>(
-    dir: &Path,
-    path: &Path,
-    stop: Arc<AtomicBool>,
-    threads: usize,
-    attach: impl FnOnce(&mut T) -> Result<()>,
-) -> Result<Outcome> {
-    let mut ckpt = load_checkpoint_as::<T>(path)?;
-    ckpt.trainer.set_threads(threads);
-    attach(&mut ckpt.trainer)?;
+    // The checkpoint says which kind of run it holds.
+    let mut ckpt = load_checkpoint(&path)?;
+    prepare(&mut ckpt.trainer, threads, device)?;
     if ckpt.trainer.finished() && dir.join("summary.json").exists() {
         eprintln!("{} is already finished", dir.display());
         let text = std::fs::read_to_string(dir.join("summary.json"))?;
@@ -152,13 +243,43 @@ fn resume_as<T: RunTrainer>(
             dir.to_path_buf(),
         )));
     }
-    let files = RunFiles::resume(dir, ckpt.offsets)?;
-    tracing::info!(step = ckpt.trainer.steps_done(), "resuming");
-    run(ckpt.trainer, files, dir, stop)
+    let files = RunFiles::resume(dir, ckpt.offsets, ckpt.trainer.has_fig3())?;
+    tracing::info!(
+        step = ckpt.trainer.steps_done(),
+        kind = ckpt.kind,
+        "resuming"
+    );
+    drive(ckpt.trainer, files, dir, stop)
+}
+
+/// Threads per gradient step, and the evaluator `device` asks for; on the SAC tasks,
+/// which have neither yet, more than one thread or `--device gpu` is an error rather than
+/// a setting the run would ignore.
+fn prepare(run: &mut Run, threads: usize, device: DevicePref) -> Result<()> {
+    match run {
+        Run::Grid(grid) => {
+            grid.set_threads(threads);
+            attach_device(grid, device)
+        }
+        Run::Continuous(_) if threads > 1 => bail!(
+            "--threads {threads}: the SAC tasks' update runs on one thread (only four-rooms \
+             splits its Q and success-critic steps over two); leave --threads out"
+        ),
+        Run::Continuous(_) if device == DevicePref::Gpu => bail!(
+            "--device gpu: the SAC tasks evaluate on the CPU (only four-rooms has GPU maps and \
+             evaluation); use --device cpu or auto"
+        ),
+        Run::Continuous(_) => Ok(()),
+    }
 }
 
 /// Evaluates the maps and the lock-step evaluation on a GPU when `device` asks for one.
+/// `auto` first asks a child process ([`print_gpu_probe`]) whether a hardware adapter
+/// works, so that a machine without one pays no driver memory and sees one info line.
 fn attach_device(trainer: &mut Trainer, device: DevicePref) -> Result<()> {
+    if device == DevicePref::Auto && !hardware_gpu_probed() {
+        return Ok(());
+    }
     let gpu = pollster::block_on(risc::compute::gpu_for(device))
         .context("--device gpu: no usable GPU adapter")?;
     if let Some(gpu) = gpu {
@@ -168,14 +289,47 @@ fn attach_device(trainer: &mut Trainer, device: DevicePref) -> Result<()> {
     Ok(())
 }
 
-fn checkpoint<T: RunTrainer>(trainer: &T, files: &mut RunFiles, dir: &Path) -> Result<()> {
+/// Whether `risc gpu-probe` in a child process finds a hardware adapter (the reason is
+/// logged at `info` when it does not).
+fn hardware_gpu_probed() -> bool {
+    let answer = std::env::current_exe().and_then(|exe| {
+        std::process::Command::new(exe)
+            .arg("gpu-probe")
+            .stdin(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .output()
+    });
+    let text = match answer {
+        Ok(out) => String::from_utf8_lossy(&out.stdout).trim().to_string(),
+        Err(e) => format!("the probe did not run ({e})"),
+    };
+    let found = text.starts_with("hardware: ");
+    if !found {
+        tracing::info!("device auto: {text}; maps and evaluation on the CPU");
+    }
+    found
+}
+
+/// `risc gpu-probe`: one line, `hardware: NAME` or why there is no hardware adapter.
+pub fn print_gpu_probe() {
+    let options = GpuOptions {
+        allow_software: false,
+        chunk_limit: None,
+    };
+    match pollster::block_on(GpuEvaluator::new(options)) {
+        Ok(gpu) => println!("hardware: {}", QEvaluator::name(&gpu)),
+        Err(e) => println!("no hardware GPU adapter ({e})"),
+    }
+}
+
+fn checkpoint(run: &Run, files: &mut RunFiles, dir: &Path) -> Result<()> {
     files.sync()?;
-    save_checkpoint(&dir.join(CHECKPOINT), trainer, files.offsets())?;
+    save_checkpoint(&dir.join(CHECKPOINT), run, files.offsets())?;
     Ok(())
 }
 
-fn run<T: RunTrainer>(
-    mut trainer: T,
+fn drive(
+    mut trainer: Run,
     mut files: RunFiles,
     dir: &Path,
     stop: Arc<AtomicBool>,
@@ -256,7 +410,7 @@ fn run<T: RunTrainer>(
 }
 
 /// The run's summary from its evaluations and counters.
-pub fn summarise<T: RunTrainer>(trainer: &T, timing: Timing) -> Summary {
+pub fn summarise(trainer: &Run, timing: Timing) -> Summary {
     let cfg = trainer.config();
     let evals = trainer.evals();
     let last = evals.last().copied().unwrap_or((0, 0.0, 0.0));

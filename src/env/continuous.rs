@@ -6,17 +6,28 @@
 //! them, `risc/envs/earl.py`), its goal states (forward goals), its initial states
 //! (backward goals and the reset state) and its demonstrations.
 
+use super::RewardType;
 use super::demos::{self, DemoSet};
 use super::door::{self, Door};
 use super::minitaur::{self, Minitaur, MinitaurOptions};
 use super::peg::{self, Peg, PegOptions};
 use super::point_mass::{self, PointMass};
-use super::tabletop::{self, GOAL_STATES, INITIAL_STATE, RewardType, Tabletop};
+use super::tabletop::{self, GOAL_STATES, INITIAL_STATE, Tabletop};
 use super::tabletop_physics::{self, TabletopPhysics};
-use crate::agent::sac::SacDims;
 use crate::error::Result;
 use crate::seed::{Rng, SeedStream};
 use serde::{Deserialize, Serialize};
+
+/// Observation, goal and action widths of a continuous task (what its agents are sized by).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TaskDims {
+    /// Observation features.
+    pub obs: usize,
+    /// Goal features.
+    pub goal: usize,
+    /// Action features (each in `[−1, 1]`).
+    pub action: usize,
+}
 
 /// The options of the tasks that have some (each task reads its own).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -134,29 +145,29 @@ impl ContinuousTask {
     }
 
     /// State, goal and action widths.
-    pub fn dims(&self) -> SacDims {
+    pub fn dims(&self) -> TaskDims {
         match self.kind {
-            TaskKind::Tabletop | TaskKind::TabletopPhysics => SacDims {
+            TaskKind::Tabletop | TaskKind::TabletopPhysics => TaskDims {
                 obs: tabletop::STATE_DIM,
                 goal: tabletop::GOAL_DIM,
                 action: tabletop::ACTION_DIM,
             },
-            TaskKind::PointMass => SacDims {
+            TaskKind::PointMass => TaskDims {
                 obs: point_mass::DIM,
                 goal: point_mass::DIM,
                 action: point_mass::DIM,
             },
-            TaskKind::Door => SacDims {
+            TaskKind::Door => TaskDims {
                 obs: door::STATE_DIM,
                 goal: door::GOAL_DIM,
                 action: door::ACTION_DIM,
             },
-            TaskKind::Peg => SacDims {
+            TaskKind::Peg => TaskDims {
                 obs: peg::STATE_DIM,
                 goal: peg::GOAL_DIM,
                 action: peg::ACTION_DIM,
             },
-            TaskKind::Minitaur => SacDims {
+            TaskKind::Minitaur => TaskDims {
                 obs: minitaur::STATE_DIM,
                 goal: minitaur::GOAL_DIM,
                 action: minitaur::ACTION_DIM,

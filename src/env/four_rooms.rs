@@ -137,6 +137,11 @@ impl FourRoomsLayout {
         })
     }
 
+    /// Cells of the whole grid, walls included (the length of every per-cell map).
+    pub fn cell_count(&self) -> usize {
+        self.walls.len()
+    }
+
     /// Whether `cell` is a wall.
     pub fn is_wall(&self, cell: Cell) -> bool {
         self.walls[cell.index()]

@@ -13,12 +13,14 @@ pub mod hand2d;
 pub mod minitaur;
 pub mod peg;
 pub mod point_mass;
+mod reward;
 pub mod scene;
 pub mod tabletop;
 pub mod tabletop_physics;
 
-pub use continuous::{ContinuousTask, TaskKind, TaskOptions};
+pub use continuous::{ContinuousTask, TaskDims, TaskKind, TaskOptions};
 pub use four_rooms::{Action, Cell, FourRooms, FourRoomsLayout};
+pub use reward::RewardType;
 
 use serde::{Deserialize, Serialize};
 

@@ -41,11 +41,11 @@
 //! [`scripted_demos`] drives it with the seeded waypoint controllers of [`Script`].
 
 use super::Direction;
+use super::RewardType;
 use super::demos::{DemoSet, DemoTransition, Demos};
 use super::hand2d::{dist, tolerance, track};
-use super::tabletop::RewardType;
-use crate::agent::sac::gaussian::fill_standard_normal;
 use crate::error::{Error, Result};
+use crate::seed::fill_standard_normal;
 use crate::seed::{Rng, SeedStream};
 use rand::Rng as _;
 use rapier2d::prelude::*;

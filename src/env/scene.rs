@@ -308,7 +308,7 @@ fn minitaur_scene(m: &minitaur::Minitaur, goal: Option<&[f32]>) -> Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::tabletop::RewardType;
+    use crate::env::RewardType;
 
     #[test]
     fn every_task_has_a_scene_with_its_goal_ghost() {

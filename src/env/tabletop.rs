@@ -18,6 +18,7 @@
 //! `[0, 0, mug_goal_x, mug_goal_y, −1, −1]`. Success is `‖s[0:4] − g[0:4]‖ ≤ 0.2`: the mug
 //! placed **and** the gripper back home; the attach flags are ignored.
 
+use super::RewardType;
 use serde::{Deserialize, Serialize};
 
 /// State width (gripper xy, mug xy, two attach flags).
@@ -53,17 +54,6 @@ pub const GOAL_STATES: [[f32; GOAL_DIM]; 4] = [
     [0.0, 0.0, 0.0, 2.0, -1.0, -1.0],
     [0.0, 0.0, 0.0, -2.0, -1.0, -1.0],
 ];
-
-/// Which reward the task reports (`reward_type`; RISC uses `sparse`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RewardType {
-    /// `1[success]` (default).
-    #[default]
-    Sparse,
-    /// EARL's shaped reward (see [`dense_reward`]).
-    Dense,
-}
 
 fn norm_f32(a: &[f32], b: &[f32]) -> f32 {
     a.iter()

@@ -25,9 +25,9 @@ use super::tabletop::{
     self, ACTION_DIM, GOAL_DIM, GOAL_STATES, GRASP_RADIUS, INITIAL_STATE, MOVE_DISTANCE, OBS_DIM,
     STATE_DIM,
 };
-use crate::agent::sac::gaussian::fill_standard_normal;
 use crate::error::{Error, Result};
 use crate::seed::SeedStream;
+use crate::seed::fill_standard_normal;
 use rapier2d::prelude::*;
 use serde::{Deserialize, Serialize};
 

@@ -24,7 +24,8 @@ pub struct RunFiles {
     dir: PathBuf,
     eval: File,
     phases: File,
-    fig3: File,
+    /// `fig3.jsonl`, for runs whose task has Figure 3 maps (4rooms).
+    fig3: Option<File>,
     offsets: FileOffsets,
 }
 
@@ -48,16 +49,17 @@ fn open_append(path: &Path, truncate_to: Option<u64>) -> Result<File> {
 }
 
 impl RunFiles {
-    /// Creates the files of a new run (with headers).
+    /// Creates the files of a new run (with headers); `fig3.jsonl` only `with_fig3`.
     ///
     /// # Errors
     /// I/O errors with the path.
-    pub fn create(dir: &Path) -> Result<Self> {
+    pub fn create(dir: &Path, with_fig3: bool) -> Result<Self> {
+        let fig3 = dir.join("fig3.jsonl");
         let mut files = Self {
             dir: dir.to_path_buf(),
             eval: open_append(&dir.join("eval.csv"), Some(0))?,
             phases: open_append(&dir.join("phases.csv"), Some(0))?,
-            fig3: open_append(&dir.join("fig3.jsonl"), Some(0))?,
+            fig3: with_fig3.then(|| open_append(&fig3, Some(0))).transpose()?,
             offsets: FileOffsets::default(),
         };
         files.write_eval_raw(EvalRecord::HEADER)?;
@@ -69,12 +71,15 @@ impl RunFiles {
     ///
     /// # Errors
     /// If a file is shorter than its offset (it was damaged) or on I/O errors.
-    pub fn resume(dir: &Path, offsets: FileOffsets) -> Result<Self> {
+    pub fn resume(dir: &Path, offsets: FileOffsets, with_fig3: bool) -> Result<Self> {
+        let fig3 = dir.join("fig3.jsonl");
         Ok(Self {
             dir: dir.to_path_buf(),
             eval: open_append(&dir.join("eval.csv"), Some(offsets.eval))?,
             phases: open_append(&dir.join("phases.csv"), Some(offsets.phases))?,
-            fig3: open_append(&dir.join("fig3.jsonl"), Some(offsets.fig3))?,
+            fig3: with_fig3
+                .then(|| open_append(&fig3, Some(offsets.fig3)))
+                .transpose()?,
             offsets,
         })
     }
@@ -121,10 +126,15 @@ impl RunFiles {
     /// # Errors
     /// I/O errors with the path.
     pub fn fig3(&mut self, r: &Fig3Record) -> Result<()> {
+        let Some(fig3) = self.fig3.as_mut() else {
+            return Err(Error::RunDir {
+                path: self.dir.join("fig3.jsonl"),
+                reason: "this run's task has no Figure 3 maps".into(),
+            });
+        };
         let mut line = serde_json::to_string(r).unwrap_or_default();
         line.push('\n');
-        self.fig3
-            .write_all(line.as_bytes())
+        fig3.write_all(line.as_bytes())
             .map_err(|e| Error::io(self.dir.join("fig3.jsonl"), e))?;
         self.offsets.fig3 += line.len() as u64;
         Ok(())
@@ -136,10 +146,11 @@ impl RunFiles {
     /// I/O errors with the path.
     pub fn sync(&mut self) -> Result<()> {
         for (f, name) in [
-            (&mut self.eval, "eval.csv"),
-            (&mut self.phases, "phases.csv"),
-            (&mut self.fig3, "fig3.jsonl"),
+            (Some(&mut self.eval), "eval.csv"),
+            (Some(&mut self.phases), "phases.csv"),
+            (self.fig3.as_mut(), "fig3.jsonl"),
         ] {
+            let Some(f) = f else { continue };
             f.flush().map_err(|e| Error::io(self.dir.join(name), e))?;
             f.sync_data()
                 .map_err(|e| Error::io(self.dir.join(name), e))?;

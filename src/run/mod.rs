@@ -1,11 +1,28 @@
 //! The reset-free controller: one unbroken run of a forward and a backward agent.
+//!
+//! [`Controller`] is the loop, written once; a [`Task`] (the env and what the run measures
+//! about it) and a [`Learner`] (one goal-conditioned agent) are what it drives, and
+//! [`MethodParts`] is what a method is made of. [`Run`] is a run of either task family
+//! (4rooms with DQN, [`Trainer`]; the continuous tasks with SAC, [`ContinuousTrainer`]):
+//! what the CLI, the sweeps, the checkpoints and the playground hold.
 
+mod any_run;
 mod checkpoint;
 mod continuous;
-mod driver;
-mod trainer;
+mod controller;
+mod counters;
+mod grid;
+mod phase;
+mod task;
 
-pub use checkpoint::{Checkpoint, load_checkpoint, load_checkpoint_as, save_checkpoint};
-pub use continuous::{ContinuousPhase, ContinuousTrainer};
-pub use driver::RunTrainer;
-pub use trainer::{Counters, Phase, StepReport, Trainer};
+pub use crate::config::{Directions, GoalChoice, MethodParts, Resets, SwitchRule};
+pub use any_run::Run;
+pub use checkpoint::{
+    BUILD, Checkpoint, Checkpointed, load_checkpoint, load_checkpoint_as, save_checkpoint,
+};
+pub use continuous::{ContinuousTrainer, SacTask};
+pub use controller::{Controller, StepReport};
+pub use counters::Counters;
+pub use grid::{GridTask, Trainer, ValueMaps};
+pub use phase::Phase;
+pub use task::{Action, Agents, Goal, Learner, State, Task, Transition};

@@ -9,18 +9,18 @@ use serde::{Deserialize, Serialize};
 
 /// Draws phase goals from its own stream.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct GoalGenerator {
-    goal_states: Vec<Cell>,
-    initial_states: Vec<Cell>,
+pub struct GoalGenerator<G = Cell> {
+    goal_states: Vec<G>,
+    initial_states: Vec<G>,
     rng: Rng,
 }
 
-impl GoalGenerator {
+impl<G: Clone> GoalGenerator<G> {
     /// A generator over the task's goal and initial states.
     ///
     /// # Panics
     /// If either list is empty.
-    pub fn new(goal_states: Vec<Cell>, initial_states: Vec<Cell>, rng: Rng) -> Self {
+    pub fn new(goal_states: Vec<G>, initial_states: Vec<G>, rng: Rng) -> Self {
         assert!(
             !goal_states.is_empty() && !initial_states.is_empty(),
             "goal lists"
@@ -33,16 +33,16 @@ impl GoalGenerator {
     }
 
     /// The goal of a new phase in `direction`.
-    pub fn generate(&mut self, direction: Direction) -> Cell {
+    pub fn generate(&mut self, direction: Direction) -> G {
         let list = match direction {
             Direction::Forward => &self.goal_states,
             Direction::Backward => &self.initial_states,
         };
-        list[self.rng.random_range(0..list.len())]
+        list[self.rng.random_range(0..list.len())].clone()
     }
 
     /// The forward goals.
-    pub fn goal_states(&self) -> &[Cell] {
+    pub fn goal_states(&self) -> &[G] {
         &self.goal_states
     }
 }

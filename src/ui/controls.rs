@@ -4,7 +4,8 @@
 
 use crate::compute::DevicePref;
 use crate::config::{
-    Bootstrap, ConfigSources, EnvName, ExperimentConfig, Method, PRESETS, ZetaGate,
+    Bootstrap, ConfigSources, EnvName, ExperimentConfig, Method, MethodParts, PRESETS, SwitchRule,
+    ZetaGate,
 };
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -122,15 +123,23 @@ impl Controls {
         } else {
             format!("agent.bootstrap=\"{}\"", snake(&self.bootstrap))
         };
-        let sets = vec![
-            format!("switcher.conservative_factor={}", self.beta),
-            format!("switcher.minimum_steps={}", self.min_steps),
+        // Only the knobs the method reads: a key a run would ignore is an error.
+        let parts = MethodParts::of(self.method, self.env.task_kind().is_some());
+        let mut sets = vec![
             format!("switcher.phase_step_limit={}", self.max_steps),
-            format!("switcher.trajectory_proportion={}", self.zeta),
-            format!("switcher.zeta_gate=\"{}\"", snake(&self.zeta_gate)),
-            bootstrap,
             "checkpoint_frequency=0".to_string(),
         ];
+        if parts.switch == SwitchRule::Risc {
+            sets.extend([
+                format!("switcher.conservative_factor={}", self.beta),
+                format!("switcher.minimum_steps={}", self.min_steps),
+                format!("switcher.trajectory_proportion={}", self.zeta),
+                format!("switcher.zeta_gate=\"{}\"", snake(&self.zeta_gate)),
+            ]);
+        }
+        if parts.bootstrap.is_none() {
+            sets.push(bootstrap);
+        }
         ExperimentConfig::resolve(&ConfigSources {
             env: Some(self.env),
             preset: Some(self.preset.clone()),

@@ -56,7 +56,8 @@ impl GridMaps {
     /// The maps of a live run at its current step (the value source of the playground).
     pub fn from_trainer(trainer: &mut Trainer) -> Self {
         let layout = FourRoomsLayout::paper();
-        Self::from_fig3(&layout, &trainer.fig3_record())
+        let maps = trainer.value_maps();
+        Self::from_fig3(&layout, &trainer.fig3_record_with(maps))
     }
 
     /// All-NaN maps (nothing computed yet).

@@ -19,7 +19,7 @@ use crate::env::Cell;
 use crate::env::scene::Scene;
 use crate::metrics::PhaseRecord;
 use crate::platform::Instant;
-use crate::run::{ContinuousTrainer, Counters, Phase, StepReport, Trainer};
+use crate::run::{ContinuousTrainer, Counters, Phase, Run, StepReport, Trainer};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
@@ -126,44 +126,15 @@ impl Update {
     }
 }
 
-/// The run behind a session.
-enum Run {
-    Grid(Box<Trainer>),
-    Continuous(Box<ContinuousTrainer>),
-}
-
-impl Run {
-    fn steps_done(&self) -> u64 {
-        match self {
-            Run::Grid(t) => t.steps_done(),
-            Run::Continuous(t) => t.steps_done(),
-        }
-    }
-
-    fn counters(&self) -> Counters {
-        match self {
-            Run::Grid(t) => t.counters(),
-            Run::Continuous(t) => t.counters(),
-        }
-    }
-
-    fn evals(&self) -> &[(u64, f64, f64)] {
-        match self {
-            Run::Grid(t) => t.evals(),
-            Run::Continuous(t) => t.evals(),
-        }
-    }
-
-    /// The phase as the counters show it (a continuous goal is not a cell).
-    fn phase(&self) -> Phase {
-        match self {
-            Run::Grid(t) => t.phase(),
-            Run::Continuous(t) => Phase {
-                direction: t.phase().direction,
-                goal: None,
-                steps: t.phase().steps,
-            },
-        }
+/// The phase as the counters show it (a continuous goal is not a cell).
+fn grid_phase(run: &Run) -> Phase {
+    match run {
+        Run::Grid(t) => *t.phase(),
+        Run::Continuous(t) => Phase {
+            direction: t.phase().direction,
+            goal: None,
+            steps: t.phase().steps,
+        },
     }
 }
 
@@ -246,15 +217,12 @@ impl Session {
                 self.maps = None;
                 self.slice = None;
                 let run = controls.to_config().and_then(|cfg| {
-                    Ok(if cfg.env.task_kind().is_some() {
-                        let mut t = ContinuousTrainer::new(cfg)?;
-                        self.slice = SliceMap::from_trainer(&mut t);
-                        Run::Continuous(Box::new(t))
-                    } else {
-                        let mut t = Trainer::new(cfg);
-                        self.maps = Some(GridMaps::from_trainer(&mut t));
-                        Run::Grid(Box::new(t))
-                    })
+                    let mut run = Run::new(cfg)?;
+                    match &mut run {
+                        Run::Grid(t) => self.maps = Some(GridMaps::from_trainer(t)),
+                        Run::Continuous(t) => self.slice = SliceMap::from_trainer(t),
+                    }
+                    Ok(run)
                 });
                 match run {
                     Ok(run) => {
@@ -286,26 +254,17 @@ impl Session {
 
     /// The 4rooms run, if the controls made one.
     pub fn trainer(&self) -> Option<&Trainer> {
-        match &self.run {
-            Some(Run::Grid(t)) => Some(t),
-            _ => None,
-        }
+        self.run.as_ref().and_then(Run::grid)
     }
 
     /// The 4rooms run, mutably (the page's GPU maps read its networks).
     pub fn trainer_mut(&mut self) -> Option<&mut Trainer> {
-        match &mut self.run {
-            Some(Run::Grid(t)) => Some(t),
-            _ => None,
-        }
+        self.run.as_mut().and_then(Run::grid_mut)
     }
 
     /// The continuous run, if the controls made one.
     pub fn continuous(&self) -> Option<&ContinuousTrainer> {
-        match &self.run {
-            Some(Run::Continuous(t)) => Some(t),
-            _ => None,
-        }
+        self.run.as_ref().and_then(Run::continuous)
     }
 
     /// The tag of the current run.
@@ -414,7 +373,7 @@ impl Session {
                     Run::Grid(g) => g.agent_cell(),
                     Run::Continuous(_) => Cell::new(0, 0),
                 };
-                (t.steps_done(), t.counters(), t.phase(), cell, evals)
+                (t.steps_done(), t.counters(), grid_phase(t), cell, evals)
             }
             None => (
                 0,

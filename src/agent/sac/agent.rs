@@ -1,13 +1,14 @@
 //! The goal-conditioned SAC agent with its success critic (`risc/agents/sac.py`).
 
 use super::critic::{CriticCache, HeadOutput, TrunkPlacement, TwinCritic};
-use super::gaussian::{ActorCache, GaussianActor, fill_standard_normal, squashed_sample};
+use super::gaussian::{ActorCache, GaussianActor, squashed_sample};
 use super::mlp::ensure;
 use crate::agent::SwitchSchedule;
 use crate::error::{Error, Result};
 use crate::nn::Adam;
 use crate::nn::init::polyak_update;
 use crate::replay::CircularReplay;
+use crate::seed::fill_standard_normal;
 use crate::seed::{Rng, SeedStream};
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
@@ -195,16 +196,8 @@ pub struct SacUpdateStats {
     pub mean_log_prob: f32,
 }
 
-/// Observation, goal and action widths of a task.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct SacDims {
-    /// Observation features.
-    pub obs: usize,
-    /// Goal features.
-    pub goal: usize,
-    /// Action features (each in `[−1, 1]`).
-    pub action: usize,
-}
+/// Observation, goal and action widths of the task the agent learns.
+pub use crate::env::TaskDims as SacDims;
 
 /// Per-update scratch: batch buffers, caches and gradients (never serialised).
 #[derive(Clone, Debug, Default)]

@@ -12,7 +12,7 @@ use super::critic::{CriticCache, TwinCritic};
 use super::mlp::{Mlp, MlpCache, Trunk, TrunkCache, ensure, init_linear};
 use crate::nn::Linear;
 use crate::seed::Rng;
-use rand::Rng as _;
+use crate::seed::fill_standard_normal;
 use serde::{Deserialize, Serialize};
 
 /// Lower clamp of the policy's log-std (`MIN_LOG_STD`, `sac.py:31`).
@@ -25,21 +25,6 @@ const HALF_LOG_2PI: f32 = 0.918_938_5;
 /// `log(1 + eˣ)` as `torch.nn.functional.softplus` computes it (β = 1, threshold 20).
 pub fn softplus(x: f32) -> f32 {
     if x > 20.0 { x } else { x.exp().ln_1p() }
-}
-
-/// Fills `out` with independent standard normal draws (Box–Muller on `rng`, both
-/// values of each pair used).
-pub fn fill_standard_normal(rng: &mut Rng, out: &mut [f32]) {
-    for pair in out.chunks_mut(2) {
-        let u1 = 1.0 - rng.random::<f64>(); // (0, 1]
-        let u2: f64 = rng.random();
-        let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
-        pair[0] = (r * c) as f32;
-        if let Some(second) = pair.get_mut(1) {
-            *second = (r * s) as f32;
-        }
-    }
 }
 
 /// The reparameterised, tanh-squashed Gaussian sample of each row: `a = tanh(μ + σ·ε)`

@@ -6,12 +6,18 @@
 //! Unknown keys are rejected; [`ExperimentConfig::validate`] names the offending key, the
 //! value and what is allowed.
 
+mod keys;
+mod method;
+
+pub use keys::WrittenKeys;
+pub use method::{Directions, GoalChoice, MethodParts, Resets, SwitchRule};
+
 use crate::agent::DqnConfig;
 use crate::agent::sac::SacConfig;
+use crate::env::RewardType;
 use crate::env::TaskKind;
 use crate::env::minitaur::MinitaurOptions;
 use crate::env::peg::PegOptions;
-use crate::env::tabletop::RewardType;
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -74,6 +80,20 @@ impl EnvName {
     }
 }
 
+impl std::str::FromStr for EnvName {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|e| e.as_str() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|e| e.as_str()).collect();
+                format!("unknown task `{s}`: expected one of {}", names.join(", "))
+            })
+    }
+}
+
 /// Training methods (one `--method` each).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -125,29 +145,21 @@ impl Method {
             Method::RiscNoBootstrap => "risc_no_bootstrap",
         }
     }
+}
 
-    /// Whether a backward controller exists.
-    pub fn has_backward(self) -> bool {
-        matches!(
-            self,
-            Method::Risc
-                | Method::Fbrl
-                | Method::Rc
-                | Method::RiscNoSwitching
-                | Method::RiscNoBootstrap
-        )
-    }
+impl std::str::FromStr for Method {
+    type Err = String;
 
-    /// Whether the RISC success-probability switcher decides early switches.
-    pub fn uses_risc_switcher(self) -> bool {
-        matches!(self, Method::Risc | Method::RiscNoBootstrap)
-    }
-
-    /// The SAC `trunc_as_terminal` a continuous run of this method uses: `fbrl` (EARL's
-    /// FBRL) and `risc_no_bootstrap` force `true`; every other method keeps `configured`
-    /// (`sac.trunc_as_terminal`, default false).
-    pub fn trunc_as_terminal(self, configured: bool) -> bool {
-        matches!(self, Method::Fbrl | Method::RiscNoBootstrap) || configured
+    /// The config name (`risc_no_switching`) or its CLI spelling (`risc-no-switching`).
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let snake = s.replace('-', "_");
+        Self::ALL
+            .into_iter()
+            .find(|m| m.as_str() == snake)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|m| m.as_str()).collect();
+                format!("unknown method `{s}`: expected one of {}", names.join(", "))
+            })
     }
 }
 
@@ -311,55 +323,55 @@ pub const PRESETS: &[Preset] = &[
         env: EnvName::FourRooms,
         name: "paper",
         description: "the paper's / risc_4r.yaml settings (default)",
-        toml: include_str!("../assets/configs/four-rooms.paper.toml"),
+        toml: include_str!("../../assets/configs/four-rooms.paper.toml"),
     },
     Preset {
         env: EnvName::FourRooms,
         name: "tuned",
         description: "a documented variant that solves 4rooms reliably (see README)",
-        toml: include_str!("../assets/configs/four-rooms.tuned.toml"),
+        toml: include_str!("../../assets/configs/four-rooms.tuned.toml"),
     },
     Preset {
         env: EnvName::FourRooms,
         name: "interactive",
         description: "a small exact network for live training in the playground (its default)",
-        toml: include_str!("../assets/configs/four-rooms.interactive.toml"),
+        toml: include_str!("../../assets/configs/four-rooms.interactive.toml"),
     },
     Preset {
         env: EnvName::Tabletop,
         name: "paper",
         description: "the paper's / risc_tm.yaml settings with timeout-aware bootstrapping (default)",
-        toml: include_str!("../assets/configs/tabletop.paper.toml"),
+        toml: include_str!("../../assets/configs/tabletop.paper.toml"),
     },
     Preset {
         env: EnvName::TabletopPhysics,
         name: "paper",
         description: "the tabletop paper settings on the rapier2d variant, scripted demos",
-        toml: include_str!("../assets/configs/tabletop-physics.paper.toml"),
+        toml: include_str!("../../assets/configs/tabletop-physics.paper.toml"),
     },
     Preset {
         env: EnvName::PointMass,
         name: "paper",
         description: "sanity task (no paper counterpart): small SAC, short phases, learns in seconds",
-        toml: include_str!("../assets/configs/tabletop-point-mass.toml"),
+        toml: include_str!("../../assets/configs/tabletop-point-mass.toml"),
     },
     Preset {
         env: EnvName::Door,
         name: "paper",
         description: "risc_sd.yaml settings on Door2D (earl-envs §B.2), scripted demos",
-        toml: include_str!("../assets/configs/door.paper.toml"),
+        toml: include_str!("../../assets/configs/door.paper.toml"),
     },
     Preset {
         env: EnvName::Peg,
         name: "paper",
         description: "risc_sp.yaml settings on Peg2D (earl-envs §B.3), scripted demos",
-        toml: include_str!("../assets/configs/peg.paper.toml"),
+        toml: include_str!("../../assets/configs/peg.paper.toml"),
     },
     Preset {
         env: EnvName::Minitaur,
         name: "paper",
         description: "risc_minitaur.yaml settings on Minitaur2D (earl-envs §B.4), dense reward, no demos",
-        toml: include_str!("../assets/configs/minitaur.paper.toml"),
+        toml: include_str!("../../assets/configs/minitaur.paper.toml"),
     },
 ];
 
@@ -386,6 +398,19 @@ fn parse_table(text: &str, source_name: &str) -> Result<toml::Table> {
         source_name: source_name.to_string(),
         message: e.to_string(),
     })
+}
+
+fn deserialize(table: toml::Table, source_name: &str) -> Result<ExperimentConfig> {
+    toml::Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| Error::ConfigParse {
+            source_name: source_name.into(),
+            message: e.to_string(),
+        })
+}
+
+fn to_table(cfg: &ExperimentConfig) -> toml::Table {
+    toml::Table::try_from(cfg).unwrap_or_default()
 }
 
 /// Recursively merges `over` into `base` (tables merge, other values replace).
@@ -458,6 +483,11 @@ pub struct ConfigSources {
 }
 
 impl ExperimentConfig {
+    /// What the method is made of on this task.
+    pub fn method_parts(&self) -> MethodParts {
+        MethodParts::of(self.method, self.env.task_kind().is_some())
+    }
+
     /// The task options of the `[minitaur]` and `[peg]` tables.
     pub fn task_options(&self) -> crate::env::TaskOptions {
         crate::env::TaskOptions {
@@ -489,10 +519,15 @@ impl ExperimentConfig {
         let name = src.preset.as_deref().unwrap_or("paper");
         let p = preset(env, name)?;
         let mut table = parse_table(p.toml, &format!("preset {}/{}", env.as_str(), p.name))?;
+        let mut src_written = std::collections::BTreeSet::new();
         if let Some(t) = file_table {
+            keys::leaves("", &toml::Value::Table(t.clone()), &mut src_written);
             merge(&mut table, t);
         }
         for s in &src.sets {
+            let mut one = toml::Table::new();
+            apply_set(&mut one, s)?;
+            keys::leaves("", &toml::Value::Table(one), &mut src_written);
             apply_set(&mut table, s)?;
         }
         table.insert("env".into(), toml::Value::String(env.as_str().into()));
@@ -508,15 +543,38 @@ impl ExperimentConfig {
                 .map_err(|_| Error::config("train_steps", n, "at most 2^63 − 1"))?;
             table.insert("train_steps".into(), toml::Value::Integer(v));
         }
-        let cfg: ExperimentConfig =
-            toml::Value::Table(table)
-                .try_into()
-                .map_err(|e: toml::de::Error| Error::ConfigParse {
-                    source_name: "resolved config".into(),
-                    message: e.to_string(),
-                })?;
+        let mut cfg = deserialize(table.clone(), "resolved config")?;
+        let keys = Self::written_keys(&src_written, &table, &cfg, p)?;
+        cfg.settle(&keys)?;
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// The keys of `written` and which of them change what `preset` gives for the same
+    /// task and method.
+    fn written_keys(
+        written: &std::collections::BTreeSet<String>,
+        table: &toml::Table,
+        cfg: &ExperimentConfig,
+        preset: &Preset,
+    ) -> Result<WrittenKeys> {
+        let mut base = parse_table(preset.toml, preset.name)?;
+        for k in ["env", "method", "seed", "train_steps"] {
+            if let Some(v) = table.get(k) {
+                base.insert(k.into(), v.clone());
+            }
+        }
+        let baseline = to_table(&deserialize(base, "preset")?);
+        let resolved = to_table(cfg);
+        let changed = written
+            .iter()
+            .filter(|k| keys::lookup(&resolved, k) != keys::lookup(&baseline, k))
+            .cloned()
+            .collect();
+        Ok(WrittenKeys {
+            written: written.clone(),
+            changed,
+        })
     }
 
     /// Parses a complete config (e.g. a run directory's `config.toml`) and validates it.
@@ -524,12 +582,24 @@ impl ExperimentConfig {
     /// # Errors
     /// As [`ExperimentConfig::resolve`].
     pub fn from_toml(text: &str, source_name: &str) -> Result<Self> {
-        let cfg: ExperimentConfig = toml::from_str(text).map_err(|e| Error::ConfigParse {
+        let mut cfg: ExperimentConfig = toml::from_str(text).map_err(|e| Error::ConfigParse {
             source_name: source_name.to_string(),
             message: e.to_string(),
         })?;
+        cfg.settle(&WrittenKeys::default())?;
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// The config of run directory `dir` (its `config.toml`): the one way every reader of
+    /// run directories (reports, figures, resume) reads it.
+    ///
+    /// # Errors
+    /// [`Error::Io`] naming the file, or what [`ExperimentConfig::from_toml`] fails with.
+    pub fn from_run_dir(dir: &std::path::Path) -> Result<Self> {
+        let path = dir.join("config.toml");
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+        Self::from_toml(&text, &path.display().to_string())
     }
 
     /// The config as TOML.
@@ -592,6 +662,13 @@ impl ExperimentConfig {
                 "method",
                 self.method.as_str(),
                 "a continuous task (for four-rooms use agent.bootstrap = \"terminal\")",
+            ));
+        } else if self.method == Method::RiscNoSwitching {
+            return Err(Error::config(
+                "method",
+                self.method.as_str(),
+                "a continuous task: on four-rooms it is the same run as fbrl (phases end only on \
+                 success or the phase limit and bootstrap as agent.bootstrap says), so use fbrl",
             ));
         }
         positive("train_steps", self.train_steps)?;
@@ -662,14 +739,14 @@ mod tests {
     fn sets_override_nested_keys() {
         let src = ConfigSources {
             sets: vec![
-                "switcher.conservative_factor=0.5".into(),
+                "switcher.phase_step_limit=50".into(),
                 "agent.representation_net.mlp_layers=[64]".into(),
                 "method=fbrl".into(),
             ],
             ..Default::default()
         };
         let cfg = ExperimentConfig::resolve(&src).expect("resolves");
-        assert_eq!(cfg.switcher.conservative_factor, 0.5);
+        assert_eq!(cfg.switcher.phase_step_limit, 50);
         assert_eq!(cfg.agent.representation_net.mlp_layers, vec![64]);
         assert_eq!(cfg.method, Method::Fbrl);
     }

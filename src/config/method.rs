@@ -1,0 +1,127 @@
+//! [`MethodParts`]: a method as the controller runs it, assembled in one place from parts.
+//!
+//! Every `--method` is one arm of [`MethodParts::of`] (no wildcard arms: a new
+//! [`Method`] does not compile until it says what it is made of). The controller reads
+//! only the parts, never the method's name.
+
+use super::{Bootstrap, Method};
+use crate::env::Direction;
+use serde::{Deserialize, Serialize};
+
+/// Which controllers act.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Directions {
+    /// Forward only: a phase that ends starts a new forward phase (naive, episodic).
+    ForwardOnly,
+    /// Forward and backward phases alternate.
+    ForwardBackward,
+}
+
+/// The goal each direction's phase gets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum GoalChoice {
+    /// Forward phases draw uniformly from the task's goal states, backward phases from its
+    /// initial states (the original's `FBGoalGenerator`).
+    TaskGoals,
+}
+
+/// When a phase may end before success or the phase limit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SwitchRule {
+    /// Never early: phases end on success or at `phase_step_limit` (FBRL).
+    Never,
+    /// RISC's hazard on the acting agent's success critic (the paper's switching
+    /// function; `SuccessProbabilityGoalSwitcher` in the original's
+    /// `risc/agents/goal_generators.py`).
+    Risc,
+    /// The reverse curriculum: leave a backward phase once the forward agent's success
+    /// probability from here drops below `success_threshold` (the paper's Figure 3
+    /// baseline; `ReverseCurriculumGoalSwitcher` in `goal_generators.py`).
+    ReverseCurriculum,
+}
+
+/// When the env is put back at its initial state besides the interventions every
+/// `train_horizon` steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Resets {
+    /// Never: reset-free.
+    ResetFree,
+    /// After every phase (the episodic oracle).
+    EveryPhase,
+}
+
+/// What a method is made of.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MethodParts {
+    /// Which controllers act.
+    pub directions: Directions,
+    /// The goal of each phase.
+    pub goals: GoalChoice,
+    /// Early switches.
+    pub switch: SwitchRule,
+    /// How the Q target treats truncations when the method fixes it; `None` leaves it to
+    /// the config (`agent.bootstrap` on 4rooms, `sac.trunc_as_terminal` on the SAC tasks).
+    pub bootstrap: Option<Bootstrap>,
+    /// Env resets.
+    pub resets: Resets,
+}
+
+impl MethodParts {
+    /// The parts of `method`; `continuous` says whether the task is a SAC task, where
+    /// EARL's FBRL (`buggy_gc_fb_sac`) treats truncations as terminal.
+    pub fn of(method: Method, continuous: bool) -> Self {
+        use Directions::{ForwardBackward, ForwardOnly};
+        let reset_free = |directions, switch, bootstrap| Self {
+            directions,
+            goals: GoalChoice::TaskGoals,
+            switch,
+            bootstrap,
+            resets: Resets::ResetFree,
+        };
+        match method {
+            Method::Risc => reset_free(ForwardBackward, SwitchRule::Risc, None),
+            Method::Fbrl => reset_free(
+                ForwardBackward,
+                SwitchRule::Never,
+                continuous.then_some(Bootstrap::Terminal),
+            ),
+            Method::Naive => reset_free(ForwardOnly, SwitchRule::Never, None),
+            Method::Rc => reset_free(ForwardBackward, SwitchRule::ReverseCurriculum, None),
+            Method::Episodic => Self {
+                resets: Resets::EveryPhase,
+                ..reset_free(ForwardOnly, SwitchRule::Never, None)
+            },
+            Method::RiscNoSwitching => reset_free(ForwardBackward, SwitchRule::Never, None),
+            Method::RiscNoBootstrap => {
+                reset_free(ForwardBackward, SwitchRule::Risc, Some(Bootstrap::Terminal))
+            }
+        }
+    }
+
+    /// Whether backward phases exist.
+    pub fn has_backward(&self) -> bool {
+        self.directions == Directions::ForwardBackward
+    }
+
+    /// Whether the agent acting in `d` needs a success critic: RISC's switcher reads the
+    /// acting agent's, the reverse curriculum only the forward agent's.
+    pub fn needs_success_critic(&self, d: Direction) -> bool {
+        match self.switch {
+            SwitchRule::Never => false,
+            SwitchRule::Risc => true,
+            SwitchRule::ReverseCurriculum => d == Direction::Forward,
+        }
+    }
+
+    /// The direction of the phase after one in `d` ended; `reset` says whether the env was
+    /// just reset (an intervention or an episodic reset), which always starts forward.
+    pub fn next_direction(&self, d: Direction, reset: bool) -> Direction {
+        if reset {
+            return Direction::Forward;
+        }
+        match self.directions {
+            Directions::ForwardOnly => Direction::Forward,
+            Directions::ForwardBackward => d.flip(),
+        }
+    }
+}

@@ -1,0 +1,156 @@
+//! [`Run`]: a reset-free run of any task, the one type the CLI, the sweep workers, the
+//! checkpoints and the playground session drive.
+
+use super::continuous::ContinuousTrainer;
+use super::controller::{Controller, StepReport};
+use super::counters::Counters;
+use super::grid::Trainer;
+use super::task::Task;
+use crate::config::ExperimentConfig;
+use crate::env::Direction;
+use crate::error::Result;
+use crate::metrics::{EvalRecord, WalkerDiagnostics};
+use serde::{Deserialize, Serialize};
+
+/// A run of 4rooms (DQN) or of a continuous task (SAC): the same [`Controller`] over
+/// either task family.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub enum Run {
+    /// 4rooms.
+    Grid(Box<Trainer>),
+    /// A continuous task.
+    Continuous(Box<ContinuousTrainer>),
+}
+
+/// Calls `$body` with `$c` bound to the controller inside `$run`, whichever family it is.
+macro_rules! with_controller {
+    ($run:expr, $c:ident => $body:expr) => {
+        match $run {
+            Run::Grid($c) => $body,
+            Run::Continuous($c) => $body,
+        }
+    };
+}
+
+impl Run {
+    /// A fresh run of `config` (validated by [`ExperimentConfig::resolve`]); the task
+    /// decides the family.
+    ///
+    /// # Errors
+    /// What building the task, its demos or the agents fails with.
+    pub fn new(config: ExperimentConfig) -> Result<Self> {
+        Ok(if config.env.task_kind().is_some() {
+            Run::Continuous(Box::new(Controller::new(config)?))
+        } else {
+            Run::Grid(Box::new(Controller::new(config)?))
+        })
+    }
+
+    /// The family's name as checkpoints record it (`"four-rooms"`, `"continuous"`).
+    pub fn kind(&self) -> &'static str {
+        fn kind<T: Task>(_: &Controller<T>) -> &'static str {
+            T::KIND
+        }
+        with_controller!(self, c => kind(c))
+    }
+
+    /// The run's config (the effective one: what runs).
+    pub fn config(&self) -> &ExperimentConfig {
+        with_controller!(self, c => c.config())
+    }
+
+    /// Train steps done.
+    pub fn steps_done(&self) -> u64 {
+        with_controller!(self, c => c.steps_done())
+    }
+
+    /// Whether all train steps are done.
+    pub fn finished(&self) -> bool {
+        with_controller!(self, c => c.finished())
+    }
+
+    /// Running totals.
+    pub fn counters(&self) -> Counters {
+        with_controller!(self, c => c.counters())
+    }
+
+    /// The acting direction and the steps of the current phase.
+    pub fn phase_progress(&self) -> (Direction, u32) {
+        with_controller!(self, c => (c.phase().direction, c.phase().steps))
+    }
+
+    /// One train step.
+    pub fn step(&mut self) -> StepReport {
+        with_controller!(self, c => c.step())
+    }
+
+    /// The final evaluation (logged at `train_steps + 1`).
+    pub fn final_eval(&mut self) -> EvalRecord {
+        with_controller!(self, c => c.final_eval())
+    }
+
+    /// All evaluations so far as `(step, success, return)`.
+    pub fn evals(&self) -> &[(u64, f64, f64)] {
+        with_controller!(self, c => c.evals())
+    }
+
+    /// Threads per gradient step (never changes results).
+    pub fn set_threads(&mut self, threads: usize) {
+        with_controller!(self, c => c.set_threads(threads))
+    }
+
+    /// Re-creates scratch state after deserialisation.
+    pub fn after_load(&mut self) {
+        with_controller!(self, c => c.after_load())
+    }
+
+    /// Env resets at the intervention horizon so far.
+    pub fn num_interventions(&self) -> u64 {
+        with_controller!(self, c => c.num_interventions())
+    }
+
+    /// The walker's falls and motor shutdowns (none for the other tasks).
+    pub fn walker(&self) -> Option<WalkerDiagnostics> {
+        with_controller!(self, c => c.walker())
+    }
+
+    /// Whether the run writes Figure 3 records (`fig3.jsonl`): 4rooms only.
+    pub fn has_fig3(&self) -> bool {
+        match self {
+            Run::Grid(_) => true,
+            Run::Continuous(_) => false,
+        }
+    }
+
+    /// The 4rooms run, if it is one.
+    pub fn grid(&self) -> Option<&Trainer> {
+        match self {
+            Run::Grid(t) => Some(t),
+            Run::Continuous(_) => None,
+        }
+    }
+
+    /// The 4rooms run, mutably.
+    pub fn grid_mut(&mut self) -> Option<&mut Trainer> {
+        match self {
+            Run::Grid(t) => Some(t),
+            Run::Continuous(_) => None,
+        }
+    }
+
+    /// The continuous run, if it is one.
+    pub fn continuous(&self) -> Option<&ContinuousTrainer> {
+        match self {
+            Run::Continuous(t) => Some(t),
+            Run::Grid(_) => None,
+        }
+    }
+
+    /// The continuous run, mutably.
+    pub fn continuous_mut(&mut self) -> Option<&mut ContinuousTrainer> {
+        match self {
+            Run::Continuous(t) => Some(t),
+            Run::Grid(_) => None,
+        }
+    }
+}

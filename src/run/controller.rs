@@ -1,0 +1,358 @@
+//! [`Controller`]: the reset-free loop, written once for every task and method.
+//!
+//! One train step (the order of the original's `gc_rf_agent.py` and `earl.py`):
+//! 1. If the phase has no goal yet, draw it ([`GoalChoice`]: forward from the task's goal
+//!    states, backward from its initial states).
+//! 2. The acting agent picks an action for `s ⊕ g`; the phase counter `t` increments.
+//! 3. The env steps to `s'`.
+//! 4. `terminated = success(s', g)`; the switch rule decides on the **pre-action** state
+//!    `s` (RISC: the acting agent's `p(s, g)`; the reverse curriculum: the forward agent's
+//!    towards a drawn task goal); `failure = t ≥ M`; the env horizon is reached when
+//!    `train_horizon` steps have passed since the last intervention;
+//!    `truncated = (¬terminated ∧ (failure ∨ switch)) ∨ horizon`.
+//! 5. The acting agent stores `(s, a, reward(s', g), s', g, terminated, truncated)` and
+//!    maybe learns.
+//! 6. If the phase ended it is labelled ([`EpisodeEnd`]: `Terminated` on success, else
+//!    `Truncated` by the env horizon, the phase limit or a switch, in that priority) and
+//!    the next phase's direction is chosen ([`MethodParts::next_direction`]). At the env
+//!    horizon the env is reset (an *intervention*) and the next phase is forward; the
+//!    episodic oracle resets after every phase.
+//! 7. Every `test_frequency` steps: the deployed-policy evaluation; every `vis_frequency`
+//!    steps: the Figure 3 maps, for tasks that have them.
+
+use super::counters::Counters;
+use super::phase::Phase;
+use super::task::{Goal, Learner, State, Task, Transition};
+use crate::config::ExperimentConfig;
+use crate::config::{GoalChoice, MethodParts, Resets, SwitchRule};
+use crate::env::{Direction, EpisodeEnd, Truncation};
+use crate::error::Result;
+use crate::metrics::{EvalRecord, Fig3Record, PhaseRecord, WalkerDiagnostics};
+use crate::seed::{Rng, SeedStream};
+use crate::switcher::{GoalGenerator, ReverseCurriculumSwitcher, RiscSwitcher};
+use serde::{Deserialize, Serialize};
+
+/// What one [`Controller::step`] produced.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StepReport {
+    /// A phase ended at this step.
+    pub phase_end: Option<PhaseRecord>,
+    /// An evaluation ran after this step.
+    pub eval: Option<EvalRecord>,
+    /// Figure 3 maps were taken after this step.
+    pub fig3: Option<Fig3Record>,
+    /// Whether a gradient step was taken.
+    pub learned: bool,
+}
+
+/// The state of the method's switch rule.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+enum Switcher {
+    Never,
+    Risc(RiscSwitcher),
+    ReverseCurriculum(ReverseCurriculumSwitcher),
+}
+
+impl Switcher {
+    fn new(rule: SwitchRule, config: &ExperimentConfig, rng: Rng) -> Self {
+        match rule {
+            SwitchRule::Never => Switcher::Never,
+            SwitchRule::Risc => Switcher::Risc(RiscSwitcher::new(&config.switcher, rng)),
+            SwitchRule::ReverseCurriculum => Switcher::ReverseCurriculum(
+                ReverseCurriculumSwitcher::new(config.switcher.success_threshold, rng),
+            ),
+        }
+    }
+}
+
+/// The whole state of a reset-free run of task family `T` (serialisable for checkpoints).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound(
+    serialize = "T: Serialize",
+    deserialize = "T: serde::de::DeserializeOwned"
+))]
+pub struct Controller<T: Task> {
+    config: ExperimentConfig,
+    parts: MethodParts,
+    task: T,
+    forward: T::Agent,
+    backward: Option<T::Agent>,
+    switcher: Switcher,
+    goals: GoalGenerator<Goal<T>>,
+    eval_rng: Rng,
+    phase: Phase<Goal<T>>,
+    step: u64,
+    since_intervention: u64,
+    interventions: u64,
+    counters: Counters,
+    evals: Vec<(u64, f64, f64)>,
+}
+
+impl<T: Task> Controller<T> {
+    /// A fresh run of `config` (validated by [`ExperimentConfig::resolve`]).
+    ///
+    /// # Errors
+    /// What the task family fails with while building the env, its demos or the agents.
+    pub fn new(config: ExperimentConfig) -> Result<Self> {
+        let parts = config.method_parts();
+        let seeds = SeedStream::new(config.seed);
+        let (task, agents) = T::build(&config, &parts, &seeds)?;
+        let goals = match parts.goals {
+            GoalChoice::TaskGoals => GoalGenerator::new(
+                task.goal_states(),
+                task.initial_states(),
+                seeds.rng("goals"),
+            ),
+        };
+        Ok(Self {
+            switcher: Switcher::new(parts.switch, &config, seeds.rng("switcher")),
+            parts,
+            task,
+            forward: agents.forward,
+            backward: agents.backward,
+            goals,
+            eval_rng: seeds.rng("eval"),
+            phase: Phase::new(Direction::Forward),
+            step: 0,
+            since_intervention: 0,
+            interventions: 0,
+            counters: Counters::default(),
+            evals: Vec::new(),
+            config,
+        })
+    }
+
+    /// Re-creates scratch state after deserialisation.
+    pub fn after_load(&mut self) {
+        self.forward.after_load();
+        if let Some(b) = self.backward.as_mut() {
+            b.after_load();
+        }
+    }
+
+    /// Threads per gradient step (results never depend on it).
+    pub fn set_threads(&mut self, threads: usize) {
+        self.forward.set_threads(threads);
+        if let Some(b) = self.backward.as_mut() {
+            b.set_threads(threads);
+        }
+    }
+
+    /// The config.
+    pub fn config(&self) -> &ExperimentConfig {
+        &self.config
+    }
+
+    /// What the method is made of.
+    pub fn parts(&self) -> &MethodParts {
+        &self.parts
+    }
+
+    /// The task (env and its measurements).
+    pub fn task(&self) -> &T {
+        &self.task
+    }
+
+    /// Train steps done.
+    pub fn steps_done(&self) -> u64 {
+        self.step
+    }
+
+    /// Whether all train steps are done.
+    pub fn finished(&self) -> bool {
+        self.step >= self.config.train_steps
+    }
+
+    /// Running totals.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// Interventions so far: env resets at the `train_horizon`.
+    pub fn num_interventions(&self) -> u64 {
+        self.interventions
+    }
+
+    /// The current phase.
+    pub fn phase(&self) -> &Phase<Goal<T>> {
+        &self.phase
+    }
+
+    /// All evaluations so far as `(step, success, return)`.
+    pub fn evals(&self) -> &[(u64, f64, f64)] {
+        &self.evals
+    }
+
+    /// The walker's falls and motor shutdowns so far (`None` for the other tasks).
+    pub fn walker(&self) -> Option<WalkerDiagnostics> {
+        self.task.walker(self.step)
+    }
+
+    /// The forward agent (shared by both directions unless agents are separate).
+    pub fn forward_agent(&self) -> &T::Agent {
+        &self.forward
+    }
+
+    /// The backward agent, when the method has a separate one.
+    pub fn backward_agent(&self) -> Option<&T::Agent> {
+        self.backward.as_ref()
+    }
+
+    /// The agent acting in direction `d`.
+    pub fn agent_mut(&mut self, d: Direction) -> &mut T::Agent {
+        match (d, self.backward.as_mut()) {
+            (Direction::Backward, Some(b)) => b,
+            _ => &mut self.forward,
+        }
+    }
+
+    /// The task and both agents at once (for maps that read several of them).
+    pub fn task_and_agents(&mut self) -> (&mut T, &mut T::Agent, Option<&mut T::Agent>) {
+        (&mut self.task, &mut self.forward, self.backward.as_mut())
+    }
+
+    fn phase_goal(&mut self) -> Goal<T> {
+        if let Some(g) = &self.phase.goal {
+            return g.clone();
+        }
+        let g = self.goals.generate(self.phase.direction);
+        self.phase.goal = Some(g.clone());
+        g
+    }
+
+    /// Decides a switch for the agent acting in `d` at phase step `t` on the pre-action
+    /// state `s`, and the success probability it decided on.
+    fn decide_switch(
+        &mut self,
+        d: Direction,
+        t: u32,
+        s: &State<T>,
+        goal: &Goal<T>,
+    ) -> (bool, Option<f32>) {
+        match self.switcher {
+            Switcher::Never => (false, None),
+            Switcher::Risc(_) => {
+                let p = self.agent_mut(d).success_prob(s, goal);
+                let Switcher::Risc(sw) = &mut self.switcher else {
+                    unreachable!("matched above")
+                };
+                (sw.should_switch(d, t, p.unwrap_or(0.0)), p)
+            }
+            Switcher::ReverseCurriculum(_) if d == Direction::Forward => (false, None),
+            Switcher::ReverseCurriculum(ref mut sw) => {
+                let gi = sw.draw_goal(self.goals.goal_states().len());
+                let p = self.forward.success_prob(s, &self.goals.goal_states()[gi]);
+                (sw.should_switch(p.unwrap_or(0.0)), p)
+            }
+        }
+    }
+
+    /// Runs one train step (see the module docs).
+    pub fn step(&mut self) -> StepReport {
+        let d = self.phase.direction;
+        let goal = self.phase_goal();
+        let s = self.task.state();
+        let action = self.agent_mut(d).act(&s, &goal);
+        self.phase.steps += 1;
+        let t = self.phase.steps;
+        let s2 = self.task.step(&action);
+        self.since_intervention += 1;
+        self.task.observe(d, &s, &s2);
+        let terminated = self.task.success(&s2, &goal);
+        let (switch, p) = self.decide_switch(d, t, &s, &goal);
+        let failure = t >= self.config.switcher.phase_step_limit;
+        let horizon =
+            self.config.train_horizon > 0 && self.since_intervention >= self.config.train_horizon;
+        let truncated = (!terminated && (failure || switch)) || horizon;
+        let reward = self.task.reward(&s2, &goal);
+        let learned = self.agent_mut(d).update(Transition {
+            obs: s,
+            action,
+            reward,
+            next_obs: s2,
+            goal,
+            terminated,
+            truncated,
+        });
+        self.counters.updates += u64::from(learned);
+        self.step += 1;
+        let mut report = StepReport {
+            learned,
+            ..StepReport::default()
+        };
+        if terminated || truncated {
+            let end = if terminated {
+                EpisodeEnd::Terminated
+            } else if horizon {
+                EpisodeEnd::Truncated(Truncation::EnvHorizon)
+            } else if failure {
+                EpisodeEnd::Truncated(Truncation::PhaseLimit)
+            } else {
+                EpisodeEnd::Truncated(Truncation::Switch)
+            };
+            report.phase_end = Some(self.end_phase(d, t, end, p));
+        }
+        if self.step.is_multiple_of(self.config.test_frequency) {
+            report.eval = Some(self.evaluate(self.step));
+        }
+        if self.step.is_multiple_of(self.config.vis_frequency) {
+            report.fig3 = self.fig3_record();
+        }
+        report
+    }
+
+    /// Counts and records the end of the phase in `d` after `t` steps, starts the next
+    /// one, and resets the env at the horizon or after every episodic phase.
+    fn end_phase(&mut self, d: Direction, t: u32, end: EpisodeEnd, p: Option<f32>) -> PhaseRecord {
+        self.counters.record(end, d);
+        let horizon = end == EpisodeEnd::Truncated(Truncation::EnvHorizon);
+        let reset = horizon || self.parts.resets == Resets::EveryPhase;
+        self.phase = Phase::new(self.parts.next_direction(d, reset));
+        if let Switcher::Risc(sw) = &mut self.switcher {
+            sw.new_phase();
+        }
+        if reset {
+            self.task.reset();
+            self.counters.resets += 1;
+        }
+        if horizon {
+            self.since_intervention = 0;
+            self.interventions += 1;
+            tracing::info!(
+                step = self.step,
+                num_interventions = self.interventions,
+                "intervention: train env reset"
+            );
+        }
+        PhaseRecord {
+            step: self.step,
+            direction: d,
+            length: t,
+            end,
+            success_prob: p,
+        }
+    }
+
+    /// The final evaluation, logged at `train_steps + 1` (as the original's logger does).
+    pub fn final_eval(&mut self) -> EvalRecord {
+        self.evaluate(self.step + 1)
+    }
+
+    /// The deployed-policy evaluation, recorded as after train step `step`.
+    pub fn evaluate(&mut self, step: u64) -> EvalRecord {
+        let record = self
+            .task
+            .evaluate(&self.config, &mut self.forward, &mut self.eval_rng, step);
+        self.evals.push((step, record.success, record.ret));
+        record
+    }
+
+    /// The Figure 3 record at the current step, for tasks that have one.
+    pub fn fig3_record(&mut self) -> Option<Fig3Record> {
+        self.task.fig3(
+            &self.config,
+            (&mut self.forward, self.backward.as_mut()),
+            self.step,
+        )
+    }
+}
