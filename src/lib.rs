@@ -8,10 +8,16 @@
 //!
 //! ```text
 //! env ──► replay ──► agent ──► switcher ──► run ──► metrics ──► ui
-//!  (4rooms, tabletop,  (circular)  (DQN, SAC +   (RISC, RC,   (Trainer,      (eval.csv,   (egui views,
-//!   rapier2d tasks)                success       goals)       continuous,    phases.csv,   Figure 3,
+//!  (4rooms, tabletop,  (circular)  (DQN, SAC +   (RISC, RC,   (Controller,   (eval.csv,   (egui views,
+//!   rapier2d tasks)                success       goals)       Task/Learner,  phases.csv,   Figure 3,
 //!                                  critics)                   checkpoints)   fig3.jsonl)   playground)
 //! ```
+//!
+//! Where to start reading: [`run::Controller`] is the reset-free loop, written once; it
+//! drives a [`run::Task`] and two [`run::Learner`]s, implemented by [`run::GridTask`]
+//! (4rooms, DQN) and [`run::SacTask`] (the continuous tasks, SAC). A method is a
+//! [`config::MethodParts`] value assembled in [`config::MethodParts::of`]; the README's
+//! *Architecture* section walks through adding a method and a task.
 //!
 //! `nn` (layers on flat parameter vectors, GEMM through `matrixmultiply`) and `compute`
 //! (the same networks as programs for batched evaluation: a CPU reference and WGSL kernels
