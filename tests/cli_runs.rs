@@ -370,8 +370,6 @@ fn settings_a_run_would_ignore_are_errors_naming_them() {
             "--env tabletop --set peg.assist_grasp=false",
             "peg.assist_grasp",
         ),
-        ("--env tabletop --threads 2", "--threads"),
-        ("--env door --device gpu", "--device gpu"),
     ] {
         let dir = scratch("ignored");
         let out = risc()
@@ -435,6 +433,44 @@ fn a_run_directory_records_the_config_that_ran() {
         );
     }
     for d in [dir, again] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn two_threads_give_a_sac_run_the_same_bytes() {
+    let run = |threads: &str, name: &str| {
+        let dir = scratch(name);
+        let mut c = risc();
+        c.args([
+            "train", "--env", "tabletop", "--seed", "2", "--steps", "500",
+        ])
+        .args(["--threads", threads, "--out"])
+        .arg(&dir);
+        for s in [
+            "sac.min_replay_history=300",
+            "sac.hidden_units=[128, 128]",
+            "sac.batch_size=128",
+            "test_frequency=250",
+            "test_episodes=2",
+            "test_max_steps=50",
+        ] {
+            c.args(["--set", s]);
+        }
+        assert_success(c);
+        dir
+    };
+    let one = run("1", "sac-threads-1");
+    let two = run("2", "sac-threads-2");
+    for f in ["eval.csv", "phases.csv", "config.toml"] {
+        assert_eq!(
+            std::fs::read(one.join(f)).expect("one"),
+            std::fs::read(two.join(f)).expect("two"),
+            "{f}"
+        );
+    }
+    assert_eq!(deterministic_summary(&one), deterministic_summary(&two));
+    for d in [one, two] {
         let _ = std::fs::remove_dir_all(d);
     }
 }

@@ -581,3 +581,81 @@ fn trainer_maps_through_the_gpu_match_its_cpu_networks() {
         assert_eq!(qf.len(), 260);
     });
 }
+
+/// `risc train --device gpu` on tabletop runs the evaluation episodes' policy through the
+/// GPU: training (phases.csv) is byte for byte the CPU run's, evaluation success the same
+/// and returns within the parity tolerance accumulated over the episodes.
+#[test]
+fn a_sac_run_evaluates_on_the_gpu_like_on_the_cpu() {
+    let run = |device: &str| {
+        let dir =
+            std::env::temp_dir().join(format!("risc-gpu-eval-{}-{device}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_risc"));
+        c.args([
+            "train", "--env", "tabletop", "--seed", "1", "--steps", "800",
+        ])
+        .args(["--device", device, "--out"])
+        .arg(&dir)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir());
+        for s in [
+            "sac.min_replay_history=300",
+            "sac.hidden_units=[64, 64]",
+            "sac.batch_size=64",
+            "test_frequency=400",
+            "test_episodes=4",
+            "reward_type=\"dense\"",
+        ] {
+            c.args(["--set", s]);
+        }
+        (c.output().expect("runs"), dir)
+    };
+    let (cpu, cpu_dir) = run("cpu");
+    assert!(
+        cpu.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cpu.stderr)
+    );
+    let (gpu, gpu_dir) = run("gpu");
+    let err = String::from_utf8_lossy(&gpu.stderr);
+    if !gpu.status.success() && err.contains("no usable GPU adapter") {
+        assert!(
+            std::env::var("RISC_REQUIRE_GPU").as_deref() != Ok("1"),
+            "RISC_REQUIRE_GPU=1 but no GPU adapter: {err}"
+        );
+        eprintln!("no GPU adapter, GPU evaluation not checked: {err}");
+        return;
+    }
+    assert!(gpu.status.success(), "{err}");
+    let read = |d: &std::path::Path, f: &str| std::fs::read_to_string(d.join(f)).expect("read");
+    assert_eq!(read(&cpu_dir, "phases.csv"), read(&gpu_dir, "phases.csv"));
+    let rows = |d: &std::path::Path| -> Vec<(u64, f64, f64)> {
+        read(d, "eval.csv")
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (
+                    f[0].parse().expect("step"),
+                    f[1].parse().expect("success"),
+                    f[2].parse().expect("return"),
+                )
+            })
+            .collect()
+    };
+    let (a, b) = (rows(&cpu_dir), rows(&gpu_dir));
+    assert_eq!(a.len(), 3, "two evaluations and the final one");
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!((x.0, x.1), (y.0, y.1), "step and success");
+        assert!(
+            (x.2 - y.2).abs() <= 1e-4 * x.2.abs().max(1.0),
+            "return {} on the CPU, {} on the GPU",
+            x.2,
+            y.2
+        );
+    }
+    for d in [cpu_dir, gpu_dir] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

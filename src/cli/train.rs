@@ -6,7 +6,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use risc::compute::{DevicePref, GpuEvaluator, GpuOptions, QEvaluator};
 use risc::config::{ConfigSources, EnvName, ExperimentConfig, Method};
 use risc::metrics::{RunFiles, Summary, Timing};
-use risc::run::{BUILD, Run, Trainer, load_checkpoint, save_checkpoint};
+use risc::run::{BUILD, Run, load_checkpoint, save_checkpoint};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -256,37 +256,27 @@ pub fn resume(
 /// which have neither yet, more than one thread or `--device gpu` is an error rather than
 /// a setting the run would ignore.
 fn prepare(run: &mut Run, threads: usize, device: DevicePref) -> Result<()> {
-    match run {
-        Run::Grid(grid) => {
-            grid.set_threads(threads);
-            attach_device(grid, device)
-        }
-        Run::Continuous(_) if threads > 1 => bail!(
-            "--threads {threads}: the SAC tasks' update runs on one thread (only four-rooms \
-             splits its Q and success-critic steps over two); leave --threads out"
-        ),
-        Run::Continuous(_) if device == DevicePref::Gpu => bail!(
-            "--device gpu: the SAC tasks evaluate on the CPU (only four-rooms has GPU maps and \
-             evaluation); use --device cpu or auto"
-        ),
-        Run::Continuous(_) => Ok(()),
-    }
-}
-
-/// Evaluates the maps and the lock-step evaluation on a GPU when `device` asks for one.
-/// `auto` first asks a child process ([`print_gpu_probe`]) whether a hardware adapter
-/// works, so that a machine without one pays no driver memory and sees one info line.
-fn attach_device(trainer: &mut Trainer, device: DevicePref) -> Result<()> {
-    if device == DevicePref::Auto && !hardware_gpu_probed() {
+    run.set_threads(threads);
+    let Some(gpu) = gpu_for(device)? else {
         return Ok(());
-    }
-    let gpu = pollster::block_on(risc::compute::gpu_for(device))
-        .context("--device gpu: no usable GPU adapter")?;
-    if let Some(gpu) = gpu {
-        tracing::info!("maps and evaluation on {}", QEvaluator::name(&gpu));
-        trainer.set_evaluator(Some(Box::new(gpu)));
+    };
+    tracing::info!("maps and evaluation on {}", QEvaluator::name(&gpu));
+    match run {
+        Run::Grid(grid) => grid.set_evaluator(Some(Box::new(gpu))),
+        Run::Continuous(sac) => sac.set_evaluator(Some(Box::new(gpu))),
     }
     Ok(())
+}
+
+/// The GPU evaluator `device` asks for. `auto` first asks a child process
+/// ([`print_gpu_probe`]) whether a hardware adapter works, so that a machine without one
+/// pays no driver memory and sees one info line.
+fn gpu_for(device: DevicePref) -> Result<Option<GpuEvaluator>> {
+    if device == DevicePref::Auto && !hardware_gpu_probed() {
+        return Ok(None);
+    }
+    pollster::block_on(risc::compute::gpu_for(device))
+        .context("--device gpu: no usable GPU adapter")
 }
 
 /// Whether `risc gpu-probe` in a child process finds a hardware adapter (the reason is

@@ -85,6 +85,21 @@ impl<'a> MatMut<'a> {
 
 thread_local! {
     static MACS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+    static THREADS: std::cell::Cell<usize> = const { std::cell::Cell::new(1) };
+}
+
+/// Products of at least this many multiply–adds are split over threads inside
+/// [`with_threads`] (below it a thread costs more than it saves).
+const SPLIT_MACS: usize = 1 << 18;
+
+/// Runs `f` with every [`gemm`] it makes on this thread split over `threads` threads (at
+/// most 2 are used): the rows of `C` are divided, so every element is the same dot product
+/// over `k` in the same order and the results are bit for bit those of one thread.
+pub fn with_threads<T>(threads: usize, f: impl FnOnce() -> T) -> T {
+    let before = THREADS.with(|t| t.replace(threads.max(1)));
+    let out = f();
+    THREADS.with(|t| t.set(before));
+    out
 }
 
 /// Multiply–adds done by [`gemm`] on this thread so far (for benchmarks' FLOP counts).
@@ -114,8 +129,47 @@ pub fn gemm(alpha: f32, a: MatRef<'_>, b: MatRef<'_>, beta: f32, c: MatMut<'_>) 
         return;
     }
     MACS.with(|c| c.set(c.get() + (m * k * n) as u64));
+    let threads = THREADS.with(std::cell::Cell::get);
+    // The two row blocks of C are disjoint slices when a row's last element lies before
+    // the next row's first (any dense row-major or padded layout).
+    if threads > 1 && m >= 2 && m * k * n >= SPLIT_MACS && (n - 1) * c.cs < c.rs {
+        let h = m / 2;
+        let (top, bottom) = c.data.split_at_mut(h * c.rs);
+        let a_bottom = MatRef {
+            data: &a.data[h * a.rs..],
+            rows: m - h,
+            ..a
+        };
+        let a_top = MatRef { rows: h, ..a };
+        let c_top = MatMut {
+            data: top,
+            rows: h,
+            cols: n,
+            rs: c.rs,
+            cs: c.cs,
+        };
+        let c_bottom = MatMut {
+            data: bottom,
+            rows: m - h,
+            cols: n,
+            rs: c.rs,
+            cs: c.cs,
+        };
+        std::thread::scope(|s| {
+            s.spawn(|| sgemm_checked(alpha, a_bottom, b, beta, c_bottom));
+            sgemm_checked(alpha, a_top, b, beta, c_top);
+        });
+        return;
+    }
+    sgemm_checked(alpha, a, b, beta, c);
+}
+
+/// `matrixmultiply::sgemm` on views whose shapes [`gemm`] has checked (`k > 0`).
+fn sgemm_checked(alpha: f32, a: MatRef<'_>, b: MatRef<'_>, beta: f32, c: MatMut<'_>) {
+    let (m, k, n) = (a.rows, a.cols, b.cols);
     // SAFETY: the constructors of MatRef/MatMut checked that every element addressed by
-    // (rows, cols, rs, cs) lies inside its slice, and the shapes were checked above, so
+    // (rows, cols, rs, cs) lies inside its slice, the shapes were checked by `gemm`, and
+    // the row blocks it splits keep every addressed element inside their sub-slices, so
     // sgemm reads and writes only inside the three slices. `c` is a unique borrow.
     unsafe {
         matrixmultiply::sgemm(
@@ -170,6 +224,54 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Split over two threads, every product (odd row counts, transposed operands, β ≠ 0)
+    /// equals the one-thread result bit for bit.
+    #[test]
+    fn two_threads_give_identical_bits() {
+        let vals = |n: usize, seed: u32| -> Vec<f32> {
+            (0..n)
+                .map(|i| {
+                    ((i as u32).wrapping_mul(2_654_435_761) ^ seed) as f32 / u32::MAX as f32 - 0.5
+                })
+                .collect()
+        };
+        for (m, k, n) in [(257, 129, 130), (128, 256, 256), (3, 4096, 64)] {
+            let a = vals(m * k, 1);
+            let b = vals(k * n, 2);
+            let c0 = vals(m * n, 3);
+            let product = |threads: usize, transposed: bool| {
+                let mut c = c0.clone();
+                with_threads(threads, || {
+                    let bt: Vec<f32>;
+                    let bv = if transposed {
+                        bt = (0..n * k).map(|i| b[(i % k) * n + i / k]).collect();
+                        MatRef::row_major(&bt, n, k).t()
+                    } else {
+                        MatRef::row_major(&b, k, n)
+                    };
+                    gemm(
+                        0.5,
+                        MatRef::row_major(&a, m, k),
+                        bv,
+                        1.0,
+                        MatMut::row_major(&mut c, m, n),
+                    );
+                });
+                c
+            };
+            for transposed in [false, true] {
+                let one = product(1, transposed);
+                let two = product(2, transposed);
+                assert!(
+                    one.iter()
+                        .zip(&two)
+                        .all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{m}×{k}×{n} transposed {transposed}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn gemm_matches_naive_with_transposes() {

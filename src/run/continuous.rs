@@ -10,11 +10,14 @@
 //! - The evaluation runs `test_episodes` deployed-policy episodes of `test_max_steps` steps
 //!   in lock-step (one batched actor call per step) from the initial state distribution,
 //!   each towards a freshly drawn forward goal, deterministic policy `tanh(μ)`, never cut at
-//!   success; success = the goal was reached at any step.
+//!   success; success = the goal was reached at any step. With an evaluator
+//!   ([`ContinuousTrainer::set_evaluator`], `--device`), the policy runs there.
 
 use super::controller::Controller;
+use super::evaluator::Evaluator;
 use super::task::{Agents, Learner, Task, Transition};
 use crate::agent::sac::{SacAgent, SacConfig, SacTransition};
+use crate::compute::{Input, Job, QEvaluator};
 use crate::config::MethodParts;
 use crate::config::{Bootstrap, ExperimentConfig};
 use crate::env::demos::Demos;
@@ -59,8 +62,9 @@ impl Learner for SacAgent {
         .learned
     }
 
-    /// The SAC update is single-threaded; results never depend on it.
-    fn set_threads(&mut self, _threads: usize) {}
+    fn set_threads(&mut self, threads: usize) {
+        SacAgent::set_threads(self, threads);
+    }
 
     /// Nothing to do: the SAC scratch buffers are rebuilt lazily.
     fn after_load(&mut self) {}
@@ -74,6 +78,8 @@ pub struct SacTask {
     /// Train steps that ended with the walker fallen, and on its back.
     fallen_steps: u64,
     flipped_steps: u64,
+    #[serde(skip)]
+    evaluator: Evaluator,
 }
 
 fn load_demos(agent: &mut SacAgent, demos: &Demos, state_dim: usize) -> u64 {
@@ -100,6 +106,51 @@ impl SacTask {
     /// Demonstration transitions loaded into the replay at the start.
     pub fn demo_transitions(&self) -> u64 {
         self.demo_transitions
+    }
+
+    /// The deterministic actions `tanh(μ)` `[n, |A|]` of `forward` for `obs` `[n, obs]`
+    /// and `goals` `[n, goal]`: through the evaluator when one is set (its values agree
+    /// with the CPU's within the parity tolerance), else the agent's own networks.
+    fn deployed_actions(
+        &mut self,
+        forward: &mut SacAgent,
+        obs: &[f32],
+        goals: &[f32],
+        n: usize,
+    ) -> Vec<f32> {
+        if let Some(actions) = self.evaluator_actions(forward, obs, goals, n) {
+            return actions;
+        }
+        forward.act_deterministic_batch(obs, goals, n)
+    }
+
+    fn evaluator_actions(
+        &mut self,
+        forward: &SacAgent,
+        obs: &[f32],
+        goals: &[f32],
+        n: usize,
+    ) -> Option<Vec<f32>> {
+        let evaluator = self.evaluator.get()?;
+        let program = match forward.actor().program("actor") {
+            Ok(p) => p,
+            Err(e) => return self.evaluator.failed(&e),
+        };
+        let (o, g) = (self.env.dims().obs, self.env.dims().goal);
+        let mut x = Vec::with_capacity(n * (o + g));
+        for b in 0..n {
+            x.extend_from_slice(&obs[b * o..(b + 1) * o]);
+            x.extend_from_slice(&goals[b * g..(b + 1) * g]);
+        }
+        let job = Job {
+            program: &program,
+            weights: &[forward.actor_params()],
+            input: Input::Dense(&x),
+        };
+        match evaluator.evaluate(&[job]) {
+            Ok(mut out) => out.pop(),
+            Err(e) => self.evaluator.failed(&e),
+        }
     }
 }
 
@@ -151,6 +202,7 @@ impl Task for SacTask {
             demo_transitions,
             fallen_steps: 0,
             flipped_steps: 0,
+            evaluator: Evaluator::default(),
         };
         Ok((task, Agents { forward, backward }))
     }
@@ -217,7 +269,7 @@ impl Task for SacTask {
             for e in &envs {
                 obs.extend(e.state());
             }
-            let actions = forward.act_deterministic_batch(&obs, &goals, n);
+            let actions = self.deployed_actions(forward, &obs, &goals, n);
             for (i, e) in envs.iter_mut().enumerate() {
                 let a = &actions[i * dims.action..(i + 1) * dims.action];
                 let s2 = e.step(a);
@@ -264,6 +316,20 @@ impl Task for SacTask {
 
 /// What only the continuous runs have.
 impl Controller<SacTask> {
+    /// Runs the deterministic policy of the evaluation episodes on `evaluator` (a GPU,
+    /// typically) instead of the agent's own networks; `None` goes back to them. Actions
+    /// agree with the CPU's within the parity tolerance (`tests/compute_parity.rs`), so an
+    /// evaluation's returns can differ from a CPU run's in their last digits; training is
+    /// unchanged. On an evaluator error the run logs it and goes back to the CPU.
+    pub fn set_evaluator(&mut self, evaluator: Option<Box<dyn QEvaluator>>) {
+        self.task_and_agents().0.evaluator = Evaluator::new(evaluator);
+    }
+
+    /// The evaluator's name, or `None` for the agent's CPU networks.
+    pub fn evaluator_name(&self) -> Option<String> {
+        self.task().evaluator.name()
+    }
+
     /// The train env.
     pub fn env(&self) -> &ContinuousTask {
         self.task().env()

@@ -3,6 +3,7 @@
 //! [`QEvaluator`] (a GPU), the visitation windows and the Figure 3 maps.
 
 use super::controller::Controller;
+use super::evaluator::Evaluator;
 use super::task::{Agents, Learner, Task, Transition};
 use crate::agent::{GridDqn, GridInput, GridTransition, QOutput};
 use crate::compute::{ComputeError, Input, Job, QEvaluator};
@@ -73,27 +74,6 @@ impl Learner for GridDqn {
     }
 }
 
-/// An optional [`QEvaluator`] for the maps and the lock-step evaluation. It is not part of
-/// the run's state: checkpoints skip it and a clone evaluates with the agents' own CPU
-/// networks.
-#[derive(Default)]
-struct Evaluator(Option<Box<dyn QEvaluator>>);
-
-impl Clone for Evaluator {
-    fn clone(&self) -> Self {
-        Self(None)
-    }
-}
-
-impl std::fmt::Debug for Evaluator {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match &self.0 {
-            Some(e) => write!(f, "Evaluator({})", e.name()),
-            None => write!(f, "Evaluator(agents' CPU networks)"),
-        }
-    }
-}
-
 /// 4rooms and its measurements.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct GridTask {
@@ -111,18 +91,12 @@ pub struct GridTask {
 }
 
 impl GridTask {
-    fn evaluator_failed<T>(&mut self, e: &dyn std::fmt::Display) -> Option<T> {
-        tracing::warn!("evaluator failed, using the CPU networks from now on: {e}");
-        self.evaluator = Evaluator(None);
-        None
-    }
-
     /// Forward-agent Q-values `[n, 4]` of `inputs` from the evaluator, if one is set.
     fn evaluator_q(&mut self, forward: &GridDqn, inputs: &[GridInput]) -> Option<Vec<f32>> {
-        let evaluator = self.evaluator.0.as_mut()?;
+        let evaluator = self.evaluator.get()?;
         let program = match forward.q_net().program("q", QOutput::All) {
             Ok(p) => p,
-            Err(e) => return self.evaluator_failed(&e),
+            Err(e) => return self.evaluator.failed(&e),
         };
         let cells: Vec<[u32; 2]> = inputs.iter().map(GridInput::cells).collect();
         let job = Job {
@@ -132,7 +106,7 @@ impl GridTask {
         };
         match evaluator.evaluate(&[job]) {
             Ok(mut out) => out.pop(),
-            Err(e) => self.evaluator_failed(&e),
+            Err(e) => self.evaluator.failed(&e),
         }
     }
 
@@ -188,15 +162,15 @@ impl GridTask {
         forward: &GridDqn,
         backward: Option<&GridDqn>,
     ) -> Option<ValueMaps> {
-        let mut evaluator = self.evaluator.0.take()?;
+        let mut evaluator = self.evaluator.take()?;
         match value_map_jobs(self.env.layout(), forward, backward, |jobs| {
             evaluator.evaluate(jobs)
         }) {
             Ok(out) => {
-                self.evaluator.0 = Some(evaluator);
+                self.evaluator = Evaluator::new(Some(evaluator));
                 Some(split_maps(out))
             }
-            Err(e) => self.evaluator_failed(&e),
+            Err(e) => self.evaluator.failed(&e),
         }
     }
 
@@ -459,12 +433,12 @@ impl Controller<GridTask> {
     /// can differ from a CPU run only where two Q-values tie to within it. On an evaluator
     /// error the run logs it and goes back to the CPU networks.
     pub fn set_evaluator(&mut self, evaluator: Option<Box<dyn QEvaluator>>) {
-        self.task_and_agents().0.evaluator = Evaluator(evaluator);
+        self.task_and_agents().0.evaluator = Evaluator::new(evaluator);
     }
 
     /// The evaluator's name, or `None` for the agents' CPU networks.
     pub fn evaluator_name(&self) -> Option<String> {
-        self.task().evaluator.0.as_ref().map(|e| e.name())
+        self.task().evaluator.name()
     }
 
     /// The agent's cell in the training env.

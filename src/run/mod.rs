@@ -11,6 +11,7 @@ mod checkpoint;
 mod continuous;
 mod controller;
 mod counters;
+mod evaluator;
 mod grid;
 mod phase;
 mod task;
@@ -23,6 +24,7 @@ pub use checkpoint::{
 pub use continuous::{ContinuousTrainer, SacTask};
 pub use controller::{Controller, StepReport};
 pub use counters::Counters;
+pub use evaluator::Evaluator;
 pub use grid::{GridTask, Trainer, ValueMaps};
 pub use phase::Phase;
 pub use task::{Action, Agents, Goal, Learner, State, Task, Transition};

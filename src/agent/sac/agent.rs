@@ -282,6 +282,10 @@ pub struct SacAgent {
     value_rng: Rng,
     #[serde(skip)]
     scratch: Scratch,
+    /// Threads of the gradient step's matrix products (not part of the state: results do
+    /// not depend on it).
+    #[serde(skip)]
+    threads: usize,
 }
 
 impl SacAgent {
@@ -359,6 +363,7 @@ impl SacAgent {
             update_rng: seeds.rng(&format!("update/{id}")),
             value_rng: seeds.rng(&format!("value/{id}")),
             scratch: Scratch::default(),
+            threads: 1,
             config: config.clone(),
             dims,
             actor,
@@ -576,10 +581,17 @@ impl SacAgent {
     pub fn update(&mut self, tr: SacTransition) -> SacUpdateStats {
         self.replay.add(tr);
         if self.learn.update() && !self.replay.is_empty() {
-            self.learn_step()
+            crate::nn::gemm::with_threads(self.threads, || self.learn_step())
         } else {
             SacUpdateStats::default()
         }
+    }
+
+    /// Threads of the gradient step: its matrix products split their output rows over up
+    /// to 2 threads ([`crate::nn::gemm::with_threads`]), so the results are bit for bit
+    /// those of one thread.
+    pub fn set_threads(&mut self, threads: usize) {
+        self.threads = threads.max(1);
     }
 
     /// Gathers a batch from the live replay into the scratch buffers.
