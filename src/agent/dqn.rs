@@ -21,7 +21,7 @@
 use super::conv_qnet::{ConvQNet, ConvQNetConfig, GridInput, Head, NetCache};
 use super::schedule::{LinearSchedule, PeriodicSchedule, SwitchSchedule};
 use crate::config::Bootstrap;
-use crate::env::Cell;
+use crate::env::{Cell, GRID_CELLS, GRID_SIZE};
 use crate::nn::Adam;
 use crate::nn::init::hard_update;
 use crate::replay::CircularReplay;
@@ -159,7 +159,7 @@ impl TargetTable {
             Some(i) => i,
             None => {
                 self.goals.push(goal);
-                self.values.push(vec![f32::NAN; 19 * 19]);
+                self.values.push(vec![f32::NAN; GRID_CELLS]);
                 self.goals.len() - 1
             }
         };
@@ -313,10 +313,10 @@ impl GridDqn {
         replay_rng: Rng,
     ) -> Self {
         let rn = &config.representation_net;
-        let qnet = ConvQNet::new(rn, 19, walls, 4, Head::Linear);
+        let qnet = ConvQNet::new(rn, GRID_SIZE, walls, 4, Head::Linear);
         let snet = ConvQNet::new(
             rn,
-            19,
+            GRID_SIZE,
             walls,
             4,
             Head::ShiftedSigmoid(config.success_correction),
@@ -471,7 +471,7 @@ impl GridDqn {
             .sample_into(self.config.batch_size, &mut self.replay_rng, &mut batch);
         let mut unique: Vec<GridInput> = Vec::new();
         let mut idx = Vec::with_capacity(batch.len());
-        let mut slot = [usize::MAX; 19 * 19];
+        let mut slot = [usize::MAX; GRID_CELLS];
         for t in &batch {
             let inp = GridInput {
                 agent: t.obs,

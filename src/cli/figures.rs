@@ -7,7 +7,7 @@ use anyhow::{Context, Result, anyhow};
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 use risc::config::{ExperimentConfig, Method};
-use risc::env::FourRoomsLayout;
+use risc::env::{FourRoomsLayout, GRID_CELLS, GRID_SIZE};
 use risc::metrics::Fig3Record;
 use std::path::{Path, PathBuf};
 
@@ -294,7 +294,8 @@ pub fn map_sheet(stem: &Path, title: &str, rows: &[MapRow<'_>]) -> Result<[PathB
         .unwrap_or(1)
         .max(1);
     let cell = 9i32;
-    let (tile_w, tile_h) = (19 * cell + 16, 19 * cell + 34);
+    let side = GRID_SIZE as i32;
+    let (tile_w, tile_h) = (side * cell + 16, side * cell + 34);
     let (left, top, bar) = (230i32, 40i32, 70i32);
     let w = left + cols as i32 * tile_w + bar;
     let h = top + rows.len() as i32 * tile_h + 10;
@@ -316,7 +317,8 @@ fn draw_map_sheet(
 ) -> Result<()> {
     let layout = FourRoomsLayout::paper();
     let cell = 9i32;
-    let (tile_w, tile_h) = (19 * cell + 16, 19 * cell + 34);
+    let side = GRID_SIZE as i32;
+    let (tile_w, tile_h) = (side * cell + 16, side * cell + 34);
     let (left, top) = (230i32, 40i32);
     root.fill(&WHITE).map_err(plot_err)?;
     let font = ("sans-serif", 14).into_font();
@@ -343,13 +345,13 @@ fn draw_map_sheet(
             ))
             .map_err(plot_err)?;
             let values = (row.pick)(rec);
-            let mut grid = vec![None; 19 * 19];
+            let mut grid = vec![None; GRID_CELLS];
             for (c, v) in layout.free_cells().iter().zip(&values) {
                 grid[c.index()] = Some(*v);
             }
-            for y in 0..19 {
-                for x in 0..19 {
-                    let colour = match grid[y * 19 + x] {
+            for y in 0..GRID_SIZE {
+                for x in 0..GRID_SIZE {
+                    let colour = match grid[y * GRID_SIZE + x] {
                         None => RGBColor(60, 60, 60),
                         Some(v) if !v.is_finite() => RGBColor(255, 0, 255),
                         Some(v) => {
@@ -369,7 +371,7 @@ fn draw_map_sheet(
         }
         // Colour bar.
         let bx = left + cols as i32 * tile_w + 4;
-        let bh = 19 * cell;
+        let bh = GRID_SIZE as i32 * cell;
         for k in 0..bh {
             let t = 1.0 - k as f32 / bh as f32;
             let c = ViridisRGB::get_color(t);

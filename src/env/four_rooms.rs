@@ -16,6 +16,9 @@ use std::collections::VecDeque;
 /// Grid side length.
 pub const SIZE: usize = 19;
 
+/// Cells of the grid, walls included: the length of every per-cell map ([`Cell::index`]).
+pub const CELLS: usize = SIZE * SIZE;
+
 /// One grid cell, `x` the column and `y` the row (MiniGrid's convention).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub struct Cell {

@@ -19,7 +19,9 @@ pub mod tabletop;
 pub mod tabletop_physics;
 
 pub use continuous::{ContinuousTask, TaskDims, TaskKind, TaskOptions};
-pub use four_rooms::{Action, Cell, FourRooms, FourRoomsLayout};
+pub use four_rooms::{
+    Action, CELLS as GRID_CELLS, Cell, FourRooms, FourRoomsLayout, SIZE as GRID_SIZE,
+};
 pub use reward::RewardType;
 
 use serde::{Deserialize, Serialize};

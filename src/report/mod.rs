@@ -29,6 +29,7 @@ pub mod numpy_rng;
 pub mod paper;
 pub mod progress;
 pub mod stats;
+mod ziggurat;
 
 pub use curves::{CurveMetric, MeanCurve, curve_area};
 pub use numpy_rng::{NumpyGenerator, Pcg64, SeedSequence};
