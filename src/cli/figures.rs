@@ -14,17 +14,12 @@ use std::path::{Path, PathBuf};
 /// Colours per method, the same in every figure; a name that is not one of our methods
 /// (a run directory without a readable config) is orange.
 pub fn method_colour(method: &str) -> RGBColor {
-    let Ok(m) = method.parse::<Method>() else {
-        return RGBColor(255, 127, 14);
-    };
-    match m {
-        Method::Risc => RGBColor(31, 119, 180),
-        Method::Rc => RGBColor(214, 39, 40),
-        Method::Fbrl => RGBColor(44, 160, 44),
-        Method::Naive => RGBColor(148, 103, 189),
-        Method::Episodic => RGBColor(127, 127, 127),
-        Method::RiscNoSwitching => RGBColor(23, 190, 207),
-        Method::RiscNoBootstrap => RGBColor(188, 189, 34),
+    match method.parse::<Method>() {
+        Ok(m) => {
+            let [r, g, b] = m.colour();
+            RGBColor(r, g, b)
+        }
+        Err(_) => RGBColor(255, 127, 14),
     }
 }
 

@@ -145,6 +145,19 @@ impl Method {
             Method::RiscNoBootstrap => "risc_no_bootstrap",
         }
     }
+
+    /// The method's colour (sRGB) in every figure and the playground's curves.
+    pub fn colour(self) -> [u8; 3] {
+        match self {
+            Method::Risc => [31, 119, 180],
+            Method::Rc => [214, 39, 40],
+            Method::Fbrl => [44, 160, 44],
+            Method::Naive => [148, 103, 189],
+            Method::Episodic => [127, 127, 127],
+            Method::RiscNoSwitching => [23, 190, 207],
+            Method::RiscNoBootstrap => [188, 189, 34],
+        }
+    }
 }
 
 impl std::str::FromStr for Method {
