@@ -127,16 +127,37 @@ enum Command {
         #[arg(long)]
         compare_paper: Option<PathBuf>,
     },
-    /// Run a sweep plan (tasks × methods × seeds × settings) on worker processes.
+    /// Run a sweep plan (tasks × methods × seeds × settings) on worker processes, or submit
+    /// it to Slurm as one job array.
     Sweep {
         /// The plan (TOML; `assets/sweeps/*.toml` has the paper's experiments).
         plan: PathBuf,
         /// Worker processes (default: one per core, each single-threaded).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "slurm")]
         workers: Option<usize>,
-        /// List the runs and their state without running anything.
+        /// List the runs and their state without running anything (with `--slurm`: also
+        /// the job array that would be submitted, and its script).
         #[arg(long)]
         dry_run: bool,
+        /// Submit the runs that are neither done nor queued to Slurm as one job array
+        /// (`sbatch`; settings from the plan's `[slurm]` table) and return.
+        #[arg(long)]
+        slurm: bool,
+        /// Print every run's state (done, running, queued, failed, partial, new) from the
+        /// run directories and, where Slurm is reachable, `squeue`; recorded in
+        /// `sweep_status.json`.
+        #[arg(long, conflicts_with_all = ["workers", "dry_run", "slurm"])]
+        status: bool,
+    },
+    /// One run of a plan, as a Slurm array task runs it: nothing when it is done, else
+    /// `risc train` (resuming from its checkpoint if it has one) in place of this process.
+    #[command(hide = true)]
+    SweepTask {
+        /// The plan.
+        plan: PathBuf,
+        /// The run's name (its directory in the sweep directory).
+        #[arg(long)]
+        run: String,
     },
     /// SVG figures of run directories (eval curves, Figure 3 maps, optimal-Q gap).
     Plot {
@@ -268,12 +289,21 @@ fn main() -> Result<()> {
             plan,
             workers,
             dry_run,
+            slurm,
+            status,
         } => {
+            if status {
+                return cli::slurm::status(&plan);
+            }
+            if slurm {
+                return cli::slurm::submit(&plan, dry_run);
+            }
             // Children get Ctrl-C themselves (same process group) and checkpoint; the sweep
             // stops starting new runs.
             let stop = cli::stop_on_signal()?;
             cli::sweep::run(&plan, workers, dry_run, &stop)
         }
+        Command::SweepTask { plan, run } => cli::sweep::task(&plan, &run),
         Command::Plot {
             runs,
             out,

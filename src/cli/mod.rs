@@ -9,6 +9,7 @@ pub mod presets;
 pub mod report;
 pub mod report_figures;
 pub mod rollout;
+pub mod slurm;
 pub mod sweep;
 pub mod sys;
 pub mod train;

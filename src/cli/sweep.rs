@@ -4,6 +4,10 @@
 //! (`<env>-<method>-<preset>[-<key>=<value>…]-s<seed>`). Finished runs (with a
 //! `summary.json`) are skipped, interrupted ones (with a `checkpoint.bin`) are resumed, and
 //! a failing run is recorded in `sweep_status.json` without stopping the others.
+//!
+//! [`run_command`] is the per-run decision (done → nothing, partial → resume, new → start)
+//! that the local workers spawn and that a Slurm array task (`risc sweep-task`, see
+//! [`task`] and [`super::slurm`]) executes in its own process.
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -25,6 +29,9 @@ pub struct Plan {
     /// Groups of runs.
     #[serde(rename = "group")]
     pub groups: Vec<Group>,
+    /// Settings of `risc sweep --slurm` (read only there: the same plan runs locally too).
+    #[serde(default)]
+    pub slurm: Option<super::slurm::SlurmOptions>,
 }
 
 /// One group: the product of methods × seeds × grid, with shared settings.
@@ -104,6 +111,10 @@ impl Plan {
                 bail!("{source}: group {i} needs methods, seeds and steps > 0");
             }
         }
+        if let Some(opts) = &plan.slurm {
+            opts.validate()
+                .with_context(|| format!("{source}: [slurm]"))?;
+        }
         let runs = plan.expand();
         let mut names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
         names.sort_unstable();
@@ -181,7 +192,8 @@ pub struct Status {
     pub runs: BTreeMap<String, String>,
 }
 
-fn state_of(dir: &Path) -> &'static str {
+/// `done` (a `summary.json`), `partial` (a `checkpoint.bin`) or `new`.
+pub fn state_of(dir: &Path) -> &'static str {
     if dir.join("summary.json").exists() {
         "done"
     } else if dir.join("checkpoint.bin").exists() {
@@ -192,13 +204,13 @@ fn state_of(dir: &Path) -> &'static str {
 }
 
 /// The error message of a failed run's log (from `Error:` to the backtrace), else its tail.
-fn tail(path: &Path, lines: usize) -> String {
+pub fn tail(path: &Path, lines: usize) -> String {
     error_text(&std::fs::read_to_string(path).unwrap_or_default(), lines)
 }
 
 /// The error message in `text` (from `Error:` to the backtrace, at most `lines` + 2
 /// lines), else its last `lines` lines; joined by ` | `.
-fn error_text(text: &str, lines: usize) -> String {
+pub fn error_text(text: &str, lines: usize) -> String {
     let v: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
     if let Some(i) = v.iter().position(|l| l.starts_with("Error:")) {
         return v[i..]
@@ -212,6 +224,141 @@ fn error_text(text: &str, lines: usize) -> String {
     v[v.len().saturating_sub(lines)..].join(" | ")
 }
 
+/// A plan read from its file, with its runs and output directory.
+pub struct Sweep {
+    /// The plan.
+    pub plan: Plan,
+    /// Its runs, in the plan's order.
+    pub runs: Vec<RunSpec>,
+    /// The sweep directory (the plan's `out`, else `runs/sweeps/<name>`).
+    pub out: PathBuf,
+}
+
+impl Sweep {
+    /// Reads and expands the plan at `plan_path`.
+    pub fn load(plan_path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(plan_path)
+            .with_context(|| format!("reading {}", plan_path.display()))?;
+        let plan = Plan::parse(&text, &plan_path.display().to_string())?;
+        let out = plan
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("runs/sweeps").join(&plan.name));
+        let runs = plan.expand();
+        Ok(Self { plan, runs, out })
+    }
+
+    /// The directory of `run`.
+    pub fn dir(&self, run: &RunSpec) -> PathBuf {
+        self.out.join(&run.name)
+    }
+}
+
+/// The per-run step of every worker, local or Slurm: `None` when the run is done, else the
+/// `risc train` command (of binary `exe`) that resumes it from its checkpoint or starts it.
+pub fn run_command(exe: &Path, dir: &Path, run: &RunSpec) -> Option<Command> {
+    let mut cmd = Command::new(exe);
+    cmd.arg("train");
+    match state_of(dir) {
+        "done" => return None,
+        "partial" => cmd.arg("--resume").arg(dir),
+        _ => cmd.args(&run.args).arg("--out").arg(dir),
+    };
+    Some(cmd)
+}
+
+/// `risc sweep-task PLAN --run NAME` (what a Slurm array task runs): replaces this process
+/// by the run's [`run_command`], so that signals reach `risc train` itself; a done run
+/// returns at once.
+///
+/// # Errors
+/// An unreadable plan, a name the plan does not have, or a binary that cannot be executed.
+pub fn task(plan_path: &Path, name: &str) -> Result<()> {
+    use std::os::unix::process::CommandExt;
+    let sweep = Sweep::load(plan_path)?;
+    let run = sweep
+        .runs
+        .iter()
+        .find(|r| r.name == name)
+        .with_context(|| format!("{}: no run named `{name}`", plan_path.display()))?;
+    let exe = std::env::current_exe().context("locating the risc binary")?;
+    let dir = sweep.dir(run);
+    match run_command(&exe, &dir, run) {
+        None => {
+            println!("{} is done; nothing to do", dir.display());
+            Ok(())
+        }
+        Some(mut cmd) => {
+            eprintln!("{}: risc train {}", run.name, describe(&cmd));
+            Err(cmd.exec()).with_context(|| format!("executing {}", exe.display()))
+        }
+    }
+}
+
+/// The arguments of `cmd` after `train`, for a log line.
+fn describe(cmd: &Command) -> String {
+    cmd.get_args()
+        .skip(1)
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `--dry-run`: prints every run with its state, checking its arguments through
+/// `risc train --check` (a bad key, value or task option fails here rather than hours into
+/// a sweep); the number of invalid runs.
+///
+/// # Errors
+/// If the binary cannot be run.
+pub fn list(sweep: &Sweep) -> Result<usize> {
+    let exe = std::env::current_exe().context("locating the risc binary")?;
+    let mut invalid = 0;
+    for r in &sweep.runs {
+        let checked = Command::new(&exe)
+            .arg("train")
+            .args(&r.args)
+            .arg("--check")
+            .output()
+            .with_context(|| format!("checking {}", r.name))?;
+        let state = if checked.status.success() {
+            state_of(&sweep.dir(r))
+        } else {
+            invalid += 1;
+            "invalid"
+        };
+        println!("{state:<8} {}  risc train {}", r.name, r.args.join(" "));
+        if !checked.status.success() {
+            println!(
+                "         {}",
+                error_text(&String::from_utf8_lossy(&checked.stderr), 4)
+            );
+        }
+    }
+    println!("{} runs in {}", sweep.runs.len(), sweep.out.display());
+    Ok(invalid)
+}
+
+/// Reads `sweep_status.json` of `out` (empty when there is none).
+pub fn read_status(out: &Path) -> Status {
+    std::fs::read_to_string(out.join("sweep_status.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default()
+}
+
+/// Writes `sweep_status.json` of `out` (atomically).
+///
+/// # Errors
+/// I/O errors, naming the file.
+pub fn write_status(out: &Path, status: &Status) -> Result<()> {
+    let path = out.join("sweep_status.json");
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, serde_json::to_string_pretty(status)?)
+        .with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
 /// Runs (or lists, with `dry_run`) the plan. When `stop` is raised (Ctrl-C, which the
 /// children receive too and answer with a checkpoint), no further run is started; the sweep
 /// waits for the running ones and returns, and a rerun continues where it stopped.
@@ -221,46 +368,15 @@ pub fn run(
     dry_run: bool,
     stop: &std::sync::atomic::AtomicBool,
 ) -> Result<()> {
-    let text = std::fs::read_to_string(plan_path)
-        .with_context(|| format!("reading {}", plan_path.display()))?;
-    let plan = Plan::parse(&text, &plan_path.display().to_string())?;
-    let out = plan
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs/sweeps").join(&plan.name));
-    let runs = plan.expand();
+    let sweep = Sweep::load(plan_path)?;
     if dry_run {
-        // Each run's arguments go through `risc train --check`, so a plan with a bad key,
-        // value or task option fails here rather than hours into a sweep.
-        let exe = std::env::current_exe().context("locating the risc binary")?;
-        let mut invalid = 0;
-        for r in &runs {
-            let checked = std::process::Command::new(&exe)
-                .arg("train")
-                .args(&r.args)
-                .arg("--check")
-                .output()
-                .with_context(|| format!("checking {}", r.name))?;
-            let state = if checked.status.success() {
-                state_of(&out.join(&r.name))
-            } else {
-                invalid += 1;
-                "invalid"
-            };
-            println!("{state:<8} {}  risc train {}", r.name, r.args.join(" "));
-            if !checked.status.success() {
-                println!(
-                    "         {}",
-                    error_text(&String::from_utf8_lossy(&checked.stderr), 4)
-                );
-            }
-        }
-        println!("{} runs in {}", runs.len(), out.display());
+        let invalid = list(&sweep)?;
         if invalid > 0 {
             bail!("{invalid} of the plan's runs have an invalid config (above)");
         }
         return Ok(());
     }
+    let (out, runs, plan) = (&sweep.out, &sweep.runs, &sweep.plan);
     std::fs::create_dir_all(out.join("logs"))
         .with_context(|| format!("creating {}", out.display()))?;
     let workers = workers
@@ -268,12 +384,9 @@ pub fn run(
         .max(1);
     let exe = std::env::current_exe().context("locating the risc binary")?;
     let status_path = out.join("sweep_status.json");
-    let mut status: Status = std::fs::read_to_string(&status_path)
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or_default();
+    let mut status = read_status(out);
     let mut queue: Vec<&RunSpec> = Vec::new();
-    for r in &runs {
+    for r in runs {
         if state_of(&out.join(&r.name)) == "done" {
             status.runs.insert(r.name.clone(), "done".into());
         } else {
@@ -292,24 +405,17 @@ pub fn run(
     queue.reverse();
     let mut running: Vec<(&RunSpec, Child, Instant)> = Vec::new();
     let mut failed = 0usize;
-    let save = |status: &Status| -> Result<()> {
-        let tmp = status_path.with_extension("tmp");
-        std::fs::write(&tmp, serde_json::to_string_pretty(status)?)?;
-        std::fs::rename(&tmp, &status_path)?;
-        Ok(())
-    };
     loop {
         while running.len() < workers && !stop.load(std::sync::atomic::Ordering::SeqCst) {
             let Some(r) = queue.pop() else { break };
-            let dir = out.join(&r.name);
+            // Done runs were left out of the queue; one finished meanwhile by another
+            // process is skipped here.
+            let Some(mut cmd) = run_command(&exe, &out.join(&r.name), r) else {
+                status.runs.insert(r.name.clone(), "done".into());
+                bar.inc(1);
+                continue;
+            };
             let log = std::fs::File::create(out.join("logs").join(format!("{}.log", r.name)))?;
-            let mut cmd = Command::new(&exe);
-            cmd.arg("train");
-            if state_of(&dir) == "partial" {
-                cmd.arg("--resume").arg(&dir);
-            } else {
-                cmd.args(&r.args).arg("--out").arg(&dir);
-            }
             let child = cmd
                 .stdin(Stdio::null())
                 .stdout(Stdio::null())
@@ -338,7 +444,7 @@ pub fn run(
                     format!("failed (exit {:?}): {}", exit.code(), tail(&log, 3))
                 };
                 status.runs.insert(r.name.clone(), s);
-                save(&status)?;
+                write_status(out, &status)?;
                 bar.inc(1);
             } else {
                 i += 1;
@@ -350,7 +456,7 @@ pub fn run(
             queue.len()
         ));
     }
-    save(&status)?;
+    write_status(out, &status)?;
     bar.finish();
     if stop.load(std::sync::atomic::Ordering::SeqCst) {
         println!(
