@@ -451,9 +451,15 @@ fn run_state(
         return if t.running() {
             ("running", format!("job {}", t.id))
         } else {
+            let resumes = dir.join(super::train::CHECKPOINT).exists();
+            let then = if resumes {
+                "; resumes from its checkpoint"
+            } else {
+                ""
+            };
             (
                 "queued",
-                format!("job {} ({}, {})", t.id, t.state, t.reason),
+                format!("job {} ({}, {}){then}", t.id, t.state, t.reason),
             )
         };
     }
