@@ -357,6 +357,7 @@ fn a_plan_runs_on_slurm_as_one_array_with_the_local_results() {
     let _ = std::fs::remove_dir_all(&root);
     std::fs::create_dir_all(&root).expect("mkdir");
     let Some(cluster) = Cluster::start(&root.join("cluster")) else {
+        let _ = std::fs::remove_dir_all(&root);
         return;
     };
     let (out, local_out) = (root.join("slurm-out"), root.join("local-out"));
