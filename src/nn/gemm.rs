@@ -88,11 +88,9 @@ thread_local! {
     static THREADS: std::cell::Cell<usize> = const { std::cell::Cell::new(1) };
 }
 
-/// Products of at least this many multiply–adds are split over threads inside
-/// [`with_threads`]: a scoped thread costs ≈ 60 µs to start and join here, about what a
-/// 256×256×256 product (16.7 M multiply–adds, ≈ 0.7 ms) saves by halving; smaller ones
-/// would lose.
-const SPLIT_MACS: usize = 1 << 22;
+/// Products of at least this many multiply–adds are split over two threads inside
+/// [`with_threads`] (a 64×64×64 product takes ≈ 5 µs, about what waking the helper costs).
+const SPLIT_MACS: usize = 1 << 18;
 
 /// Runs `f` with every [`gemm`] it makes on this thread split over `threads` threads (at
 /// most 2 are used): the rows of `C` are divided, so every element is the same dot product
@@ -157,13 +155,105 @@ pub fn gemm(alpha: f32, a: MatRef<'_>, b: MatRef<'_>, beta: f32, c: MatMut<'_>) 
             rs: c.rs,
             cs: c.cs,
         };
-        std::thread::scope(|s| {
-            s.spawn(|| sgemm_checked(alpha, a_bottom, b, beta, c_bottom));
-            sgemm_checked(alpha, a_top, b, beta, c_top);
+        let bottom = Half::new(alpha, a_bottom, b, beta, c_bottom);
+        HELPER.with(|h| {
+            let mut h = h.borrow_mut();
+            let helper = h.get_or_insert_with(Helper::spawn);
+            helper.run_beside(bottom, || sgemm_checked(alpha, a_top, b, beta, c_top));
         });
         return;
     }
     sgemm_checked(alpha, a, b, beta, c);
+}
+
+/// One half of a split product, as the raw arguments of `sgemm`, for the helper thread.
+#[derive(Clone, Copy)]
+struct Half {
+    m: usize,
+    k: usize,
+    n: usize,
+    alpha: f32,
+    beta: f32,
+    a: (*const f32, isize, isize),
+    b: (*const f32, isize, isize),
+    c: (*mut f32, isize, isize),
+}
+
+// SAFETY: a `Half` is only built from checked views in `gemm`, which blocks until the
+// helper has run it (`Helper::run_beside`), so the pointed-to slices outlive its use, and
+// the `c` rows it writes are disjoint from those the posting thread writes meanwhile.
+unsafe impl Send for Half {}
+
+impl Half {
+    fn new(alpha: f32, a: MatRef<'_>, b: MatRef<'_>, beta: f32, c: MatMut<'_>) -> Self {
+        Self {
+            m: a.rows,
+            k: a.cols,
+            n: b.cols,
+            alpha,
+            beta,
+            a: (a.data.as_ptr(), a.rs as isize, a.cs as isize),
+            b: (b.data.as_ptr(), b.rs as isize, b.cs as isize),
+            c: (c.data.as_mut_ptr(), c.rs as isize, c.cs as isize),
+        }
+    }
+
+    fn run(self) {
+        // SAFETY: see `impl Send for Half`: the views were bounds-checked when the half was
+        // built and are still borrowed by the thread waiting for this call to end.
+        unsafe {
+            matrixmultiply::sgemm(
+                self.m, self.k, self.n, self.alpha, self.a.0, self.a.1, self.a.2, self.b.0,
+                self.b.1, self.b.2, self.beta, self.c.0, self.c.1, self.c.2,
+            );
+        }
+    }
+}
+
+/// A parked thread that runs the second half of the products this thread splits (a new
+/// thread per product costs ≈ 60 µs here; waking a parked one a few).
+struct Helper {
+    jobs: std::sync::mpsc::Sender<Half>,
+    done: std::sync::mpsc::Receiver<()>,
+}
+
+impl Helper {
+    fn spawn() -> Self {
+        let (jobs, inbox) = std::sync::mpsc::channel::<Half>();
+        let (reply, done) = std::sync::mpsc::channel();
+        let spawned = std::thread::Builder::new()
+            .name("gemm-helper".into())
+            .spawn(move || {
+                for half in inbox {
+                    half.run();
+                    if reply.send(()).is_err() {
+                        break;
+                    }
+                }
+            });
+        if let Err(e) = spawned {
+            tracing::warn!("no gemm helper thread ({e}); products run on one thread");
+        }
+        Self { jobs, done }
+    }
+
+    /// Runs `half` on the helper and `here` on this thread, and returns when both ended.
+    fn run_beside(&mut self, half: Half, here: impl FnOnce()) {
+        if self.jobs.send(half).is_err() {
+            // No helper thread: both halves here, in order.
+            half.run();
+            here();
+            return;
+        }
+        here();
+        // The helper never drops its end while it holds a job, and `Half::run` cannot
+        // unwind, so this waits exactly for `half`.
+        let _ = self.done.recv();
+    }
+}
+
+thread_local! {
+    static HELPER: std::cell::RefCell<Option<Helper>> = const { std::cell::RefCell::new(None) };
 }
 
 /// `matrixmultiply::sgemm` on views whose shapes [`gemm`] has checked (`k > 0`).
