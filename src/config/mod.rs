@@ -146,6 +146,33 @@ impl Method {
         }
     }
 
+    /// Why this method does not run on task `env` (what is expected instead), or `None`
+    /// when it does: the one place that pairs methods with tasks.
+    pub fn refusal_on(self, env: EnvName) -> Option<String> {
+        let continuous = env.task_kind().is_some();
+        match self {
+            Method::Rc if continuous => Some(format!(
+                "one of risc, fbrl, naive, episodic, risc_no_switching, risc_no_bootstrap for {}",
+                env.as_str()
+            )),
+            Method::RiscNoBootstrap if !continuous => {
+                Some("a continuous task (for four-rooms use agent.bootstrap = \"terminal\")".into())
+            }
+            Method::RiscNoSwitching if !continuous => Some(
+                "a continuous task: on four-rooms it is the same run as fbrl (phases end only on \
+                 success or the phase limit and bootstrap as agent.bootstrap says), so use fbrl"
+                    .into(),
+            ),
+            Method::Risc
+            | Method::Fbrl
+            | Method::Naive
+            | Method::Rc
+            | Method::Episodic
+            | Method::RiscNoSwitching
+            | Method::RiscNoBootstrap => None,
+        }
+    }
+
     /// The method's colour (sRGB) in every figure and the playground's curves.
     pub fn colour(self) -> [u8; 3] {
         match self {
@@ -659,30 +686,11 @@ impl ExperimentConfig {
                 "\"dense\" for minitaur (its reward is dense only, as EARL's)",
             ));
         }
-        if let Some(kind) = self.env.task_kind() {
+        if self.env.task_kind().is_some() {
             self.sac.validate()?;
-            if self.method == Method::Rc {
-                return Err(Error::config(
-                    "method",
-                    self.method.as_str(),
-                    &format!(
-                        "one of risc, fbrl, naive, episodic, risc_no_switching, risc_no_bootstrap for {kind:?}"
-                    ),
-                ));
-            }
-        } else if self.method == Method::RiscNoBootstrap {
-            return Err(Error::config(
-                "method",
-                self.method.as_str(),
-                "a continuous task (for four-rooms use agent.bootstrap = \"terminal\")",
-            ));
-        } else if self.method == Method::RiscNoSwitching {
-            return Err(Error::config(
-                "method",
-                self.method.as_str(),
-                "a continuous task: on four-rooms it is the same run as fbrl (phases end only on \
-                 success or the phase limit and bootstrap as agent.bootstrap says), so use fbrl",
-            ));
+        }
+        if let Some(why) = self.method.refusal_on(self.env) {
+            return Err(Error::config("method", self.method.as_str(), &why));
         }
         positive("train_steps", self.train_steps)?;
         positive("test_frequency", self.test_frequency)?;
@@ -845,6 +853,35 @@ mod tests {
             .expect_err("rejected")
             .to_string();
         assert!(e.contains("overheat"), "{e}");
+    }
+
+    /// `Method::refusal_on` is the only rule pairing methods with tasks: a pair resolves
+    /// exactly when it is not refused, and the refusal is the error.
+    #[test]
+    fn methods_run_on_the_tasks_they_are_not_refused_on() {
+        let mut refused = 0;
+        for env in EnvName::ALL {
+            for method in Method::ALL {
+                let src = ConfigSources {
+                    env: Some(env),
+                    method: Some(method),
+                    ..Default::default()
+                };
+                match (ExperimentConfig::resolve(&src), method.refusal_on(env)) {
+                    (Ok(_), None) => {}
+                    (Err(e), Some(why)) => {
+                        refused += 1;
+                        assert!(e.to_string().contains(&why), "{e}");
+                    }
+                    (got, why) => panic!("{env:?} {method:?}: {got:?} but refusal {why:?}"),
+                }
+            }
+        }
+        assert_eq!(
+            refused,
+            6 + 2,
+            "rc on the six SAC tasks, two ablations on 4rooms"
+        );
     }
 
     #[test]

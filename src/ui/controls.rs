@@ -185,7 +185,7 @@ impl Controls {
                 cfg.agent.bootstrap
             };
         }
-        if env.task_kind().is_some() && c.method == Method::Rc {
+        if c.method.refusal_on(env).is_some() {
             c.method = Method::Risc;
         }
         c
@@ -353,7 +353,11 @@ impl Controls {
             egui::ComboBox::from_id_salt("method")
                 .selected_text(self.method.as_str())
                 .show_ui(ui, |ui| {
-                    for m in Method::ALL {
+                    let env = self.env;
+                    for m in Method::ALL
+                        .into_iter()
+                        .filter(|m| m.refusal_on(env).is_none())
+                    {
                         ui.selectable_value(&mut self.method, m, m.as_str());
                     }
                 })
