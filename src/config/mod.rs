@@ -1,8 +1,9 @@
 //! Typed experiment configuration: TOML in, validated values out.
 //!
 //! Every field has a documented default equal to the paper's setting for 4rooms
-//! (`risc_4r.yaml`, spec §4.2, §5.1, §6.1), and keys keep the original YAML's names where
-//! one exists, so presets diff line by line against `risc/configs/risc_4r.yaml`.
+//! (`risc/configs/risc_4r.yaml`, and the class defaults of `risc/agents/dqn.py` and
+//! `risc/agents/goal_generators.py` where the yaml is silent), and keys keep the original
+//! YAML's names where one exists, so presets diff line by line against `risc_4r.yaml`.
 //! Unknown keys are rejected; [`ExperimentConfig::validate`] names the offending key, the
 //! value and what is allowed.
 
@@ -25,19 +26,19 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum EnvName {
-    /// The 4rooms gridworld (spec §6.1).
+    /// The 4rooms gridworld (RISC's `risc/envs/minigrid_envs.py`, fixed layout).
     FourRooms,
-    /// EARL's tabletop, exactly (earl-envs §A.1).
+    /// EARL's tabletop, exactly (`earl_benchmark/envs/tabletop_manipulation.py`).
     Tabletop,
-    /// The rapier2d tabletop (earl-envs §B.1).
+    /// The rapier2d tabletop (`src/env/tabletop_physics.rs`; not in the paper).
     TabletopPhysics,
     /// The point-mass sanity task.
     PointMass,
-    /// Door2D, the rapier2d door (earl-envs §B.2).
+    /// Door2D, the rapier2d slice of EARL's `sawyer_door.py`.
     Door,
-    /// Peg2D, the rapier2d peg insertion (earl-envs §B.3).
+    /// Peg2D, the rapier2d slice of EARL's `sawyer_peg.py`.
     Peg,
-    /// Minitaur2D, the rapier2d planar quadruped (earl-envs §B.4).
+    /// Minitaur2D, the rapier2d planar analog of EARL's `minitaur_gym_env.py`.
     Minitaur,
 }
 
@@ -104,7 +105,7 @@ pub enum Method {
     Fbrl,
     /// Forward controller only; a phase that ends starts a new forward phase in place.
     Naive,
-    /// Reverse curriculum (spec §4.3): leave a backward phase as soon as the forward
+    /// Reverse curriculum (`goal_generators.py`): leave a backward phase as soon as the forward
     /// agent's success probability drops below `success_threshold`.
     Rc,
     /// The episodic oracle: forward only, the env is reset at the start after every phase
@@ -221,7 +222,7 @@ pub enum ZetaGate {
     /// One draw per phase decides whether that phase may switch at all (the paper's
     /// intent: a proportion ζ of phases may switch).
     PerPhase,
-    /// A fresh draw at every eligible step (what the original code does, spec §4.1).
+    /// A fresh draw at every eligible step (what the original code does, `goal_generators.py`).
     PerStep,
 }
 
@@ -398,19 +399,19 @@ pub const PRESETS: &[Preset] = &[
     Preset {
         env: EnvName::Door,
         name: "paper",
-        description: "risc_sd.yaml settings on Door2D (earl-envs §B.2), scripted demos",
+        description: "risc_sd.yaml settings on Door2D, scripted demos",
         toml: include_str!("../../assets/configs/door.paper.toml"),
     },
     Preset {
         env: EnvName::Peg,
         name: "paper",
-        description: "risc_sp.yaml settings on Peg2D (earl-envs §B.3), scripted demos",
+        description: "risc_sp.yaml settings on Peg2D, scripted demos",
         toml: include_str!("../../assets/configs/peg.paper.toml"),
     },
     Preset {
         env: EnvName::Minitaur,
         name: "paper",
-        description: "risc_minitaur.yaml settings on Minitaur2D (earl-envs §B.4), dense reward, no demos",
+        description: "risc_minitaur.yaml settings on Minitaur2D, dense reward, no demos",
         toml: include_str!("../../assets/configs/minitaur.paper.toml"),
     },
 ];
