@@ -10,7 +10,7 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 use cli::bench::BenchWhat;
 use risc::compute::DevicePref;
-use risc::config::{EnvName, Method};
+use risc::config::EnvName;
 use risc::env::RewardType;
 use std::path::PathBuf;
 
@@ -28,48 +28,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Train one run and write its results into a run directory.
-    Train {
-        /// Task (default: the `--config` file's, else four-rooms).
-        #[arg(long, value_parser = cli::env_parser())]
-        env: Option<EnvName>,
-        /// Method (default: the preset's, `risc`).
-        #[arg(long, value_parser = cli::method_parser())]
-        method: Option<Method>,
-        /// Master seed.
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Training env steps.
-        #[arg(long)]
-        steps: Option<u64>,
-        /// Run directory (default `runs/<env>-<method>-s<seed>`).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Preset name (`paper` or `tuned`; `risc presets` lists them).
-        #[arg(long, default_value = "paper")]
-        preset: String,
-        /// A TOML config merged over the preset.
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Overrides `key.path=value`, applied after the config file.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-        /// Continue the run in this directory from its checkpoint.
-        #[arg(long, conflicts_with_all = ["method", "seed", "steps", "out", "config", "sets"])]
-        resume: Option<PathBuf>,
-        /// Threads per gradient step (default 1, so runs side by side use one core each;
-        /// 2 runs the Q and success-critic steps concurrently, with identical results).
-        #[arg(long, default_value_t = 1)]
-        threads: usize,
-        /// Where the Figure 3 maps and the lock-step evaluation episodes run: `auto` uses a
-        /// hardware GPU when one exists, `gpu` any adapter (software ones included), `cpu`
-        /// the agents' own networks. Training itself always runs on the CPU.
-        #[arg(long, value_parser = cli::device_parser(), default_value = "auto")]
-        device: DevicePref,
-        /// Resolve and validate the config (building the task and agents too), print it as
-        /// TOML and exit without training or writing anything.
-        #[arg(long, conflicts_with = "resume")]
-        check: bool,
-    },
+    Train(cli::train::TrainArgs),
     /// Step a continuous task with recorded actions; one CSV row per step
     /// (observation s' ⊕ g, reward, success).
     Rollout {
@@ -235,33 +194,7 @@ fn main() -> Result<()> {
         .with_writer(std::io::stderr)
         .init();
     match Cli::parse().command {
-        Command::Train {
-            env,
-            method,
-            seed,
-            steps,
-            out,
-            preset,
-            config,
-            sets,
-            resume,
-            threads,
-            device,
-            check,
-        } => cli::train::command(cli::train::TrainArgs {
-            env,
-            method,
-            seed,
-            steps,
-            out,
-            preset,
-            config,
-            sets,
-            resume,
-            threads,
-            device,
-            check,
-        }),
+        Command::Train(args) => cli::train::command(args),
         Command::Rollout {
             env,
             goal_index,

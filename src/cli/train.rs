@@ -72,30 +72,48 @@ pub fn check_config(config: &ExperimentConfig) -> Result<()> {
 }
 
 /// `risc train`'s arguments (see `risc train --help`).
+#[derive(clap::Args)]
 pub struct TrainArgs {
-    /// `--env`.
+    /// Task (default: the `--config` file's, else four-rooms).
+    #[arg(long, value_parser = super::env_parser())]
     pub env: Option<EnvName>,
-    /// `--method`.
+    /// Method (default: the preset's, `risc`).
+    #[arg(long, value_parser = super::method_parser())]
     pub method: Option<Method>,
-    /// `--seed`.
+    /// Master seed.
+    #[arg(long)]
     pub seed: Option<u64>,
-    /// `--steps`.
+    /// Training env steps.
+    #[arg(long)]
     pub steps: Option<u64>,
-    /// `--out`.
+    /// Run directory (default `runs/<env>-<method>-s<seed>`).
+    #[arg(long)]
     pub out: Option<PathBuf>,
-    /// `--preset`.
+    /// Preset name (`paper` or `tuned`; `risc presets` lists them).
+    #[arg(long, default_value = "paper")]
     pub preset: String,
-    /// `--config`.
+    /// A TOML config merged over the preset.
+    #[arg(long)]
     pub config: Option<PathBuf>,
-    /// `--set`.
+    /// Overrides `key.path=value`, applied after the config file.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// `--resume`.
+    /// Continue the run in this directory from its checkpoint.
+    #[arg(long, conflicts_with_all = ["method", "seed", "steps", "out", "config", "sets"])]
     pub resume: Option<PathBuf>,
-    /// `--threads`.
+    /// Threads per gradient step (default 1, so runs side by side use one core each; 2 runs
+    /// 4rooms' Q and success-critic steps concurrently and splits a SAC update's large
+    /// matrix products, with identical results).
+    #[arg(long, default_value_t = 1)]
     pub threads: usize,
-    /// `--device`.
+    /// Where the lock-step evaluation episodes (and 4rooms' Figure 3 maps) run: `auto` uses
+    /// a hardware GPU when one exists, `gpu` any adapter (software ones included), `cpu`
+    /// the agents' own networks. Training itself always runs on the CPU.
+    #[arg(long, value_parser = super::device_parser(), default_value = "auto")]
     pub device: DevicePref,
-    /// `--check`.
+    /// Resolve and validate the config (building the task and agents too), print it as
+    /// TOML and exit without training or writing anything.
+    #[arg(long, conflicts_with = "resume")]
     pub check: bool,
 }
 
