@@ -136,24 +136,22 @@ pub(super) fn csv_number(value: f64) -> String {
     }
 }
 
-/// One row of the long results CSV: `table,task,method,seed,step,metric,value,ci_low,ci_high`.
+/// The key of rows of the long results CSV
+/// (`table,task,method,seed,step,metric,value,ci_low,ci_high`): one key, several metrics.
 pub(super) struct CsvRow<'a> {
-    table: &'a str,
-    task: &'a str,
-    method: &'a str,
-    seed: Option<u32>,
-    step: Option<f64>,
-    metric: &'a str,
-    value: f64,
-    ci: Option<(f64, f64)>,
+    pub(super) table: &'a str,
+    pub(super) task: &'a str,
+    pub(super) method: &'a str,
+    pub(super) seed: Option<u32>,
+    pub(super) step: Option<f64>,
 }
 
 impl CsvRow<'_> {
-    /// Appends the row (with its newline) to `out`.
-    fn write(&self, out: &mut String) {
+    /// Appends the row of `metric` (with its newline) to `out`.
+    pub(super) fn write(&self, out: &mut String, metric: &str, value: f64, ci: Option<(f64, f64)>) {
         let seed = self.seed.map_or_else(String::new, |s| s.to_string());
         let step = self.step.map_or_else(String::new, csv_number);
-        let (low, high) = self.ci.map_or_else(
+        let (low, high) = ci.map_or_else(
             || (String::new(), String::new()),
             |(l, h)| (csv_number(l), csv_number(h)),
         );
@@ -163,8 +161,8 @@ impl CsvRow<'_> {
             csv_field(self.table),
             csv_field(self.task),
             csv_field(self.method),
-            csv_field(self.metric),
-            csv_number(self.value)
+            csv_field(metric),
+            csv_number(value)
         );
     }
 }
@@ -183,64 +181,28 @@ pub(super) fn write_window_csv(out: &mut String, prefix: &str, window: &WindowRe
                     seeds,
                 } => {
                     let table = t("per_env");
-                    CsvRow {
+                    let key = CsvRow {
                         table: &table,
                         task,
                         method: &row.method,
                         seed: None,
                         step: None,
-                        metric: "mean",
-                        value: mean,
-                        ci: Some((ci_low, ci_high)),
-                    }
-                    .write(out);
-                    CsvRow {
-                        table: &table,
-                        task,
-                        method: &row.method,
-                        seed: None,
-                        step: None,
-                        metric: "rank",
-                        value: rank as f64,
-                        ci: None,
-                    }
-                    .write(out);
-                    CsvRow {
-                        table: &table,
-                        task,
-                        method: &row.method,
-                        seed: None,
-                        step: None,
-                        metric: "seeds",
-                        value: seeds as f64,
-                        ci: None,
-                    }
-                    .write(out);
+                    };
+                    key.write(out, "mean", mean, Some((ci_low, ci_high)));
+                    key.write(out, "rank", rank as f64, None);
+                    key.write(out, "seeds", seeds as f64, None);
                 }
                 Cell::Given { mean, std } => {
                     let table = t("per_env");
-                    CsvRow {
+                    let key = CsvRow {
                         table: &table,
                         task,
                         method: &row.method,
                         seed: None,
                         step: None,
-                        metric: "given_mean",
-                        value: mean,
-                        ci: None,
-                    }
-                    .write(out);
-                    CsvRow {
-                        table: &table,
-                        task,
-                        method: &row.method,
-                        seed: None,
-                        step: None,
-                        metric: "given_std",
-                        value: std,
-                        ci: None,
-                    }
-                    .write(out);
+                    };
+                    key.write(out, "given_mean", mean, None);
+                    key.write(out, "given_std", std, None);
                 }
                 Cell::Missing => {}
             }
@@ -250,87 +212,36 @@ pub(super) fn write_window_csv(out: &mut String, prefix: &str, window: &WindowRe
     for task in &window.scores {
         for s in &task.seeds {
             let env = task.env.csv_name();
-            CsvRow {
+            let key = CsvRow {
                 table: &table,
                 task: env,
                 method: &task.method,
                 seed: Some(s.seed),
                 step: None,
-                metric: "raw",
-                value: s.raw,
-                ci: None,
-            }
-            .write(out);
-            CsvRow {
-                table: &table,
-                task: env,
-                method: &task.method,
-                seed: Some(s.seed),
-                step: None,
-                metric: "normalised",
-                value: s.normalised,
-                ci: None,
-            }
-            .write(out);
-            CsvRow {
-                table: &table,
-                task: env,
-                method: &task.method,
-                seed: Some(s.seed),
-                step: None,
-                metric: "synthetic",
-                value: f64::from(u8::from(s.synthetic)),
-                ci: None,
-            }
-            .write(out);
+            };
+            key.write(out, "raw", s.raw, None);
+            key.write(out, "normalised", s.normalised, None);
+            key.write(out, "synthetic", f64::from(u8::from(s.synthetic)), None);
         }
     }
     let table = t("aggregate");
     for a in &window.aggregates {
-        CsvRow {
+        let key = CsvRow {
             table: &table,
             task: "all",
             method: &a.method,
             seed: None,
             step: None,
-            metric: "iqm",
-            value: a.iqm.value,
-            ci: Some((a.iqm.ci_low, a.iqm.ci_high)),
-        }
-        .write(out);
-        CsvRow {
-            table: &table,
-            task: "all",
-            method: &a.method,
-            seed: None,
-            step: None,
-            metric: "mean",
-            value: a.mean.value,
-            ci: Some((a.mean.ci_low, a.mean.ci_high)),
-        }
-        .write(out);
-        CsvRow {
-            table: &table,
-            task: "all",
-            method: &a.method,
-            seed: None,
-            step: None,
-            metric: "tasks",
-            value: a.tasks as f64,
-            ci: None,
-        }
-        .write(out);
-        CsvRow {
-            table: &table,
-            task: "all",
-            method: &a.method,
-            seed: None,
-            step: None,
-            metric: "rank",
-            value: a.rank as f64,
-            ci: None,
-        }
-        .write(out);
+        };
+        key.write(out, "iqm", a.iqm.value, Some((a.iqm.ci_low, a.iqm.ci_high)));
+        key.write(
+            out,
+            "mean",
+            a.mean.value,
+            Some((a.mean.ci_low, a.mean.ci_high)),
+        );
+        key.write(out, "tasks", a.tasks as f64, None);
+        key.write(out, "rank", a.rank as f64, None);
     }
     let table = t("improvement");
     for r in &window.improvement {
@@ -341,60 +252,24 @@ pub(super) fn write_window_csv(out: &mut String, prefix: &str, window: &WindowRe
             method: &r.method,
             seed: None,
             step: None,
-            metric: "p_risc_gt_y",
-            value: p.value,
-            ci: Some((p.ci_low, p.ci_high)),
         }
-        .write(out);
+        .write(out, "p_risc_gt_y", p.value, Some((p.ci_low, p.ci_high)));
     }
     let table = t("synthetic");
     for d in &window.synthetic {
         let env = PaperEnv::Minitaur.csv_name();
         let m = d.baseline.method;
-        CsvRow {
+        let key = CsvRow {
             table: &table,
             task: env,
             method: m,
             seed: None,
             step: None,
-            metric: "rng_seed",
-            value: d.rng_seed as f64,
-            ci: None,
-        }
-        .write(out);
-        CsvRow {
-            table: &table,
-            task: env,
-            method: m,
-            seed: None,
-            step: None,
-            metric: "selection_score",
-            value: d.selection_score,
-            ci: None,
-        }
-        .write(out);
-        CsvRow {
-            table: &table,
-            task: env,
-            method: m,
-            seed: None,
-            step: None,
-            metric: "given_mean",
-            value: d.baseline.mean,
-            ci: None,
-        }
-        .write(out);
-        CsvRow {
-            table: &table,
-            task: env,
-            method: m,
-            seed: None,
-            step: None,
-            metric: "given_std",
-            value: d.baseline.std,
-            ci: None,
-        }
-        .write(out);
+        };
+        key.write(out, "rng_seed", d.rng_seed as f64, None);
+        key.write(out, "selection_score", d.selection_score, None);
+        key.write(out, "given_mean", d.baseline.mean, None);
+        key.write(out, "given_std", d.baseline.std, None);
         for (seed, &v) in d.values.iter().enumerate() {
             let seed = u32::try_from(seed).unwrap_or(u32::MAX);
             CsvRow {
@@ -403,37 +278,21 @@ pub(super) fn write_window_csv(out: &mut String, prefix: &str, window: &WindowRe
                 method: m,
                 seed: Some(seed),
                 step: None,
-                metric: "draw",
-                value: v,
-                ci: None,
             }
-            .write(out);
+            .write(out, "draw", v, None);
         }
     }
     let table = t("bounds");
     for b in &window.bounds {
-        CsvRow {
+        let key = CsvRow {
             table: &table,
             task: b.env.csv_name(),
             method: "",
             seed: None,
             step: None,
-            metric: "min",
-            value: b.min,
-            ci: None,
-        }
-        .write(out);
-        CsvRow {
-            table: &table,
-            task: b.env.csv_name(),
-            method: "",
-            seed: None,
-            step: None,
-            metric: "max",
-            value: b.max,
-            ci: None,
-        }
-        .write(out);
+        };
+        key.write(out, "min", b.min, None);
+        key.write(out, "max", b.max, None);
     }
 }
 
@@ -558,11 +417,8 @@ impl PaperReport {
                         method: &s.method,
                         seed: None,
                         step: None,
-                        metric,
-                        value: v,
-                        ci: None,
                     }
-                    .write(&mut out);
+                    .write(&mut out, metric, v, None);
                 }
             }
             for ((step, value), smoothed) in s.steps.iter().zip(&s.values).zip(&s.smoothed) {
@@ -573,11 +429,8 @@ impl PaperReport {
                         method: &s.method,
                         seed: None,
                         step: Some(*step),
-                        metric,
-                        value: v,
-                        ci: None,
                     }
-                    .write(&mut out);
+                    .write(&mut out, metric, v, None);
                 }
             }
         }
