@@ -451,6 +451,11 @@ impl GridDqn {
             .collect()
     }
 
+    /// Adds a transition to the replay without an update call (hindsight relabels).
+    pub fn add_relabelled(&mut self, tr: GridTransition) {
+        self.replay.add(tr);
+    }
+
     /// Adds a transition and, when the schedules say so, learns (see the module docs).
     pub fn update(&mut self, tr: GridTransition) -> UpdateStats {
         self.replay.add(tr);

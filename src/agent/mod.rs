@@ -1,9 +1,17 @@
-//! Agents: goal-conditioned learners and their schedules.
+//! Agents: goal-conditioned learners and their schedules, and the reward models of the
+//! baselines' backward controllers ([`Discriminator`] for MEDAL, [`Novelty`] for R3L).
 
 mod conv_qnet;
+mod discriminator;
 mod dqn;
+mod intrinsic;
+mod novelty;
 pub mod sac;
 mod schedule;
+
+pub use discriminator::{Discriminator, MedalConfig};
+pub use intrinsic::{Intrinsic, IntrinsicDiagnostics};
+pub use novelty::{Novelty, R3lConfig};
 
 pub use conv_qnet::{
     ConvQNet, ConvQNetConfig, DenseCache, Evaluation, GridInput, Head, LocalCache, NetCache,

@@ -109,6 +109,9 @@ fn paper_method(method: &str) -> Option<&'static str> {
         Method::Episodic => Some(methods::EPISODIC),
         Method::Fbrl => Some(methods::FBRL),
         Method::Naive => Some(methods::NAIVE),
+        Method::Medal => Some(methods::MEDAL),
+        Method::Vaprl => Some(methods::VAPRL),
+        Method::R3l => Some(methods::R3L),
         Method::Rc => None,
     }
 }
@@ -133,7 +136,10 @@ fn paper_gap_method(method: &str) -> Option<&'static str> {
         | Method::Naive
         | Method::Episodic
         | Method::RiscNoSwitching
-        | Method::RiscNoBootstrap => None,
+        | Method::RiscNoBootstrap
+        | Method::Medal
+        | Method::Vaprl
+        | Method::R3l => None,
     }
 }
 

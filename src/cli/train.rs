@@ -458,6 +458,7 @@ pub fn summarise(trainer: &Run, timing: Timing) -> Summary {
         num_interventions: trainer.num_interventions(),
         updates: c.updates,
         walker: trainer.walker(),
+        baseline: trainer.baseline(),
         timing,
     }
 }

@@ -4,8 +4,8 @@
 //! terminal truncations, the success critic of the methods that switch on one) is set to
 //! the method's value, or is an error if the user wrote another.
 
-use super::method::{MethodParts, SwitchRule};
-use super::{Bootstrap, EnvName, ExperimentConfig};
+use super::method::{MethodParts, Sharing, SwitchRule};
+use super::{Bootstrap, EnvName, ExperimentConfig, Method};
 use crate::env::Direction;
 use crate::error::{Error, Result};
 use std::collections::BTreeSet;
@@ -117,6 +117,14 @@ fn unread(cfg: &ExperimentConfig, parts: &MethodParts) -> Vec<(&'static str, Str
             format!("{method} has no backward controller"),
         ));
     }
+    for m in [Method::Medal, Method::Vaprl, Method::R3l] {
+        if cfg.method != m {
+            out.push((
+                m.as_str(),
+                format!("only --method {} reads it, not {method}", m.as_str()),
+            ));
+        }
+    }
     out
 }
 
@@ -170,12 +178,28 @@ impl ExperimentConfig {
                 self.agent.bootstrap = b;
             }
         }
+        if parts.sharing != Sharing::FromConfig {
+            let want = parts.sharing == Sharing::Separate;
+            if keys.written.contains("separate_agents") && self.separate_agents != want {
+                let why = if want {
+                    "its backward controller has its own reward and replay"
+                } else {
+                    "one goal-conditioned agent practises every goal"
+                };
+                return Err(Error::config(
+                    "separate_agents",
+                    self.separate_agents,
+                    &format!("{want} for {method}: {why}"),
+                ));
+            }
+            self.separate_agents = want;
+        }
         if continuous {
             let needed = parts.needs_success_critic(Direction::Forward);
             let have = self.sac.compute_success_probability;
             if keys.written.contains("sac.compute_success_probability") && have != needed {
                 let why = if needed {
-                    "its switch rule reads the success critic (without one it would never switch)"
+                    "its switch rule or curriculum reads the success critic"
                 } else {
                     "its switch rule reads no success critic, so none is trained"
                 };

@@ -23,6 +23,43 @@ pub enum GoalChoice {
     /// Forward phases draw uniformly from the task's goal states, backward phases from its
     /// initial states (the original's `FBGoalGenerator`).
     TaskGoals,
+    /// VaPRL: forward phases chase a task goal drawn before the backward phase, backward
+    /// phases go to the curriculum's subgoal for it
+    /// ([`crate::switcher::SubgoalCurriculum`]).
+    Curriculum,
+}
+
+/// What the backward controller is rewarded for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum BackwardReward {
+    /// The task's `reward(s', g)` towards its backward goal; success is terminal.
+    Task,
+    /// MEDAL's discriminator reward ([`crate::agent::Discriminator`]); no goal, so nothing
+    /// is terminal and backward phases end at the phase limit.
+    Discriminator,
+    /// R3L's novelty reward ([`crate::agent::Novelty`]); no goal either.
+    Novelty,
+}
+
+/// Extra goals for the stored transitions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Relabel {
+    /// Only the phase goal.
+    None,
+    /// VaPRL's hindsight relabelling: at a phase's end every transition is stored again
+    /// with `vaprl.relabel_goals` goals, each a state reached later in that phase.
+    Hindsight,
+}
+
+/// Whether the two directions have their own agents.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Sharing {
+    /// As `separate_agents` says.
+    FromConfig,
+    /// One goal-conditioned agent for both (VaPRL).
+    Shared,
+    /// Two agents with their own replays (MEDAL, R3L: their backward rewards differ).
+    Separate,
 }
 
 /// When a phase may end before success or the phase limit.
@@ -64,6 +101,12 @@ pub struct MethodParts {
     pub bootstrap: Option<Bootstrap>,
     /// Env resets.
     pub resets: Resets,
+    /// The backward controller's reward.
+    pub backward_reward: BackwardReward,
+    /// Hindsight goals.
+    pub relabel: Relabel,
+    /// One agent or two.
+    pub sharing: Sharing,
 }
 
 impl MethodParts {
@@ -77,6 +120,9 @@ impl MethodParts {
             switch,
             bootstrap,
             resets: Resets::ResetFree,
+            backward_reward: BackwardReward::Task,
+            relabel: Relabel::None,
+            sharing: Sharing::FromConfig,
         };
         match method {
             Method::Risc => reset_free(ForwardBackward, SwitchRule::Risc, None),
@@ -95,7 +141,44 @@ impl MethodParts {
             Method::RiscNoBootstrap => {
                 reset_free(ForwardBackward, SwitchRule::Risc, Some(Bootstrap::Terminal))
             }
+            // `medal.py`: a switch marks the step `LAST`, so `not_done = 0` in the target.
+            Method::Medal => Self {
+                backward_reward: BackwardReward::Discriminator,
+                sharing: Sharing::Separate,
+                ..reset_free(
+                    ForwardBackward,
+                    SwitchRule::Never,
+                    continuous.then_some(Bootstrap::Terminal),
+                )
+            },
+            Method::Vaprl => Self {
+                goals: GoalChoice::Curriculum,
+                relabel: Relabel::Hindsight,
+                sharing: Sharing::Shared,
+                ..reset_free(ForwardBackward, SwitchRule::Never, None)
+            },
+            Method::R3l => Self {
+                backward_reward: BackwardReward::Novelty,
+                sharing: Sharing::Separate,
+                ..reset_free(ForwardBackward, SwitchRule::Never, None)
+            },
         }
+    }
+
+    /// Whether success ends (and is terminal in) a phase in `d`: not for a backward
+    /// controller with its own reward, which has no goal.
+    pub fn success_ends(&self, d: Direction) -> bool {
+        d == Direction::Forward || self.backward_reward == BackwardReward::Task
+    }
+
+    /// Whether the run has a separate backward agent, given `separate_agents`.
+    pub fn separate_agents(&self, configured: bool) -> bool {
+        self.has_backward()
+            && match self.sharing {
+                Sharing::FromConfig => configured,
+                Sharing::Shared => false,
+                Sharing::Separate => true,
+            }
     }
 
     /// Whether backward phases exist.
@@ -104,8 +187,12 @@ impl MethodParts {
     }
 
     /// Whether the agent acting in `d` needs a success critic: RISC's switcher reads the
-    /// acting agent's, the reverse curriculum only the forward agent's.
+    /// acting agent's, the reverse curriculum only the forward agent's, VaPRL's curriculum
+    /// its one agent's.
     pub fn needs_success_critic(&self, d: Direction) -> bool {
+        if self.goals == GoalChoice::Curriculum {
+            return true;
+        }
         match self.switch {
             SwitchRule::Never => false,
             SwitchRule::Risc => true,

@@ -11,15 +11,18 @@ mod keys;
 mod method;
 
 pub use keys::WrittenKeys;
-pub use method::{Directions, GoalChoice, MethodParts, Resets, SwitchRule};
+pub use method::{
+    BackwardReward, Directions, GoalChoice, MethodParts, Relabel, Resets, Sharing, SwitchRule,
+};
 
-use crate::agent::DqnConfig;
 use crate::agent::sac::SacConfig;
+use crate::agent::{DqnConfig, MedalConfig, R3lConfig};
 use crate::env::RewardType;
 use crate::env::TaskKind;
 use crate::env::minitaur::MinitaurOptions;
 use crate::env::peg::PegOptions;
 use crate::error::{Error, Result};
+use crate::switcher::VaprlConfig;
 use serde::{Deserialize, Serialize};
 
 /// Tasks known to the CLI.
@@ -65,6 +68,14 @@ impl EnvName {
             EnvName::Peg => "peg",
             EnvName::Minitaur => "minitaur",
         }
+    }
+
+    /// Whether the task has demonstrations (`use_demo` loads them).
+    pub fn has_demos(self) -> bool {
+        matches!(
+            self,
+            EnvName::Tabletop | EnvName::TabletopPhysics | EnvName::Door | EnvName::Peg
+        )
     }
 
     /// The continuous task, for the tasks the continuous (SAC) trainer runs.
@@ -120,11 +131,25 @@ pub enum Method {
     /// EARL yamls): RISC with truncations terminal in the Q target (continuous tasks only;
     /// for 4rooms use `agent.bootstrap = "terminal"`).
     RiscNoBootstrap,
+    /// MEDAL (Sharma, Ahmad, Finn, ICML 2022): the backward controller is rewarded for
+    /// reaching states a discriminator cannot tell from the forward demos' states
+    /// ([`crate::agent::Discriminator`]); phases switch every
+    /// `switcher.phase_step_limit` = 300 steps or on forward success. Tasks with demos.
+    Medal,
+    /// VaPRL (Sharma, Gupta, Levine, Hausman, Finn, NeurIPS 2021): one goal-conditioned
+    /// agent practises the task goal from a curriculum of demo-state subgoals
+    /// ([`crate::switcher::SubgoalCurriculum`]), with hindsight relabelling. Tasks with
+    /// demos.
+    Vaprl,
+    /// R3L (Zhu et al., ICLR 2020): the backward ("perturbation") controller maximises state
+    /// novelty by random network distillation ([`crate::agent::Novelty`]); the forward
+    /// controller learns the task reward.
+    R3l,
 }
 
 impl Method {
     /// Every method.
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 10] = [
         Method::Risc,
         Method::Fbrl,
         Method::Naive,
@@ -132,6 +157,9 @@ impl Method {
         Method::Episodic,
         Method::RiscNoSwitching,
         Method::RiscNoBootstrap,
+        Method::Medal,
+        Method::Vaprl,
+        Method::R3l,
     ];
 
     /// The CLI name.
@@ -144,6 +172,9 @@ impl Method {
             Method::Episodic => "episodic",
             Method::RiscNoSwitching => "risc_no_switching",
             Method::RiscNoBootstrap => "risc_no_bootstrap",
+            Method::Medal => "medal",
+            Method::Vaprl => "vaprl",
+            Method::R3l => "r3l",
         }
     }
 
@@ -152,10 +183,14 @@ impl Method {
     pub fn refusal_on(self, env: EnvName) -> Option<String> {
         let continuous = env.task_kind().is_some();
         match self {
-            Method::Rc if continuous => Some(format!(
-                "one of risc, fbrl, naive, episodic, risc_no_switching, risc_no_bootstrap for {}",
-                env.as_str()
-            )),
+            Method::Rc if continuous => {
+                let runs: Vec<&str> = Self::ALL
+                    .into_iter()
+                    .filter(|&m| m != Method::Rc && m.refusal_on(env).is_none())
+                    .map(Method::as_str)
+                    .collect();
+                Some(format!("one of {} for {}", runs.join(", "), env.as_str()))
+            }
             Method::RiscNoBootstrap if !continuous => {
                 Some("a continuous task (for four-rooms use agent.bootstrap = \"terminal\")".into())
             }
@@ -164,6 +199,44 @@ impl Method {
                  success or the phase limit and bootstrap as agent.bootstrap says), so use fbrl"
                     .into(),
             ),
+            Method::Medal | Method::Vaprl | Method::R3l if !continuous => Some(format!(
+                "a continuous task: {} is a SAC baseline of the paper's EARL experiments",
+                self.as_str()
+            )),
+            Method::Medal | Method::Vaprl if !env.has_demos() => Some(format!(
+                "a task with demonstrations (tabletop, tabletop-physics, door, peg): {} \
+                 learns from the forward demos' states",
+                self.as_str()
+            )),
+            Method::Risc
+            | Method::Fbrl
+            | Method::Naive
+            | Method::Rc
+            | Method::Episodic
+            | Method::RiscNoSwitching
+            | Method::RiscNoBootstrap
+            | Method::Medal
+            | Method::Vaprl
+            | Method::R3l => None,
+        }
+    }
+
+    /// The settings a method brings over any task's preset (`assets/configs/<method>.toml`,
+    /// applied between the preset and the user's file), with its name.
+    pub fn overlay(self) -> Option<(&'static str, &'static str)> {
+        match self {
+            Method::Medal => Some((
+                "assets/configs/medal.toml",
+                include_str!("../../assets/configs/medal.toml"),
+            )),
+            Method::Vaprl => Some((
+                "assets/configs/vaprl.toml",
+                include_str!("../../assets/configs/vaprl.toml"),
+            )),
+            Method::R3l => Some((
+                "assets/configs/r3l.toml",
+                include_str!("../../assets/configs/r3l.toml"),
+            )),
             Method::Risc
             | Method::Fbrl
             | Method::Naive
@@ -184,6 +257,9 @@ impl Method {
             Method::Episodic => [127, 127, 127],
             Method::RiscNoSwitching => [23, 190, 207],
             Method::RiscNoBootstrap => [188, 189, 34],
+            Method::Medal => [255, 127, 14],
+            Method::Vaprl => [140, 86, 75],
+            Method::R3l => [227, 119, 194],
         }
     }
 }
@@ -316,6 +392,12 @@ pub struct ExperimentConfig {
     pub minitaur: MinitaurOptions,
     /// The peg's options (slot, assisted grasp).
     pub peg: PegOptions,
+    /// MEDAL's discriminator (`--method medal` only; written to `config.toml` only then).
+    pub medal: MedalConfig,
+    /// VaPRL's curriculum and relabelling (`--method vaprl` only).
+    pub vaprl: VaprlConfig,
+    /// R3L's novelty model (`--method r3l` only).
+    pub r3l: R3lConfig,
 }
 
 impl Default for ExperimentConfig {
@@ -341,6 +423,9 @@ impl Default for ExperimentConfig {
             reward_type: RewardType::Sparse,
             minitaur: MinitaurOptions::default(),
             peg: PegOptions::default(),
+            medal: MedalConfig::default(),
+            vaprl: VaprlConfig::default(),
+            r3l: R3lConfig::default(),
         }
     }
 }
@@ -560,6 +645,11 @@ impl ExperimentConfig {
         let name = src.preset.as_deref().unwrap_or("paper");
         let p = preset(env, name)?;
         let mut table = parse_table(p.toml, &format!("preset {}/{}", env.as_str(), p.name))?;
+        let method = Self::chosen_method(src, file_table.as_ref(), &table)?;
+        if let Some((overlay_name, text)) = method.and_then(Method::overlay) {
+            merge(&mut table, parse_table(text, overlay_name)?);
+        }
+        let base = table.clone();
         let mut src_written = std::collections::BTreeSet::new();
         if let Some(t) = file_table {
             keys::leaves("", &toml::Value::Table(t.clone()), &mut src_written);
@@ -585,21 +675,41 @@ impl ExperimentConfig {
             table.insert("train_steps".into(), toml::Value::Integer(v));
         }
         let mut cfg = deserialize(table.clone(), "resolved config")?;
-        let keys = Self::written_keys(&src_written, &table, &cfg, p)?;
+        let keys = Self::written_keys(&src_written, &table, &cfg, base)?;
         cfg.settle(&keys)?;
         cfg.validate()?;
         Ok(cfg)
     }
 
-    /// The keys of `written` and which of them change what `preset` gives for the same
-    /// task and method.
+    /// The method a resolution ends with: the flag, else the last `--set method=…`, else
+    /// the file's, else the preset's.
+    fn chosen_method(
+        src: &ConfigSources,
+        file: Option<&toml::Table>,
+        preset: &toml::Table,
+    ) -> Result<Option<Method>> {
+        if src.method.is_some() {
+            return Ok(src.method);
+        }
+        let mut sets = toml::Table::new();
+        for s in &src.sets {
+            apply_set(&mut sets, s)?;
+        }
+        let value = [Some(&sets), file, Some(preset)]
+            .into_iter()
+            .flatten()
+            .find_map(|t| t.get("method"));
+        Ok(value.and_then(|v| v.as_str()).and_then(|m| m.parse().ok()))
+    }
+
+    /// The keys of `written` and which of them change what the preset (and the method's
+    /// overlay), `base`, gives for the same task and method.
     fn written_keys(
         written: &std::collections::BTreeSet<String>,
         table: &toml::Table,
         cfg: &ExperimentConfig,
-        preset: &Preset,
+        mut base: toml::Table,
     ) -> Result<WrittenKeys> {
-        let mut base = parse_table(preset.toml, preset.name)?;
         for k in ["env", "method", "seed", "train_steps"] {
             if let Some(v) = table.get(k) {
                 base.insert(k.into(), v.clone());
@@ -643,9 +753,30 @@ impl ExperimentConfig {
         Self::from_toml(&text, &path.display().to_string())
     }
 
-    /// The config as TOML.
+    /// The config as TOML; the tables of the baselines (`[medal]`, `[vaprl]`, `[r3l]`)
+    /// only for the method that reads its own.
     pub fn to_toml(&self) -> String {
-        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# could not serialise: {e}\n"))
+        let text = toml::to_string_pretty(self)
+            .unwrap_or_else(|e| format!("# could not serialise: {e}\n"));
+        let mut out = String::with_capacity(text.len());
+        let mut skipping = false;
+        for line in text.split_inclusive('\n') {
+            if line.starts_with('[') {
+                let name = line.trim().trim_matches(['[', ']']);
+                let own =
+                    |m: Method| name == m.as_str() || name.starts_with(&format!("{}.", m.as_str()));
+                skipping = [Method::Medal, Method::Vaprl, Method::R3l]
+                    .into_iter()
+                    .any(|m| m != self.method && own(m));
+            }
+            if !skipping {
+                out.push_str(line);
+            }
+        }
+        while out.ends_with("\n\n") {
+            out.pop();
+        }
+        out
     }
 
     /// Checks every value against its allowed range.
@@ -690,6 +821,9 @@ impl ExperimentConfig {
         if self.env.task_kind().is_some() {
             self.sac.validate()?;
         }
+        self.medal.validate()?;
+        self.vaprl.validate()?;
+        self.r3l.validate()?;
         if let Some(why) = self.method.refusal_on(self.env) {
             return Err(Error::config("method", self.method.as_str(), &why));
         }
@@ -880,8 +1014,9 @@ mod tests {
         }
         assert_eq!(
             refused,
-            6 + 2,
-            "rc on the six SAC tasks, two ablations on 4rooms"
+            6 + 2 + 3 + 4,
+            "rc on the six SAC tasks, two ablations and the three SAC baselines on 4rooms, \
+             MEDAL and VaPRL on the two tasks without demos"
         );
     }
 

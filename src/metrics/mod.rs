@@ -13,5 +13,7 @@
 mod records;
 mod run_files;
 
-pub use records::{EvalRecord, Fig3Record, PhaseRecord, Summary, Timing, WalkerDiagnostics};
+pub use records::{
+    BaselineDiagnostics, EvalRecord, Fig3Record, PhaseRecord, Summary, Timing, WalkerDiagnostics,
+};
 pub use run_files::{FileOffsets, RunFiles};

@@ -143,8 +143,32 @@ pub struct Summary {
     /// The walker's falls and motor shutdowns (Minitaur2D only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub walker: Option<WalkerDiagnostics>,
+    /// The baselines' own diagnostics (MEDAL, VaPRL, R3L only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub baseline: Option<BaselineDiagnostics>,
     /// Wall-clock fields; excluded from determinism checks.
     pub timing: Timing,
+}
+
+/// What the baselines report of their own machinery at the end of a run: MEDAL's
+/// discriminator, R3L's novelty model, VaPRL's curriculum.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BaselineDiagnostics {
+    /// MEDAL: the discriminator's accuracy on its last batch (before mixup).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub discriminator_accuracy: Option<f64>,
+    /// R3L: the mean RND novelty of the predictor's last batch.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_novelty: Option<f64>,
+    /// MEDAL, R3L: gradient steps of the discriminator or the predictor.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_steps: Option<u64>,
+    /// VaPRL: the last subgoal's distance to the initial states, in demo timesteps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub subgoal_distance: Option<u32>,
+    /// VaPRL: the mean subgoal distance over the run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_subgoal_distance: Option<f64>,
 }
 
 /// The walker's diagnostics (Minitaur2D): falls and overheat shutdowns are absorbing until

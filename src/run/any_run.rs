@@ -9,7 +9,7 @@ use super::task::Task;
 use crate::config::ExperimentConfig;
 use crate::env::Direction;
 use crate::error::Result;
-use crate::metrics::{EvalRecord, WalkerDiagnostics};
+use crate::metrics::{BaselineDiagnostics, EvalRecord, WalkerDiagnostics};
 use serde::{Deserialize, Serialize};
 
 /// A run of 4rooms (DQN) or of a continuous task (SAC): the same [`Controller`] over
@@ -112,6 +112,11 @@ impl Run {
     /// The walker's falls and motor shutdowns (none for the other tasks).
     pub fn walker(&self) -> Option<WalkerDiagnostics> {
         with_controller!(self, c => c.walker())
+    }
+
+    /// The baselines' own diagnostics (MEDAL, VaPRL, R3L).
+    pub fn baseline(&self) -> Option<BaselineDiagnostics> {
+        with_controller!(self, c => c.baseline())
     }
 
     /// Whether the run writes Figure 3 records (`fig3.jsonl`): 4rooms only.

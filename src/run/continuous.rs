@@ -17,8 +17,9 @@ use super::controller::Controller;
 use super::evaluator::Evaluator;
 use super::task::{Agents, Learner, Task, Transition};
 use crate::agent::sac::{SacAgent, SacConfig, SacTransition};
+use crate::agent::{Discriminator, Intrinsic, IntrinsicDiagnostics, Novelty};
 use crate::compute::{Input, Job, QEvaluator};
-use crate::config::MethodParts;
+use crate::config::{BackwardReward, MethodParts, Sharing};
 use crate::config::{Bootstrap, ExperimentConfig};
 use crate::env::demos::Demos;
 use crate::env::{ContinuousTask, Direction};
@@ -47,19 +48,29 @@ impl Learner for SacAgent {
     }
 
     fn update(&mut self, tr: Transition<Vec<f32>, Vec<f32>, Vec<f32>>) -> bool {
-        SacAgent::update(
-            self,
-            SacTransition {
-                obs: tr.obs,
-                goal: tr.goal,
-                action: tr.action,
-                reward: tr.reward,
-                next_obs: tr.next_obs,
-                terminated: tr.terminated,
-                truncated: tr.truncated,
-            },
-        )
-        .learned
+        SacAgent::update(self, sac_transition(tr)).learned
+    }
+
+    fn store(&mut self, tr: Transition<Vec<f32>, Vec<f32>, Vec<f32>>) {
+        self.add_relabelled(sac_transition(tr));
+    }
+
+    fn after_env_step(&mut self, step: u64, s2: &Vec<f32>, acting: bool) {
+        SacAgent::after_env_step(self, step, s2, acting);
+    }
+
+    /// The success critic at the deterministic action for `s_i ⊕ g`, in one batch.
+    fn values(&mut self, states: &[Vec<f32>], goal: &Vec<f32>) -> Option<Vec<f32>> {
+        let mut x = Vec::with_capacity(states.len() * (self.dims().obs + goal.len()));
+        for s in states {
+            x.extend_from_slice(&s[..self.dims().obs]);
+            x.extend_from_slice(goal);
+        }
+        self.success_map(&x, states.len())
+    }
+
+    fn intrinsic(&self) -> Option<IntrinsicDiagnostics> {
+        SacAgent::intrinsic(self).map(Intrinsic::diagnostics)
     }
 
     fn set_threads(&mut self, threads: usize) {
@@ -68,6 +79,18 @@ impl Learner for SacAgent {
 
     /// Nothing to do: the SAC scratch buffers are rebuilt lazily.
     fn after_load(&mut self) {}
+}
+
+fn sac_transition(tr: Transition<Vec<f32>, Vec<f32>, Vec<f32>>) -> SacTransition {
+    SacTransition {
+        obs: tr.obs,
+        goal: tr.goal,
+        action: tr.action,
+        reward: tr.reward,
+        next_obs: tr.next_obs,
+        terminated: tr.terminated,
+        truncated: tr.truncated,
+    }
 }
 
 /// A continuous task and its measurements.
@@ -95,6 +118,38 @@ fn load_demos(agent: &mut SacAgent, demos: &Demos, state_dim: usize) -> u64 {
         });
     }
     demos.transitions.len() as u64
+}
+
+/// Gives the backward agent of MEDAL or R3L its reward model.
+fn add_backward_reward(
+    agent: &mut SacAgent,
+    config: &ExperimentConfig,
+    parts: &MethodParts,
+    env: &ContinuousTask,
+    seeds: &SeedStream,
+) -> Result<()> {
+    let o = env.dims().obs;
+    let rng = seeds.rng("intrinsic/backward");
+    match parts.backward_reward {
+        BackwardReward::Task => {}
+        BackwardReward::Discriminator => {
+            let positives = match env.demos()? {
+                Some(d) if config.use_demo => d
+                    .forward
+                    .transitions
+                    .iter()
+                    .map(|t| t.obs[..o].to_vec())
+                    .collect(),
+                _ => Vec::new(),
+            };
+            let d = Discriminator::new(&config.medal, o, positives, rng)?;
+            agent.set_intrinsic(Intrinsic::Discriminator(d));
+        }
+        BackwardReward::Novelty => {
+            agent.set_intrinsic(Intrinsic::Novelty(Novelty::new(&config.r3l, o, rng)?));
+        }
+    }
+    Ok(())
 }
 
 impl SacTask {
@@ -182,7 +237,7 @@ impl Task for SacTask {
             ..config.sac.clone()
         };
         let mut forward = SacAgent::new(&sac, dims, seeds, "forward")?;
-        let mut backward = if config.separate_agents && parts.has_backward() {
+        let mut backward = if parts.separate_agents(config.separate_agents) {
             Some(SacAgent::new(&sac, dims, seeds, "backward")?)
         } else {
             None
@@ -195,6 +250,13 @@ impl Task for SacTask {
             if parts.has_backward() {
                 let agent = backward.as_mut().unwrap_or(&mut forward);
                 demo_transitions += load_demos(agent, &demos.backward, dims.obs);
+            }
+        }
+        if let Some(agent) = backward.as_mut() {
+            add_backward_reward(agent, config, parts, &env, seeds)?;
+            if parts.sharing == Sharing::Separate {
+                agent.count_global_seed_frames();
+                forward.count_global_seed_frames();
             }
         }
         let task = SacTask {
@@ -229,6 +291,29 @@ impl Task for SacTask {
 
     fn goal_states(&self) -> Vec<Vec<f32>> {
         self.env.goal_states()
+    }
+
+    /// The state itself, on the tasks whose goals are states (all but the walker).
+    fn achieved_goal(&self, s: &Vec<f32>) -> Option<Vec<f32>> {
+        let dims = self.env.dims();
+        (dims.obs == dims.goal).then(|| s.clone())
+    }
+
+    fn demo_states(&self) -> Result<Vec<(Vec<f32>, u32)>> {
+        let Some(demos) = self.env.demos()? else {
+            return Ok(Vec::new());
+        };
+        let o = self.env.dims().obs;
+        let mut out = Vec::new();
+        for episode in demos.forward.episodes() {
+            for (t, tr) in episode.iter().enumerate() {
+                out.push((tr.obs[..o].to_vec(), t as u32));
+            }
+            if let Some(last) = episode.last() {
+                out.push((last.next_obs[..o].to_vec(), episode.len() as u32));
+            }
+        }
+        Ok(out)
     }
 
     fn initial_states(&self) -> Vec<Vec<f32>> {

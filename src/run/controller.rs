@@ -2,34 +2,39 @@
 //!
 //! One train step (the order of the original's `gc_rf_agent.py` and `earl.py`):
 //! 1. If the phase has no goal yet, draw it ([`GoalChoice`]: forward from the task's goal
-//!    states, backward from its initial states).
+//!    states, backward from its initial states; VaPRL's curriculum: backward to the
+//!    subgoal for the task goal drawn for the next forward phase).
 //! 2. The acting agent picks an action for `s ⊕ g`; the phase counter `t` increments.
 //! 3. The env steps to `s'`.
-//! 4. `terminated = success(s', g)`; the switch rule decides on the **pre-action** state
+//! 4. `terminated = success(s', g)` (never for a backward controller with its own reward,
+//!    [`MethodParts::success_ends`]); the switch rule decides on the **pre-action** state
 //!    `s` (RISC: the acting agent's `p(s, g)`; the reverse curriculum: the forward agent's
 //!    towards a drawn task goal); `failure = t ≥ M`; the env horizon is reached when
 //!    `train_horizon` steps have passed since the last intervention;
 //!    `truncated = (¬terminated ∧ (failure ∨ switch)) ∨ horizon`.
-//! 5. The acting agent stores `(s, a, reward(s', g), s', g, terminated, truncated)` and
-//!    maybe learns.
+//! 5. Every agent sees `s'` ([`Learner::after_env_step`]: MEDAL's and R3L's reward models
+//!    learn there); the acting agent stores `(s, a, reward(s', g), s', g, terminated,
+//!    truncated)` and maybe learns.
 //! 6. If the phase ended it is labelled ([`EpisodeEnd`]: `Terminated` on success, else
 //!    `Truncated` by the env horizon, the phase limit or a switch, in that priority) and
 //!    the next phase's direction is chosen ([`MethodParts::next_direction`]). At the env
 //!    horizon the env is reset (an *intervention*) and the next phase is forward; the
-//!    episodic oracle resets after every phase.
+//!    episodic oracle resets after every phase. With hindsight relabelling (VaPRL) the
+//!    ended phase's transitions are stored again with achieved goals ([`Hindsight`]).
 //! 7. Every `test_frequency` steps: the deployed-policy evaluation; every `vis_frequency`
 //!    steps: the Figure 3 maps, for tasks that have them.
 
 use super::counters::Counters;
+use super::hindsight::Hindsight;
 use super::phase::Phase;
 use super::task::{Goal, Learner, State, Task, Transition};
 use crate::config::ExperimentConfig;
-use crate::config::{GoalChoice, MethodParts, Resets, SwitchRule};
+use crate::config::{GoalChoice, MethodParts, Relabel, Resets, SwitchRule};
 use crate::env::{Direction, EpisodeEnd, Truncation};
-use crate::error::Result;
-use crate::metrics::{EvalRecord, Fig3Record, PhaseRecord, WalkerDiagnostics};
+use crate::error::{Error, Result};
+use crate::metrics::{BaselineDiagnostics, EvalRecord, Fig3Record, PhaseRecord, WalkerDiagnostics};
 use crate::seed::{Rng, SeedStream};
-use crate::switcher::{GoalGenerator, ReverseCurriculumSwitcher, RiscSwitcher};
+use crate::switcher::{GoalGenerator, ReverseCurriculumSwitcher, RiscSwitcher, SubgoalCurriculum};
 use serde::{Deserialize, Serialize};
 
 /// What one [`Controller::step`] produced.
@@ -79,6 +84,11 @@ pub struct Controller<T: Task> {
     backward: Option<T::Agent>,
     switcher: Switcher,
     goals: GoalGenerator<Goal<T>>,
+    /// VaPRL's curriculum over the demo states, and the goal drawn for the next forward
+    /// phase.
+    curriculum: Option<SubgoalCurriculum<State<T>>>,
+    next_forward_goal: Option<Goal<T>>,
+    hindsight: Option<Hindsight<T>>,
     eval_rng: Rng,
     phase: Phase<Goal<T>>,
     step: u64,
@@ -97,14 +107,26 @@ impl<T: Task> Controller<T> {
         let parts = config.method_parts();
         let seeds = SeedStream::new(config.seed);
         let (task, agents) = T::build(&config, &parts, &seeds)?;
-        let goals = match parts.goals {
-            GoalChoice::TaskGoals => GoalGenerator::new(
-                task.goal_states(),
-                task.initial_states(),
-                seeds.rng("goals"),
-            ),
+        let goals = GoalGenerator::new(
+            task.goal_states(),
+            task.initial_states(),
+            seeds.rng("goals"),
+        );
+        let curriculum = match parts.goals {
+            GoalChoice::TaskGoals => None,
+            GoalChoice::Curriculum => Some(Self::curriculum_of(&task, &config)?),
+        };
+        let hindsight = match parts.relabel {
+            Relabel::None => None,
+            Relabel::Hindsight => Some(Hindsight::new(
+                config.vaprl.relabel_goals,
+                seeds.rng("relabel"),
+            )),
         };
         Ok(Self {
+            curriculum,
+            next_forward_goal: None,
+            hindsight,
             switcher: Switcher::new(parts.switch, &config, seeds.rng("switcher")),
             parts,
             task,
@@ -120,6 +142,25 @@ impl<T: Task> Controller<T> {
             evals: Vec::new(),
             config,
         })
+    }
+
+    /// VaPRL's curriculum over the task's forward demo states.
+    fn curriculum_of(task: &T, config: &ExperimentConfig) -> Result<SubgoalCurriculum<State<T>>> {
+        let candidates = if config.use_demo {
+            task.demo_states()?
+        } else {
+            Vec::new()
+        };
+        if let Some((s, _)) = candidates.first()
+            && task.achieved_goal(s).is_none()
+        {
+            return Err(Error::config(
+                "env",
+                config.env.as_str(),
+                "a task whose goals are states (VaPRL's subgoals are demo states)",
+            ));
+        }
+        SubgoalCurriculum::new(candidates, config.vaprl.epsilon)
     }
 
     /// Re-creates scratch state after deserialisation.
@@ -188,6 +229,26 @@ impl<T: Task> Controller<T> {
         self.task.walker(self.step)
     }
 
+    /// What MEDAL's, R3L's and VaPRL's own machinery reports (`None` for the other
+    /// methods).
+    pub fn baseline(&self) -> Option<BaselineDiagnostics> {
+        let model = self.backward.as_ref().and_then(Learner::intrinsic);
+        let curriculum = self
+            .curriculum
+            .as_ref()
+            .and_then(SubgoalCurriculum::distances);
+        if model.is_none() && self.curriculum.is_none() {
+            return None;
+        }
+        Some(BaselineDiagnostics {
+            discriminator_accuracy: model.and_then(|m| m.discriminator_accuracy),
+            mean_novelty: model.and_then(|m| m.mean_novelty),
+            model_steps: model.map(|m| m.model_steps),
+            subgoal_distance: curriculum.map(|c| c.0),
+            mean_subgoal_distance: curriculum.map(|c| c.1),
+        })
+    }
+
     /// The forward agent (shared by both directions unless agents are separate).
     pub fn forward_agent(&self) -> &T::Agent {
         &self.forward
@@ -215,9 +276,35 @@ impl<T: Task> Controller<T> {
         if let Some(g) = &self.phase.goal {
             return g.clone();
         }
-        let g = self.goals.generate(self.phase.direction);
+        let d = self.phase.direction;
+        let g = match (self.parts.goals, d) {
+            (GoalChoice::TaskGoals, _) => self.goals.generate(d),
+            (GoalChoice::Curriculum, Direction::Forward) => self
+                .next_forward_goal
+                .take()
+                .unwrap_or_else(|| self.goals.generate(d)),
+            (GoalChoice::Curriculum, Direction::Backward) => self.subgoal(),
+        };
         self.phase.goal = Some(g.clone());
         g
+    }
+
+    /// VaPRL: draws the next forward phase's task goal `g*` and returns the curriculum's
+    /// subgoal for it (the forward agent's values of every demo state towards `g*`).
+    fn subgoal(&mut self) -> Goal<T> {
+        let task_goal = self.goals.generate(Direction::Forward);
+        let Some(c) = self.curriculum.as_mut() else {
+            return self.goals.generate(Direction::Backward);
+        };
+        let values = self
+            .forward
+            .values(c.candidates(), &task_goal)
+            .unwrap_or_else(|| vec![0.0; c.candidates().len()]);
+        let s = c.pick(&values);
+        self.next_forward_goal = Some(task_goal);
+        self.task
+            .achieved_goal(&s)
+            .unwrap_or_else(|| self.goals.generate(Direction::Backward))
     }
 
     /// Decides a switch for the agent acting in `d` at phase step `t` on the pre-action
@@ -258,13 +345,17 @@ impl<T: Task> Controller<T> {
         let s2 = self.task.step(&action);
         self.since_intervention += 1;
         self.task.observe(d, &s, &s2);
-        let terminated = self.task.success(&s2, &goal);
+        let terminated = self.parts.success_ends(d) && self.task.success(&s2, &goal);
         let (switch, p) = self.decide_switch(d, t, &s, &goal);
         let failure = t >= self.config.switcher.phase_step_limit;
         let horizon =
             self.config.train_horizon > 0 && self.since_intervention >= self.config.train_horizon;
         let truncated = (!terminated && (failure || switch)) || horizon;
         let reward = self.task.reward(&s2, &goal);
+        self.after_env_step(d, &s2);
+        if let Some(h) = self.hindsight.as_mut() {
+            h.record(&s, &action, &s2);
+        }
         let learned = self.agent_mut(d).update(Transition {
             obs: s,
             action,
@@ -301,10 +392,26 @@ impl<T: Task> Controller<T> {
         report
     }
 
+    /// Lets every agent see the state train step `self.step + 1` reached.
+    fn after_env_step(&mut self, d: Direction, s2: &State<T>) {
+        let step = self.step + 1;
+        let shared = self.backward.is_none();
+        self.forward
+            .after_env_step(step, s2, shared || d == Direction::Forward);
+        if let Some(b) = self.backward.as_mut() {
+            b.after_env_step(step, s2, d == Direction::Backward);
+        }
+    }
+
     /// Counts and records the end of the phase in `d` after `t` steps, starts the next
     /// one, and resets the env at the horizon or after every episodic phase.
     fn end_phase(&mut self, d: Direction, t: u32, end: EpisodeEnd, p: Option<f32>) -> PhaseRecord {
         self.counters.record(end, d);
+        if let Some(h) = self.hindsight.as_mut() {
+            for tr in h.relabel(&self.task) {
+                self.agent_mut(d).store(tr);
+            }
+        }
         let horizon = end == EpisodeEnd::Truncated(Truncation::EnvHorizon);
         let reset = horizon || self.parts.resets == Resets::EveryPhase;
         self.phase = Phase::new(self.parts.next_direction(d, reset));

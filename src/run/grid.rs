@@ -5,7 +5,7 @@
 use super::controller::Controller;
 use super::evaluator::Evaluator;
 use super::task::{Agents, Learner, Task, Transition};
-use crate::agent::{GridDqn, GridInput, GridTransition, QOutput};
+use crate::agent::{GridDqn, GridInput, GridTransition, IntrinsicDiagnostics, QOutput};
 use crate::compute::{ComputeError, Input, Job, QEvaluator};
 use crate::config::ExperimentConfig;
 use crate::config::MethodParts;
@@ -49,20 +49,27 @@ impl Learner for GridDqn {
     }
 
     fn update(&mut self, tr: Transition<Cell, Cell, usize>) -> bool {
-        let action = u8::try_from(tr.action).unwrap_or(u8::MAX);
-        GridDqn::update(
-            self,
-            GridTransition {
-                obs: tr.obs,
-                action,
-                reward: tr.reward,
-                next_obs: tr.next_obs,
-                goal: tr.goal,
-                terminated: tr.terminated,
-                truncated: tr.truncated,
-            },
-        )
-        .learned
+        GridDqn::update(self, grid_transition(tr)).learned
+    }
+
+    fn store(&mut self, tr: Transition<Cell, Cell, usize>) {
+        self.add_relabelled(grid_transition(tr));
+    }
+
+    /// Nothing: no grid agent has a reward model of its own.
+    fn after_env_step(&mut self, _step: u64, _s2: &Cell, _acting: bool) {}
+
+    /// `p(s, g)` (the success critic's greedy value) of every state.
+    fn values(&mut self, states: &[Cell], goal: &Cell) -> Option<Vec<f32>> {
+        let inputs: Vec<GridInput> = states
+            .iter()
+            .map(|&agent| GridInput { agent, goal: *goal })
+            .collect();
+        Some(self.success_probs(&inputs))
+    }
+
+    fn intrinsic(&self) -> Option<IntrinsicDiagnostics> {
+        None
     }
 
     fn set_threads(&mut self, threads: usize) {
@@ -71,6 +78,18 @@ impl Learner for GridDqn {
 
     fn after_load(&mut self) {
         self.reset_caches();
+    }
+}
+
+fn grid_transition(tr: Transition<Cell, Cell, usize>) -> GridTransition {
+    GridTransition {
+        obs: tr.obs,
+        action: u8::try_from(tr.action).unwrap_or(u8::MAX),
+        reward: tr.reward,
+        next_obs: tr.next_obs,
+        goal: tr.goal,
+        terminated: tr.terminated,
+        truncated: tr.truncated,
     }
 }
 
@@ -324,7 +343,7 @@ impl Task for GridTask {
             seeds.rng("act/forward"),
             seeds.rng("replay/forward"),
         );
-        let backward = (parts.has_backward() && config.separate_agents).then(|| {
+        let backward = parts.separate_agents(config.separate_agents).then(|| {
             GridDqn::new(
                 &config.agent,
                 &walls,
@@ -372,6 +391,16 @@ impl Task for GridTask {
 
     fn initial_states(&self) -> Vec<Cell> {
         self.env.initial_states()
+    }
+
+    /// The cell itself.
+    fn achieved_goal(&self, s: &Cell) -> Option<Cell> {
+        Some(*s)
+    }
+
+    /// 4rooms has no demonstrations.
+    fn demo_states(&self) -> Result<Vec<(Cell, u32)>> {
+        Ok(Vec::new())
     }
 
     fn observe(&mut self, d: Direction, s: &Cell, s2: &Cell) {

@@ -13,10 +13,13 @@ mod controller;
 mod counters;
 mod evaluator;
 mod grid;
+mod hindsight;
 mod phase;
 mod task;
 
-pub use crate::config::{Directions, GoalChoice, MethodParts, Resets, SwitchRule};
+pub use crate::config::{
+    BackwardReward, Directions, GoalChoice, MethodParts, Relabel, Resets, Sharing, SwitchRule,
+};
 pub use any_run::Run;
 pub use checkpoint::{
     BUILD, Checkpoint, Checkpointed, load_checkpoint, load_checkpoint_as, save_checkpoint,
@@ -26,5 +29,6 @@ pub use controller::{Controller, StepReport};
 pub use counters::Counters;
 pub use evaluator::Evaluator;
 pub use grid::{GridTask, Trainer, ValueMaps};
+pub use hindsight::Hindsight;
 pub use phase::Phase;
 pub use task::{Action, Agents, Goal, Learner, State, Task, Transition};

@@ -8,6 +8,7 @@
 //! either family is a new [`crate::env`] type behind that family's task; a new family is
 //! one file implementing both traits.
 
+use crate::agent::IntrinsicDiagnostics;
 use crate::config::ExperimentConfig;
 use crate::config::MethodParts;
 use crate::env::Direction;
@@ -41,17 +42,29 @@ pub struct Transition<S, G, A> {
 /// One goal-conditioned agent as the controller sees it.
 pub trait Learner: Clone + Debug + Serialize + DeserializeOwned {
     /// What the agent observes of the env.
-    type State: Clone + Debug;
+    type State: Clone + Debug + Serialize + DeserializeOwned;
     /// A goal (a state, or the part of one that success is about).
     type Goal: Clone + Debug + PartialEq + Serialize + DeserializeOwned;
     /// An action.
-    type Action: Clone + Debug;
+    type Action: Clone + Debug + Serialize + DeserializeOwned;
     /// A training action for `s ⊕ g` (exploration included).
     fn act(&mut self, s: &Self::State, g: &Self::Goal) -> Self::Action;
     /// The success critic's `p(s, g)`; `None` when the agent has no success critic.
     fn success_prob(&mut self, s: &Self::State, g: &Self::Goal) -> Option<f32>;
     /// Stores the transition and maybe takes a gradient step; whether it did.
     fn update(&mut self, tr: Transition<Self::State, Self::Goal, Self::Action>) -> bool;
+    /// Stores a transition without an update call (hindsight relabels).
+    fn store(&mut self, tr: Transition<Self::State, Self::Goal, Self::Action>);
+    /// After train step `step` (1-based, over the whole run) reached `s2`; `acting` says
+    /// whether this agent acted. The reward models of MEDAL's and R3L's backward agents
+    /// learn here; an agent without one does nothing (and draws nothing).
+    fn after_env_step(&mut self, step: u64, s2: &Self::State, acting: bool);
+    /// `V(s_i, g)` for every state, for VaPRL's curriculum: the success critic's value
+    /// (at the greedy or deterministic action); `None` without a success critic. Draws no
+    /// random numbers.
+    fn values(&mut self, states: &[Self::State], goal: &Self::Goal) -> Option<Vec<f32>>;
+    /// What the agent's own reward model reports (MEDAL, R3L), if it has one.
+    fn intrinsic(&self) -> Option<IntrinsicDiagnostics>;
     /// Threads per gradient step (never changes results).
     fn set_threads(&mut self, threads: usize);
     /// Re-creates scratch state after deserialisation.
@@ -96,6 +109,15 @@ pub trait Task: Clone + Debug + Serialize + DeserializeOwned {
     fn reset(&mut self);
     /// The forward goals.
     fn goal_states(&self) -> Vec<Goal<Self>>;
+    /// The goal state `s` achieves (hindsight relabelling, curriculum subgoals); `None`
+    /// when the task's goals are not states.
+    fn achieved_goal(&self, s: &State<Self>) -> Option<Goal<Self>>;
+    /// The forward demonstrations' states, each with its timestep within its episode
+    /// (VaPRL's subgoal candidates); empty without demos.
+    ///
+    /// # Errors
+    /// What loading the demos fails with.
+    fn demo_states(&self) -> Result<Vec<(State<Self>, u32)>>;
     /// The backward goals.
     fn initial_states(&self) -> Vec<Goal<Self>>;
     /// Per-step bookkeeping after the env stepped from `s` to `s2` in direction `d`

@@ -4,6 +4,7 @@ use super::critic::{CriticCache, HeadOutput, TrunkPlacement, TwinCritic};
 use super::gaussian::{ActorCache, GaussianActor, squashed_sample};
 use super::mlp::ensure;
 use crate::agent::SwitchSchedule;
+use crate::agent::intrinsic::Intrinsic;
 use crate::error::{Error, Result};
 use crate::nn::Adam;
 use crate::nn::init::polyak_update;
@@ -280,6 +281,12 @@ pub struct SacAgent {
     replay_rng: Rng,
     update_rng: Rng,
     value_rng: Rng,
+    /// The backward reward model of MEDAL and R3L, replacing the stored reward of every
+    /// sampled transition; `None`: the task's reward.
+    intrinsic: Option<Intrinsic>,
+    /// Whether steps another agent acted in count towards `min_replay_history` (MEDAL's
+    /// global seed frames, for the two agents of MEDAL and R3L).
+    global_seed_frames: bool,
     #[serde(skip)]
     scratch: Scratch,
     /// Threads of the gradient step's matrix products (not part of the state: results do
@@ -362,6 +369,8 @@ impl SacAgent {
             replay_rng: seeds.rng(&format!("replay/{id}")),
             update_rng: seeds.rng(&format!("update/{id}")),
             value_rng: seeds.rng(&format!("value/{id}")),
+            intrinsic: None,
+            global_seed_frames: false,
             scratch: Scratch::default(),
             threads: 1,
             config: config.clone(),
@@ -573,6 +582,46 @@ impl SacAgent {
         self.replay.add(tr);
     }
 
+    /// Writes a relabelled transition (hindsight goals) into the replay without counting it
+    /// as an update call.
+    pub fn add_relabelled(&mut self, tr: SacTransition) {
+        self.replay.add(tr);
+    }
+
+    /// Gives this agent its own reward model (MEDAL's discriminator, R3L's novelty): every
+    /// sampled transition's reward is recomputed from it, and nothing it stores is
+    /// terminal (it has no goal to reach).
+    pub fn set_intrinsic(&mut self, intrinsic: Intrinsic) {
+        self.intrinsic = Some(intrinsic);
+    }
+
+    /// Counts the env steps other agents act in towards `min_replay_history` too, so that
+    /// learning (and the end of uniform random actions) starts at the run's step
+    /// `min_replay_history + 1` whichever agent acts (MEDAL's `num_seed_frames`, which
+    /// counts global steps).
+    pub fn count_global_seed_frames(&mut self) {
+        self.global_seed_frames = true;
+    }
+
+    /// The reward model, if any.
+    pub fn intrinsic(&self) -> Option<&Intrinsic> {
+        self.intrinsic.as_ref()
+    }
+
+    /// After env step `step` (counted over the whole run) reached `state`; `acting` says
+    /// whether this agent acted. Counts the step towards the seed frames when another
+    /// agent acted and [`SacAgent::count_global_seed_frames`] was asked for; feeds and
+    /// trains the reward model, if any, once `step` is past `min_replay_history`.
+    pub fn after_env_step(&mut self, step: u64, state: &[f32], acting: bool) {
+        if !acting && self.global_seed_frames && !self.learn.is_on() {
+            self.learn.update();
+        }
+        let learning = step > self.config.min_replay_history;
+        if let Some(i) = self.intrinsic.as_mut() {
+            i.after_env_step(step, state, acting, learning);
+        }
+    }
+
     /// Adds a transition and, once learning, takes one gradient step of every network (see
     /// the type's docs for the exact order).
     ///
@@ -612,9 +661,17 @@ impl SacAgent {
             self.input_into(&t.next_obs, &t.goal, &mut nx[b * w..(b + 1) * w]);
             act[b * k..(b + 1) * k].copy_from_slice(&t.action[..k]);
             rew[b] = t.reward;
-            term[b] = f32::from(u8::from(t.terminated));
-            let d = t.terminated || (self.config.trunc_as_terminal && t.truncated);
+            let terminated = t.terminated && self.intrinsic.is_none();
+            term[b] = f32::from(u8::from(terminated));
+            let d = terminated || (self.config.trunc_as_terminal && t.truncated);
             done[b] = f32::from(u8::from(d));
+        }
+        if let Some(intrinsic) = self.intrinsic.as_mut() {
+            let mut states = Vec::with_capacity(bsz * o);
+            for row in nx.chunks_exact(w) {
+                states.extend_from_slice(&row[..o]);
+            }
+            intrinsic.rewards(&states, bsz, rew);
         }
     }
 
