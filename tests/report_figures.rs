@@ -235,3 +235,62 @@ fn the_walker_is_scored_by_its_return() {
     assert!(out.join("figures/curves-minitaur.svg").exists());
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// MEDAL, VaPRL and R3L runs are reported in their own colours and compared with the paper's
+/// rows of the same names.
+#[test]
+fn the_baselines_are_compared_with_the_papers_rows_of_their_names() {
+    let root = std::env::temp_dir().join(format!("risc-report-baselines-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let base = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("assets/results/tabletop/runs/tabletop-risc-s0/config.toml"),
+    )
+    .unwrap();
+    let mut dirs = Vec::new();
+    for (k, (method, colour)) in [
+        ("medal", [255, 127, 14]),
+        ("vaprl", [140, 86, 75]),
+        ("r3l", [227, 119, 194]),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let dir = root.join(format!("runs/tabletop-{method}-s0"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let config: Vec<String> = base
+            .lines()
+            .map(|l| {
+                if l.starts_with("method = ") {
+                    format!("method = \"{method}\"")
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect();
+        std::fs::write(dir.join("config.toml"), config.join("\n") + "\n").unwrap();
+        let mut eval = String::from("step,success,return,success_all_states\n");
+        for i in 1..=25 {
+            let s = f64::from(i) / 25.0 * (k + 1) as f64 / 3.0;
+            eval.push_str(&format!("{},{s},{s},\n", 10_000 * i));
+        }
+        std::fs::write(dir.join("eval.csv"), eval).unwrap();
+        dirs.push((dir, colour));
+    }
+    let out = root.join("report");
+    let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/paper");
+    let paths: Vec<PathBuf> = dirs.iter().map(|d| d.0.clone()).collect();
+    report(&paths, &out, Some(&paper));
+    let md = std::fs::read_to_string(out.join("runs.md")).unwrap();
+    for (ours, theirs) in [("medal", "MEDAL"), ("vaprl", "VapRL"), ("r3l", "R3L")] {
+        assert!(
+            md.contains(&format!("| {ours} | {theirs} |")),
+            "{ours}:\n{md}"
+        );
+    }
+    for (_, colour) in &dirs {
+        let (_, px) = pixel_counts(&out.join("figures/curves-tabletop.png"), *colour);
+        assert!(px > 200, "{colour:?}: {px} px");
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
