@@ -64,6 +64,14 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+    /// Another live process drives this run directory.
+    #[error("run directory {path} is in use by process {pid}")]
+    RunBusy {
+        /// The directory.
+        path: PathBuf,
+        /// The process holding `run.lock`.
+        pid: u32,
+    },
     /// An I/O error, with the path it happened on.
     #[error("{path}: {source}")]
     Io {

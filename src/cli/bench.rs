@@ -1,6 +1,5 @@
 //! `risc bench`: throughput of the hot paths and their ratio to the GEMM roofline.
 
-use super::sys;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use risc::agent::{DqnConfig, GridDqn, GridTransition};
@@ -109,14 +108,14 @@ pub fn dqn(peak: f64, config: &DqnConfig) {
     }
     let n = 300;
     let macs0 = macs_done();
-    let cpu0 = sys::cpu_seconds();
+    let cpu0 = risc::metrics::process::cpu_seconds();
     let t = Instant::now();
     let mut unique = 0;
     for _ in 0..n {
         unique += add(&mut agent, &mut rng).unique_inputs;
     }
     let dt = t.elapsed().as_secs_f64();
-    let cpu = sys::cpu_seconds() - cpu0;
+    let cpu = risc::metrics::process::cpu_seconds() - cpu0;
     let flops = 2.0 * (macs_done() - macs0) as f64 / n as f64;
     let dense =
         2.0 * 3.0 * 2.0 * agent.q_net().dense_forward_macs() as f64 * config.batch_size as f64;
@@ -166,14 +165,14 @@ pub fn train(steps: u64, method: Method, preset: &str, threads: usize) -> anyhow
     for _ in 0..2_000 {
         trainer.step();
     }
-    let cpu0 = sys::cpu_seconds();
+    let cpu0 = risc::metrics::process::cpu_seconds();
     let t = Instant::now();
     let mut learned = 0u64;
     for _ in 0..steps {
         learned += u64::from(trainer.step().learned);
     }
     let dt = t.elapsed().as_secs_f64();
-    let cpu = sys::cpu_seconds() - cpu0;
+    let cpu = risc::metrics::process::cpu_seconds() - cpu0;
     println!(
         "## full training ({} on four-rooms, preset {preset}, {threads} thread(s), after 2 000 warm-up steps)",
         method.as_str()
@@ -186,7 +185,10 @@ pub fn train(steps: u64, method: Method, preset: &str, threads: usize) -> anyhow
         1000.0 * cpu / steps as f64
     );
     println!("| gradient steps in the window | {learned} |");
-    println!("| peak RSS MB | {:.1} |", sys::peak_rss_mb());
+    println!(
+        "| peak RSS MB | {:.1} |",
+        risc::metrics::process::peak_rss_mb()
+    );
     Ok(())
 }
 
@@ -233,13 +235,13 @@ pub fn sac(peak: f64) -> anyhow::Result<()> {
     }
     let n = 200;
     let trs: Vec<SacTransition> = (0..n).map(|_| transition()).collect();
-    let cpu0 = sys::cpu_seconds();
+    let cpu0 = risc::metrics::process::cpu_seconds();
     let t = Instant::now();
     for tr in trs {
         agent.update(tr);
     }
     let dt = t.elapsed().as_secs_f64();
-    let cpu = sys::cpu_seconds() - cpu0;
+    let cpu = risc::metrics::process::cpu_seconds() - cpu0;
     let flops = 2.0 * agent.macs_per_update() as f64;
     let ups = n as f64 / dt;
     println!(

@@ -11,7 +11,6 @@ pub mod report_figures;
 pub mod rollout;
 pub mod slurm;
 pub mod sweep;
-pub mod sys;
 pub mod train;
 
 use anyhow::{Context, Result};

@@ -1,65 +1,19 @@
 //! `risc train`: one run, written to a run directory, resumable.
 
-use super::sys;
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use risc::compute::{DevicePref, GpuEvaluator, GpuOptions, QEvaluator};
 use risc::config::{ConfigSources, EnvName, ExperimentConfig, Method};
-use risc::metrics::{RunFiles, Summary, Timing};
-use risc::run::{BUILD, Run, load_checkpoint, save_checkpoint};
+use risc::metrics::{Outcome, RunDir};
+use risc::run::Run;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
-
-/// File name of the checkpoint inside a run directory.
-pub const CHECKPOINT: &str = "checkpoint.bin";
-
-fn write_atomic(path: &Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))?;
-    Ok(())
-}
+use std::sync::atomic::AtomicBool;
 
 /// Exit status of `risc train` when another live process holds the run directory.
 pub const EXIT_BUSY: i32 = 75;
 
-/// Holds `run.lock` (the owner's PID) while a process drives a run directory; a lock left by
-/// a dead process is taken over.
-pub struct RunLock(PathBuf);
-
-impl RunLock {
-    /// Takes the lock of `dir`.
-    pub fn acquire(dir: &Path) -> Result<Self> {
-        let path = dir.join("run.lock");
-        if let Ok(text) = std::fs::read_to_string(&path) {
-            let pid: u32 = text.trim().parse().unwrap_or(0);
-            if pid != 0 && pid != std::process::id() && Path::new(&format!("/proc/{pid}")).exists()
-            {
-                eprintln!("{} is in use by process {pid}", dir.display());
-                std::process::exit(EXIT_BUSY);
-            }
-        }
-        std::fs::write(&path, std::process::id().to_string())
-            .with_context(|| format!("writing {}", path.display()))?;
-        Ok(Self(path))
-    }
-}
-
-impl Drop for RunLock {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-    }
-}
-
-/// Where a run stands when `run` returns.
-pub enum Outcome {
-    /// All steps done and the summary written.
-    Finished((Box<Summary>, PathBuf)),
-    /// Stopped by SIGINT (Ctrl-C), SIGTERM or SIGHUP after writing a checkpoint.
-    Interrupted,
-}
+pub use risc::metrics::CHECKPOINT;
 
 /// Builds the run's task and agents without training (`risc train --check`): catches what
 /// only construction validates (task options, demonstrations) before a long run starts.
@@ -137,8 +91,8 @@ pub fn command(args: TrainArgs) -> Result<()> {
         check,
     } = args;
     let stop = super::stop_on_signal()?;
-    let outcome = if let Some(dir) = resume_dir {
-        resume(&dir, stop, threads, device)?
+    let (outcome, dir) = if let Some(dir) = resume_dir {
+        (resume(&dir, stop, threads, device)?, dir)
     } else {
         let file = match &config {
             Some(p) => Some((
@@ -164,10 +118,10 @@ pub fn command(args: TrainArgs) -> Result<()> {
             return Ok(());
         }
         let dir = out.unwrap_or_else(|| default_dir(&cfg));
-        start(cfg, &dir, stop, threads, device)?
+        (start(cfg, &dir, stop, threads, device)?, dir)
     };
     match outcome {
-        Outcome::Finished((s, dir)) => {
+        Outcome::Finished(s) => {
             let figs = dir.join("figures");
             let steps = [2000, 10000, 18000, 26000, 34000, 50000, 100000];
             let written =
@@ -178,7 +132,7 @@ pub fn command(args: TrainArgs) -> Result<()> {
             }
             Ok(())
         }
-        Outcome::Interrupted => std::process::exit(130),
+        Outcome::Interrupted(_) => std::process::exit(130),
     }
 }
 
@@ -190,84 +144,34 @@ pub fn start(
     threads: usize,
     device: DevicePref,
 ) -> Result<Outcome> {
-    if dir.join(CHECKPOINT).exists() || dir.join("summary.json").exists() {
-        bail!(
-            "{} already holds a run; continue it with `risc train --resume {}` or choose another --out",
-            dir.display(),
-            dir.display()
-        );
-    }
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let _lock = RunLock::acquire(dir)?;
-    begin(config, dir, stop, threads, device)
+    let run_dir = busy_exits(RunDir::create(config, dir))?;
+    drive(run_dir, &stop, threads, device)
 }
 
-/// Writes the config and fresh metric files into `dir` (whose lock the caller holds) and
-/// trains from step 0.
-fn begin(
-    config: ExperimentConfig,
-    dir: &Path,
-    stop: Arc<AtomicBool>,
-    threads: usize,
-    device: DevicePref,
-) -> Result<Outcome> {
-    let header =
-        format!("# Config of this run ({BUILD}). `risc train --config` accepts it as is.\n");
-    write_atomic(&dir.join("config.toml"), &(header + &config.to_toml()))?;
-    let mut run = Run::new(config)?;
-    let files = RunFiles::create(dir, run.has_fig3())?;
-    prepare(&mut run, threads, device)?;
-    drive(run, files, dir, stop)
-}
-
-/// Continues the run in `dir` from its checkpoint; a run stopped before its first
-/// checkpoint starts again from step 0 (runs are deterministic, so the outputs are the
-/// same).
+/// Continues the run in `dir` from its checkpoint (see [`RunDir::open`]).
 pub fn resume(
     dir: &Path,
     stop: Arc<AtomicBool>,
     threads: usize,
     device: DevicePref,
 ) -> Result<Outcome> {
-    let path = dir.join(CHECKPOINT);
-    if !dir.is_dir() {
-        anyhow::bail!("{}: no such run directory", dir.display());
-    }
-    let _lock = RunLock::acquire(dir)?;
-    if !path.exists() {
-        let config_path = dir.join("config.toml");
-        let text = std::fs::read_to_string(&config_path).with_context(|| {
-            format!(
-                "{}: neither a checkpoint nor a config.toml to restart from",
-                dir.display()
-            )
-        })?;
-        let config = ExperimentConfig::from_toml(&text, &config_path.display().to_string())?;
-        eprintln!(
-            "{} has no checkpoint yet: it stopped before its first one, so it starts again \
-             from step 0 (the same outputs)",
-            dir.display()
-        );
-        return begin(config, dir, stop, threads, device);
-    }
-    // The checkpoint says which kind of run it holds.
-    let mut ckpt = load_checkpoint(&path)?;
-    prepare(&mut ckpt.trainer, threads, device)?;
-    if ckpt.trainer.finished() && dir.join("summary.json").exists() {
+    let run_dir = busy_exits(RunDir::open(dir))?;
+    if run_dir.run().finished() && dir.join("summary.json").exists() {
         eprintln!("{} is already finished", dir.display());
-        let text = std::fs::read_to_string(dir.join("summary.json"))?;
-        return Ok(Outcome::Finished((
-            Box::new(serde_json::from_str(&text)?),
-            dir.to_path_buf(),
-        )));
     }
-    let files = RunFiles::resume(dir, ckpt.offsets, ckpt.trainer.has_fig3())?;
-    tracing::info!(
-        step = ckpt.trainer.steps_done(),
-        kind = ckpt.kind,
-        "resuming"
-    );
-    drive(ckpt.trainer, files, dir, stop)
+    drive(run_dir, &stop, threads, device)
+}
+
+/// Exits with [`EXIT_BUSY`] when another live process holds the directory (the sweep
+/// workers read that status).
+fn busy_exits(r: risc::error::Result<RunDir>) -> Result<RunDir> {
+    match r {
+        Err(e @ risc::error::Error::RunBusy { .. }) => {
+            eprintln!("{e}");
+            std::process::exit(EXIT_BUSY)
+        }
+        r => Ok(r?),
+    }
 }
 
 /// Threads per gradient step, and the evaluator `device` asks for; on the SAC tasks,
@@ -330,21 +234,17 @@ pub fn print_gpu_probe() {
     }
 }
 
-fn checkpoint(run: &Run, files: &mut RunFiles, dir: &Path) -> Result<()> {
-    files.sync()?;
-    save_checkpoint(&dir.join(CHECKPOINT), run, files.offsets())?;
-    Ok(())
-}
-
+/// Drives the run with a progress bar; a stop request writes a checkpoint and says how to
+/// continue.
 fn drive(
-    mut trainer: Run,
-    mut files: RunFiles,
-    dir: &Path,
-    stop: Arc<AtomicBool>,
+    mut run_dir: RunDir,
+    stop: &AtomicBool,
+    threads: usize,
+    device: DevicePref,
 ) -> Result<Outcome> {
-    let cfg = trainer.config().clone();
-    let total = cfg.train_steps;
-    let bar = ProgressBar::new(total).with_position(trainer.steps_done());
+    prepare(run_dir.run_mut(), threads, device)?;
+    let cfg = run_dir.run().config().clone();
+    let bar = ProgressBar::new(cfg.train_steps).with_position(run_dir.run().steps_done());
     bar.set_style(
         ProgressStyle::with_template(
             "{spinner} {prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} ({per_sec}, eta {eta}) {msg}",
@@ -357,110 +257,28 @@ fn drive(
         cfg.method.as_str(),
         cfg.seed
     ));
-    let t0 = Instant::now();
-    let cpu0 = sys::cpu_seconds();
-    let (step0, updates0) = (trainer.steps_done(), trainer.counters().updates);
-    while !trainer.finished() {
-        if stop.load(Ordering::SeqCst) {
-            checkpoint(&trainer, &mut files, dir)?;
-            bar.abandon_with_message("interrupted; checkpoint written");
-            eprintln!(
-                "interrupted at step {}; continue with `risc train --resume {}`",
-                trainer.steps_done(),
-                dir.display()
-            );
-            return Ok(Outcome::Interrupted);
-        }
-        let report = trainer.step();
-        if let Some(p) = &report.phase_end {
-            files.phase(p)?;
-        }
+    let outcome = run_dir.drive(stop, &mut |run, report| {
         if let Some(e) = &report.eval {
-            files.eval(e)?;
             bar.set_message(format!("eval success {:.1}", e.success));
-            tracing::debug!(step = e.step, success = e.success, ret = e.ret, "eval");
         }
-        if let Some(f) = &report.fig3 {
-            files.fig3(f)?;
-        }
-        let s = trainer.steps_done();
+        let s = run.steps_done();
         if s.is_multiple_of(100) {
             bar.set_position(s);
         }
-        if cfg.checkpoint_frequency > 0 && s.is_multiple_of(cfg.checkpoint_frequency) && s < total {
-            checkpoint(&trainer, &mut files, dir)?;
+    })?;
+    match &outcome {
+        Outcome::Finished(s) => {
+            bar.finish_with_message(format!("final eval success {:.1}", s.final_eval_success));
+        }
+        Outcome::Interrupted(step) => {
+            bar.abandon_with_message("interrupted; checkpoint written");
+            eprintln!(
+                "interrupted at step {step}; continue with `risc train --resume {}`",
+                run_dir.dir().display()
+            );
         }
     }
-    let final_eval = trainer.final_eval();
-    files.eval(&final_eval)?;
-    bar.finish_with_message(format!("final eval success {:.1}", final_eval.success));
-    let wall = t0.elapsed().as_secs_f64();
-    let cpu = sys::cpu_seconds() - cpu0;
-    let steps = (trainer.steps_done() - step0) as f64;
-    let updates = (trainer.counters().updates - updates0) as f64;
-    let summary = summarise(
-        &trainer,
-        Timing {
-            wall_seconds: wall,
-            cpu_seconds: cpu,
-            env_steps_per_second: steps / wall.max(1e-9),
-            updates_per_second: updates / wall.max(1e-9),
-            cpu_ms_per_step: 1000.0 * cpu / steps.max(1.0),
-            peak_rss_mb: sys::peak_rss_mb(),
-        },
-    );
-    checkpoint(&trainer, &mut files, dir)?;
-    write_atomic(
-        &dir.join("summary.json"),
-        &(serde_json::to_string_pretty(&summary)? + "\n"),
-    )?;
-    Ok(Outcome::Finished((Box::new(summary), dir.to_path_buf())))
-}
-
-/// The run's summary from its evaluations and counters.
-pub fn summarise(trainer: &Run, timing: Timing) -> Summary {
-    let cfg = trainer.config();
-    let evals = trainer.evals();
-    let last = evals.last().copied().unwrap_or((0, 0.0, 0.0));
-    let tail = &evals[evals.len().saturating_sub(5)..];
-    let mean = |f: fn(&(u64, f64, f64)) -> f64| {
-        if tail.is_empty() {
-            0.0
-        } else {
-            tail.iter().map(f).sum::<f64>() / tail.len() as f64
-        }
-    };
-    let auc = if evals.len() >= 2 {
-        let area: f64 = evals
-            .windows(2)
-            .map(|w| 0.5 * (w[0].1 + w[1].1) * (w[1].0 - w[0].0) as f64)
-            .sum();
-        area / (last.0 - evals[0].0).max(1) as f64
-    } else {
-        last.1
-    };
-    let c = trainer.counters();
-    Summary {
-        env: cfg.env.as_str().into(),
-        method: cfg.method.as_str().into(),
-        seed: cfg.seed,
-        steps: trainer.steps_done(),
-        final_eval_success: last.1,
-        final_eval_return: last.2,
-        last5_eval_success: mean(|e| e.1),
-        last5_eval_return: mean(|e| e.2),
-        eval_success_auc: auc,
-        phases: c.phases,
-        switches: c.switches,
-        forward_successes: c.forward_successes,
-        backward_successes: c.backward_successes,
-        resets: c.resets,
-        num_interventions: trainer.num_interventions(),
-        updates: c.updates,
-        walker: trainer.walker(),
-        baseline: trainer.baseline(),
-        timing,
-    }
+    Ok(outcome)
 }
 
 /// The default run directory `runs/<env>-<method>-s<seed>`.

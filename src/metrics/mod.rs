@@ -1,4 +1,5 @@
-//! Typed metric records and the run directory's files.
+//! Typed metric records, the run directory's files, and [`RunDir`], the driver of one run in
+//! its directory.
 //!
 //! | file | one row per | columns |
 //! |---|---|---|
@@ -10,10 +11,13 @@
 //! Rows are appended as they happen; the byte length of each file is part of every
 //! checkpoint, so a resumed run truncates back to it and continues byte for byte.
 
+pub mod process;
 mod records;
+mod run_dir;
 mod run_files;
 
 pub use records::{
     BaselineDiagnostics, EvalRecord, Fig3Record, PhaseRecord, Summary, Timing, WalkerDiagnostics,
 };
+pub use run_dir::{CHECKPOINT, Outcome, RunDir};
 pub use run_files::{FileOffsets, RunFiles};

@@ -1,4 +1,5 @@
-//! Process measurements from `/proc` (Linux); zero where unavailable.
+//! Process measurements from `/proc` (Linux); zero where unavailable (other systems, the
+//! browser).
 
 /// CPU seconds (user + system) used by this process.
 pub fn cpu_seconds() -> f64 {

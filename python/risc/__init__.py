@@ -1,0 +1,35 @@
+"""risc: reset-free RL with an intelligently switching controller (Patil et al., ICLR 2024).
+
+The tasks of the Rust implementation as Gymnasium environments (``gymnasium.make("risc/Tabletop-v0")``
+and so on, registered on import), EARL's interface (:mod:`risc.earl`), and the reset-free trainer
+(:func:`train`, which runs exactly what ``risc train`` runs, and :func:`load_run`).
+"""
+
+from __future__ import annotations
+
+from . import _native
+from .envs import ContinuousGoalEnv, FourRoomsEnv, register_envs
+from .runs import Run, check_config, load_run, train
+
+__all__ = [
+    "ContinuousGoalEnv",
+    "FourRoomsEnv",
+    "Run",
+    "TASKS",
+    "METHODS",
+    "build",
+    "check_config",
+    "load_run",
+    "register_envs",
+    "train",
+]
+
+TASKS, METHODS = (tuple(v) for v in _native.names())
+
+
+def build() -> str:
+    """The build of the compiled core (``risc 0.1.0 (<commit>)``), as checkpoints name it."""
+    return _native.build()
+
+
+register_envs()

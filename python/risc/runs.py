@@ -1,0 +1,144 @@
+"""The reset-free trainer from Python, and run directories as pandas-ready records."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Sequence, Union
+
+from . import _native
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+def _sets(sets: Union[Sequence[str], Dict[str, Any], None]) -> List[str]:
+    if sets is None:
+        return []
+    if isinstance(sets, dict):
+        out = []
+        for k, v in sets.items():
+            if isinstance(v, bool):
+                v = "true" if v else "false"
+            elif isinstance(v, str):
+                v = json.dumps(v)
+            out.append(f"{k}={v}")
+        return out
+    if isinstance(sets, str):
+        raise TypeError("sets: expected a list of 'key=value' strings or a dict, not a string")
+    return [str(s) for s in sets]
+
+
+def train(
+    env: Optional[str] = None,
+    method: Optional[str] = None,
+    seed: Optional[int] = None,
+    steps: Optional[int] = None,
+    out: Optional[PathLike] = None,
+    config: Optional[PathLike] = None,
+    preset: str = "paper",
+    sets: Union[Sequence[str], Dict[str, Any], None] = None,
+    resume: Optional[PathLike] = None,
+    threads: int = 1,
+) -> Dict[str, Any]:
+    """Runs what ``risc train`` runs and returns ``summary.json`` as a dict.
+
+    The arguments are ``risc train``'s: ``env``, ``method``, ``seed``, ``steps``, ``out`` (the run
+    directory, default ``runs/<env>-<method>-s<seed>``), ``config`` (a TOML file), ``preset``,
+    ``sets`` (``["sac.batch_size=64"]`` or ``{"sac.batch_size": 64}``), ``resume`` (a run
+    directory to continue; nothing else may be given with it) and ``threads`` (1 or 2 per
+    gradient step; results never depend on it). The run directory gets the same bytes as the
+    CLI's (``config.toml``, ``eval.csv``, ``phases.csv``, ``fig3.jsonl``, ``checkpoint.bin``,
+    ``summary.json``; ``risc report`` draws the figures). Training runs on its own thread without
+    the GIL; Ctrl-C writes a checkpoint and raises ``KeyboardInterrupt``. Bad arguments raise
+    ``ValueError`` naming the argument or config key.
+    """
+    text = _native.train(
+        env=env,
+        method=method,
+        seed=seed,
+        steps=steps,
+        out=None if out is None else os.fspath(out),
+        config=None if config is None else os.fspath(config),
+        preset=preset,
+        sets=_sets(sets),
+        resume=None if resume is None else os.fspath(resume),
+        threads=threads,
+    )
+    return json.loads(text)
+
+
+def check_config(
+    env: Optional[str] = None,
+    method: Optional[str] = None,
+    seed: Optional[int] = None,
+    steps: Optional[int] = None,
+    config: Optional[PathLike] = None,
+    preset: str = "paper",
+    sets: Union[Sequence[str], Dict[str, Any], None] = None,
+) -> str:
+    """The effective config as TOML (what ``risc train --check`` prints)."""
+    return _native.check_config(
+        env=env,
+        method=method,
+        seed=seed,
+        steps=steps,
+        config=None if config is None else os.fspath(config),
+        preset=preset,
+        sets=_sets(sets),
+    )
+
+
+def _number(v: str) -> Any:
+    if v == "":
+        return None
+    try:
+        return int(v)
+    except ValueError:
+        pass
+    try:
+        return float(v)
+    except ValueError:
+        return v
+
+
+def _records(path: str) -> List[Dict[str, Any]]:
+    if not os.path.exists(path):
+        return []
+    with open(path, newline="") as f:
+        return [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+@dataclass
+class Run:
+    """A run directory read back: ``pandas.DataFrame(run.eval)`` and so on."""
+
+    path: str
+    #: ``eval.csv``: ``step``, ``success``, ``return``, ``success_all_states`` (None if unset).
+    eval: List[Dict[str, Any]] = field(default_factory=list)
+    #: ``phases.csv``: ``step``, ``direction``, ``length``, ``end``, ``success_prob``.
+    phases: List[Dict[str, Any]] = field(default_factory=list)
+    #: ``summary.json`` (None while the run is unfinished).
+    summary: Optional[Dict[str, Any]] = None
+    #: ``config.toml`` as a dict.
+    config: Dict[str, Any] = field(default_factory=dict)
+
+
+def load_run(path: PathLike) -> Run:
+    """Reads a run directory (``risc train``'s or :func:`train`'s)."""
+    p = os.fspath(path)
+    if not os.path.isdir(p):
+        raise FileNotFoundError(f"{p}: no such run directory")
+    summary_path = os.path.join(p, "summary.json")
+    summary = None
+    if os.path.exists(summary_path):
+        with open(summary_path) as f:
+            summary = json.load(f)
+    return Run(
+        path=p,
+        eval=_records(os.path.join(p, "eval.csv")),
+        phases=_records(os.path.join(p, "phases.csv")),
+        summary=summary,
+        config=json.loads(_native.run_config(p)),
+    )

@@ -1,0 +1,170 @@
+"""The Python package against the CLI and the tasks' own records.
+
+``RISC_BIN`` names the ``risc`` binary built from the same tree (``.ci/test-all`` sets it).
+"""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import risc
+from risc.earl import EARLEnvs
+from risc.envs import ENV_IDS
+
+RISC_BIN = os.environ.get("RISC_BIN", "risc")
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.parametrize("env_id", sorted(ENV_IDS))
+def test_gymnasium_checker_passes_for_every_task(env_id):
+    env = gym.make(env_id, render_mode="rgb_array")
+    check_env(env.unwrapped, skip_render_check=False)
+    frame = env.unwrapped.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 2, "the scene draws something"
+
+
+def test_terminated_is_success_and_truncated_is_the_horizon():
+    env = gym.make("risc/PointMass-v0", max_episode_steps=5)
+    obs, info = env.reset(seed=0, options={"goal_index": 0})
+    goal = info["goal"]
+    env.unwrapped.set_state(goal)
+    obs, r, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
+    assert terminated and not truncated and info["is_success"] and r == 1.0
+    env.reset(seed=0)
+    far = env.unwrapped.initial_states()[0]
+    ends = []
+    for _ in range(5):
+        env.unwrapped.set_state(far)
+        ends.append(env.step(np.zeros(2, dtype=np.float32))[2:4])
+    assert ends == [(False, False)] * 4 + [(False, True)]
+
+
+@pytest.mark.parametrize("task", ["tabletop", "door"])
+def test_a_seeded_episode_observes_what_risc_rollout_writes(tmp_path, task):
+    env = gym.make(ENV_IDS_BY_TASK[task]).unwrapped
+    obs, info = env.reset(seed=3, options={"goal_index": 0})
+    start = env.initial_states()[0]
+    env.set_state(start)
+    rng = np.random.default_rng(7)
+    actions = rng.uniform(-1, 1, size=(60, env.action_space.shape[0])).astype(np.float32)
+    ours = []
+    for a in actions:
+        ours.append(env.step(a)[0])
+    (tmp_path / "a.txt").write_text("\n".join(" ".join(repr(float(v)) for v in a) for a in actions))
+    subprocess.run(
+        [RISC_BIN, "rollout", "--env", task, "--actions", str(tmp_path / "a.txt"),
+         "--out", str(tmp_path / "r.csv"), "--start-state", " ".join(repr(float(v)) for v in start)],
+        check=True, capture_output=True,
+    )
+    table = pd.read_csv(tmp_path / "r.csv", dtype=str)
+    cols = [c for c in table.columns if c.startswith("obs_")]
+    theirs = np.array([[np.float32(v) for v in row] for row in table[cols].values])
+    assert theirs.shape == (60, env.observation_space.shape[0])
+    np.testing.assert_array_equal(np.array(ours), theirs)
+
+
+ENV_IDS_BY_TASK = {task: env_id for env_id, task in ENV_IDS.items()}
+
+
+def test_earl_tabletop_demos_replay_to_their_recorded_observations():
+    loader = EARLEnvs("tabletop_manipulation")
+    forward, backward = loader.get_demonstrations()
+    assert forward["observations"].shape == (1278, 12) and backward["actions"].shape == (1256, 3)
+    train_env, eval_env = loader.get_envs()
+    assert (train_env.max_episode_steps, eval_env.max_episode_steps) == (200000, 200)
+    assert loader.get_goal_states().shape == (4, 6)
+    np.testing.assert_array_equal(loader.get_initial_states(), [[0.0, 0.0, 2.5, 0.0, -1.0, -1.0]])
+
+    def episodes(d):
+        ends = np.flatnonzero(d["terminals"]) + 1
+        return [range(a, b) for a, b in zip(np.r_[0, ends[:-1]], ends)]
+
+    # Forward episode i from the reset state, then reverse episode i chained from its end
+    # (as EARL recorded them): every next observation bit for bit, terminals = success.
+    fwd, rev = episodes(forward), episodes(backward)
+    assert (len(fwd), len(rev)) == (12, 12)
+    replayed = 0
+    for f, r in zip(fwd, rev):
+        train_env.reset(seed=0, options={"goal": forward["observations"][f[0]][6:]})
+        for demos, steps in ((forward, f), (backward, r)):
+            train_env.set_goal(demos["observations"][steps[0]][6:])
+            for i in steps:
+                assert train_env.step(demos["actions"][i])[0].tobytes() == (
+                    demos["next_observations"][i].tobytes()
+                ), i
+                assert train_env.is_successful() == bool(demos["terminals"][i])
+                replayed += 1
+    assert replayed == 1278 + 1256
+
+
+def _small_4rooms():
+    return ["test_frequency=500", "vis_frequency=1000", "agent.min_replay_history=200"]
+
+
+def test_train_writes_the_bytes_the_cli_writes(tmp_path):
+    summary = risc.train(env="four-rooms", method="risc", seed=2, steps=1500,
+                         out=tmp_path / "py", sets=_small_4rooms())
+    subprocess.run(
+        [RISC_BIN, "train", "--env", "four-rooms", "--method", "risc", "--seed", "2",
+         "--steps", "1500", "--out", str(tmp_path / "cli")]
+        + [a for s in _small_4rooms() for a in ("--set", s)],
+        check=True, capture_output=True,
+    )
+    for name in ["eval.csv", "phases.csv", "fig3.jsonl"]:
+        assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes(), name
+    py_cfg = (tmp_path / "py" / "config.toml").read_text().splitlines()
+    cli_cfg = (tmp_path / "cli" / "config.toml").read_text().splitlines()
+    assert py_cfg[0].startswith("# Config of this run (risc ") and py_cfg[1:] == cli_cfg[1:]
+    cli_summary = json.loads((tmp_path / "cli" / "summary.json").read_text())
+    for s in (summary, cli_summary):
+        s.pop("timing")
+    assert summary == cli_summary and summary["steps"] == 1500
+
+    run = risc.load_run(tmp_path / "py")
+    frame = pd.DataFrame(run.eval)
+    assert list(frame.columns) == ["step", "success", "return", "success_all_states"]
+    assert frame["step"].tolist() == [500, 1000, 1500, 1501]
+    phases = pd.DataFrame(run.phases)
+    assert set(phases["direction"]) <= {"forward", "backward"} and len(phases) > 5
+    assert run.config["method"] == "risc" and run.summary["seed"] == 2
+
+    # A finished run resumed is finished; a new run in the same directory is refused.
+    assert risc.train(resume=tmp_path / "py")["steps"] == 1500
+    with pytest.raises(ValueError, match="already holds a run"):
+        risc.train(env="four-rooms", steps=1500, out=tmp_path / "py")
+
+
+@pytest.mark.parametrize(
+    "call, needle",
+    [
+        (lambda: risc.train(env="nope"), "env"),
+        (lambda: risc.train(env="four-rooms", method="medal"), "method"),
+        (lambda: risc.train(env="tabletop", sets=["sac.batch_size=0"]), "sac.batch_size"),
+        (lambda: risc.train(env="tabletop", sets=["agent.lr=0.1"]), "agent"),
+        (lambda: risc.train(env="four-rooms", resume="x", sets=["seed=1"]), "resume"),
+        (lambda: risc._native.ContinuousTask("tabletop").step([1.0]), "action"),
+        (lambda: risc._native.ContinuousTask("tabletop").step([1.0, float("nan"), 0.0]), "action"),
+        (lambda: risc._native.ContinuousTask("minitaur", "sparse"), "reward_type"),
+        (lambda: risc._native.FourRoomsTask().step(4), "action"),
+        (lambda: risc._native.FourRoomsTask().set_cell(0), "wall"),
+        (lambda: gym.make("risc/Door-v0", max_episode_steps=0), "max_episode_steps"),
+        (lambda: EARLEnvs("sawyer_kitchen"), "env"),
+        (lambda: risc.check_config(env="tabletop", preset="fast"), "preset"),
+    ],
+)
+def test_bad_arguments_raise_python_errors_naming_them(call, needle):
+    with pytest.raises(ValueError, match=needle):
+        call()
+
+
+def test_check_config_prints_the_effective_config():
+    text = risc.check_config(env="tabletop", method="fbrl")
+    assert 'method = "fbrl"' in text and "trunc_as_terminal = true" in text
