@@ -168,3 +168,13 @@ def test_bad_arguments_raise_python_errors_naming_them(call, needle):
 def test_check_config_prints_the_effective_config():
     text = risc.check_config(env="tabletop", method="fbrl")
     assert 'method = "fbrl"' in text and "trunc_as_terminal = true" in text
+
+
+def test_the_originals_yaml_configs_read_as_they_are():
+    text = risc.check_config(config=REPO / "assets" / "rlhive" / "risc_tm.yaml")
+    assert 'env = "tabletop"' in text and "trunc_as_terminal = false" in text
+    with pytest.raises(ValueError, match="no counterpart"):
+        bad = (REPO / "assets" / "rlhive" / "risc_4r.yaml").read_text() + "  wandb_project: x\n"
+        path = REPO / "target" / "bad_config.yaml"
+        path.write_text(bad)
+        risc.check_config(config=path)

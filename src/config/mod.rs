@@ -9,6 +9,7 @@
 
 mod keys;
 mod method;
+pub mod rlhive;
 
 pub use keys::WrittenKeys;
 pub use method::{
@@ -589,6 +590,26 @@ pub fn apply_set(table: &mut toml::Table, assignment: &str) -> Result<()> {
     Ok(())
 }
 
+/// Sets dotted `key` to `value` in `table`, creating the tables on the way (a non-table on
+/// the way is replaced).
+pub fn apply_set_value(table: &mut toml::Table, key: &str, value: toml::Value) {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut t = table;
+    for p in &parts[..parts.len() - 1] {
+        let entry = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if !entry.is_table() {
+            *entry = toml::Value::Table(toml::Table::new());
+        }
+        let toml::Value::Table(inner) = entry else {
+            unreachable!("made a table above")
+        };
+        t = inner;
+    }
+    t.insert(parts[parts.len() - 1].to_string(), value);
+}
+
 /// Where the pieces of a configuration come from, in increasing priority.
 #[derive(Clone, Debug, Default)]
 pub struct ConfigSources {
@@ -596,7 +617,8 @@ pub struct ConfigSources {
     pub env: Option<EnvName>,
     /// Preset name (CLI `--preset`, default `paper`).
     pub preset: Option<String>,
-    /// A TOML file's text and name (CLI `--config`).
+    /// A config file's text and name (CLI `--config`): TOML, or the original's RLHive YAML
+    /// when the name ends in `.yaml` / `.yml` ([`rlhive`]).
     pub file: Option<(String, String)>,
     /// `key=value` overrides (CLI `--set`).
     pub sets: Vec<String>,
@@ -629,6 +651,13 @@ impl ExperimentConfig {
     /// allowed range.
     pub fn resolve(src: &ConfigSources) -> Result<Self> {
         let file_table = match &src.file {
+            Some((text, name)) if rlhive::is_yaml(name) => {
+                let converted = rlhive::from_rlhive_yaml(text, name)?;
+                for note in &converted.notes {
+                    tracing::warn!("{name}: {note}");
+                }
+                Some(converted.table)
+            }
             Some((text, name)) => Some(parse_table(text, name)?),
             None => None,
         };
