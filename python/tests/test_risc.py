@@ -173,8 +173,11 @@ def test_check_config_prints_the_effective_config():
 def test_the_originals_yaml_configs_read_as_they_are():
     text = risc.check_config(config=REPO / "assets" / "rlhive" / "risc_tm.yaml")
     assert 'env = "tabletop"' in text and "trunc_as_terminal = false" in text
-    with pytest.raises(ValueError, match="no counterpart"):
-        bad = (REPO / "assets" / "rlhive" / "risc_4r.yaml").read_text() + "  wandb_project: x\n"
+    with pytest.raises(ValueError, match="kwargs.replay_ratio.*no counterpart"):
+        bad = (REPO / "assets" / "rlhive" / "risc_4r.yaml").read_text().replace(
+            "  seed: 0\n", "  seed: 0\n  replay_ratio: 4\n"
+        )
+        assert "replay_ratio" in bad
         path = REPO / "target" / "bad_config.yaml"
         path.write_text(bad)
         risc.check_config(config=path)
