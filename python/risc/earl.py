@@ -77,6 +77,9 @@ class EARLEnvs:
         """The initial states ``[n, state]``."""
         return self._probe.initial_states()
 
+    #: The name the EARL paper's text uses.
+    get_init_states = get_initial_states
+
     def get_goal_states(self) -> np.ndarray:
         """The goal states ``[n, goal]``."""
         return self._probe.goal_states()

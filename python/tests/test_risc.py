@@ -82,6 +82,7 @@ def test_earl_tabletop_demos_replay_to_their_recorded_observations():
     assert (train_env.max_episode_steps, eval_env.max_episode_steps) == (200000, 200)
     assert loader.get_goal_states().shape == (4, 6)
     np.testing.assert_array_equal(loader.get_initial_states(), [[0.0, 0.0, 2.5, 0.0, -1.0, -1.0]])
+    np.testing.assert_array_equal(loader.get_init_states(), loader.get_initial_states())
 
     def episodes(d):
         ends = np.flatnonzero(d["terminals"]) + 1
