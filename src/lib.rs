@@ -17,7 +17,11 @@
 //! drives a [`run::Task`] and two [`run::Learner`]s, implemented by [`run::GridTask`]
 //! (4rooms, DQN) and [`run::SacTask`] (the continuous tasks, SAC). A method is a
 //! [`config::MethodParts`] value assembled in [`config::MethodParts::of`]; the README's
-//! *Architecture* section walks through adding a method and a task.
+//! *Architecture* section walks through adding a method and a task. The paper's other
+//! baselines are such methods: MEDAL ([`agent::Discriminator`]), R3L ([`agent::Novelty`]) and
+//! VaPRL ([`switcher::SubgoalCurriculum`], [`run::Hindsight`]). [`metrics::RunDir`] drives one
+//! run in its directory, for `risc train` and for the Python package (`python/`, whose
+//! `risc.train` is the same driver); [`config::rlhive`] reads the original's YAML configs.
 //!
 //! `nn` (layers on flat parameter vectors, GEMM through `matrixmultiply`) and `compute`
 //! (the same networks as programs for batched evaluation: a CPU reference and WGSL kernels
