@@ -27,7 +27,8 @@
 //! (the same networks as programs for batched evaluation: a CPU reference and WGSL kernels
 //! through wgpu) are leaves used by `agent` and `run`; `config` builds everything from typed,
 //! validated TOML; `seed` derives every random stream from one master seed; `report` holds
-//! the paper's statistics; `platform` is the one file that knows native from web.
+//! the paper's statistics; `platform` is the one file that knows native from web; `profile`
+//! times the zones of a train step for `risc bench train`'s cost breakdown.
 
 pub mod agent;
 pub mod compute;
@@ -37,6 +38,7 @@ pub mod error;
 pub mod metrics;
 pub mod nn;
 pub mod platform;
+pub mod profile;
 pub mod replay;
 pub mod report;
 pub mod run;

@@ -164,7 +164,13 @@ enum Command {
         /// What to measure.
         #[arg(value_enum, default_value = "all")]
         what: BenchWhat,
-        /// Train steps for `train`.
+        /// Tasks for `train` (repeat the flag or separate with commas).
+        #[arg(long = "env", value_parser = cli::env_parser(), value_delimiter = ',', default_value = "four-rooms")]
+        envs: Vec<EnvName>,
+        /// Methods for `train` (the first is the summary's reference).
+        #[arg(long = "method", value_parser = cli::method_parser(), value_delimiter = ',', default_value = "risc")]
+        methods: Vec<risc::config::Method>,
+        /// Train steps timed by `train` after the first gradient step.
         #[arg(long, default_value_t = 3000)]
         steps: u64,
         /// Preset for `train`.
@@ -173,6 +179,12 @@ enum Command {
         /// Threads per gradient step for `train`.
         #[arg(long, default_value_t = 1)]
         threads: usize,
+        /// `train`: also write every row to this CSV (`env,method,zone,ms_per_step,share,calls`).
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// `train`: config overrides `key.path=value` on top of the preset.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
         /// Adapter for `gpu`: `gpu` takes any adapter (lavapipe too), `auto` hardware only.
         #[arg(long, value_parser = cli::device_parser(), default_value = "gpu")]
         device: DevicePref,
@@ -281,12 +293,27 @@ fn main() -> Result<()> {
         }
         Command::Bench {
             what,
+            envs,
+            methods,
             steps,
             preset,
             threads,
+            csv,
+            sets,
             device,
             max_batch,
             budget,
-        } => cli::bench::command(what, steps, &preset, threads, device, max_batch, budget),
+        } => {
+            let train = cli::bench_train::TrainBench {
+                envs,
+                methods,
+                preset,
+                steps,
+                threads,
+                csv,
+                sets,
+            };
+            cli::bench::command(what, &train, device, max_batch, budget)
+        }
     }
 }

@@ -24,6 +24,7 @@ use crate::config::Bootstrap;
 use crate::env::{Cell, GRID_CELLS, GRID_SIZE};
 use crate::nn::Adam;
 use crate::nn::init::hard_update;
+use crate::profile::{Zone, zone};
 use crate::replay::CircularReplay;
 use crate::seed::Rng;
 use rand::Rng as _;
@@ -458,12 +459,16 @@ impl GridDqn {
 
     /// Adds a transition and, when the schedules say so, learns (see the module docs).
     pub fn update(&mut self, tr: GridTransition) -> UpdateStats {
-        self.replay.add(tr);
+        {
+            let _z = zone(Zone::Replay);
+            self.replay.add(tr);
+        }
         let mut stats = UpdateStats::default();
         if self.learn.update() && !self.replay.is_empty() {
             stats = self.learn_step();
         }
         if self.target_update.update() {
+            let _z = zone(Zone::Target);
             self.q.copy_target();
             self.success.copy_target();
         }
@@ -471,6 +476,7 @@ impl GridDqn {
     }
 
     fn learn_step(&mut self) -> UpdateStats {
+        let replay_zone = zone(Zone::Replay);
         let mut batch = std::mem::take(&mut self.batch);
         self.replay
             .sample_into(self.config.batch_size, &mut self.replay_rng, &mut batch);
@@ -503,6 +509,8 @@ impl GridDqn {
             .collect();
         let actions: Vec<u8> = batch.iter().map(|t| t.action).collect();
         let gamma = self.config.discount_rate;
+        drop(replay_zone);
+        let critic_zone = zone(Zone::Critic);
         let mut next_max = Vec::new();
         self.q.target_max(&next, &mut next_max);
         let y: Vec<f32> = batch
@@ -530,6 +538,8 @@ impl GridDqn {
             (false, _) => (q.step(&unique, &idx, &actions, &y), 0.0),
             (true, 1) => {
                 let q_loss = q.step(&unique, &idx, &actions, &y);
+                drop(critic_zone);
+                let _z = zone(Zone::SuccessCritic);
                 let ys = success_targets(success);
                 (q_loss, success.step(&unique, &idx, &actions, &ys))
             }

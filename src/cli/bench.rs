@@ -3,10 +3,8 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use risc::agent::{DqnConfig, GridDqn, GridTransition};
-use risc::config::{ConfigSources, ExperimentConfig, Method};
 use risc::env::{FourRooms, FourRoomsLayout};
 use risc::nn::gemm::{MatMut, MatRef, gemm, macs_done};
-use risc::run::Trainer;
 use risc::seed::SeedStream;
 use std::time::Instant;
 
@@ -149,49 +147,6 @@ pub fn dqn(peak: f64, config: &DqnConfig) {
     println!("| dense-equivalent GFLOP/s | {:.1} |", dense * ups / 1e9);
 }
 
-/// Full RISC training steps per second after learning has started.
-pub fn train(steps: u64, method: Method, preset: &str, threads: usize) -> anyhow::Result<()> {
-    let src = ConfigSources {
-        method: Some(method),
-        preset: Some(preset.to_string()),
-        train_steps: Some(2_000 + steps),
-        ..Default::default()
-    };
-    let mut cfg = ExperimentConfig::resolve(&src)?;
-    cfg.test_frequency = u64::MAX / 2;
-    cfg.vis_frequency = u64::MAX / 2;
-    let mut trainer = Trainer::new(cfg)?;
-    trainer.set_threads(threads);
-    for _ in 0..2_000 {
-        trainer.step();
-    }
-    let cpu0 = risc::metrics::process::cpu_seconds();
-    let t = Instant::now();
-    let mut learned = 0u64;
-    for _ in 0..steps {
-        learned += u64::from(trainer.step().learned);
-    }
-    let dt = t.elapsed().as_secs_f64();
-    let cpu = risc::metrics::process::cpu_seconds() - cpu0;
-    println!(
-        "## full training ({} on four-rooms, preset {preset}, {threads} thread(s), after 2 000 warm-up steps)",
-        method.as_str()
-    );
-    println!("| quantity | value |");
-    println!("|---|---|");
-    println!("| env steps/s | {:.1} |", steps as f64 / dt);
-    println!(
-        "| CPU ms per env step | {:.2} |",
-        1000.0 * cpu / steps as f64
-    );
-    println!("| gradient steps in the window | {learned} |");
-    println!(
-        "| peak RSS MB | {:.1} |",
-        risc::metrics::process::peak_rss_mb()
-    );
-    Ok(())
-}
-
 /// Compares the local and dense evaluation paths on the same batch (speed only; their
 /// equality is a test).
 pub fn paths(peak: f64) {
@@ -268,6 +223,7 @@ pub enum BenchWhat {
     Env,
     Dqn,
     Sac,
+    /// What a train step costs, zone by zone (`--env`, `--method`, `--steps`, `--csv`).
     Train,
     /// Batched network evaluation, CPU against GPU (not part of `all`).
     Gpu,
@@ -279,9 +235,7 @@ pub enum BenchWhat {
 /// What the chosen benchmark fails with (a bad preset, no GPU adapter for `gpu`).
 pub fn command(
     what: BenchWhat,
-    steps: u64,
-    preset: &str,
-    threads: usize,
+    train: &super::bench_train::TrainBench,
     device: risc::compute::DevicePref,
     max_batch: usize,
     budget: f64,
@@ -319,7 +273,7 @@ pub fn command(
         sac(peak)?;
     }
     if matches!(what, BenchWhat::All | BenchWhat::Train) {
-        train(steps, Method::Risc, preset, threads)?;
+        super::bench_train::run(train)?;
     }
     Ok(())
 }

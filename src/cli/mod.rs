@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_gpu;
+pub mod bench_train;
 pub mod figure3;
 pub mod figure_files;
 pub mod figures;

@@ -112,6 +112,11 @@ pub fn macs_done() -> u64 {
 /// # Panics
 /// If the shapes disagree.
 pub fn gemm(alpha: f32, a: MatRef<'_>, b: MatRef<'_>, beta: f32, c: MatMut<'_>) {
+    crate::profile::time_gemm(|| gemm_untimed(alpha, a, b, beta, c));
+}
+
+/// [`gemm`] without the profiler's clock.
+fn gemm_untimed(alpha: f32, a: MatRef<'_>, b: MatRef<'_>, beta: f32, c: MatMut<'_>) {
     assert_eq!(a.cols, b.rows, "gemm: inner dimensions differ");
     assert_eq!(a.rows, c.rows, "gemm: output rows differ");
     assert_eq!(b.cols, c.cols, "gemm: output columns differ");

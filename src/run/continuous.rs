@@ -25,6 +25,7 @@ use crate::env::demos::Demos;
 use crate::env::{ContinuousTask, Direction};
 use crate::error::{Error, Result};
 use crate::metrics::{EvalRecord, Fig3Record, WalkerDiagnostics};
+use crate::profile::{Zone, zone};
 use crate::seed::{Rng, SeedStream};
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
@@ -339,6 +340,7 @@ impl Task for SacTask {
         let goals_pool = self.env.goal_states();
         let mut envs = Vec::with_capacity(n);
         let mut goals = Vec::with_capacity(n * dims.goal);
+        let setup_zone = zone(Zone::EvalSetup);
         for _ in 0..n {
             let mut e = self.env.sibling();
             e.reset_with(rng);
@@ -346,6 +348,7 @@ impl Task for SacTask {
             let i = rng.random_range(0..goals_pool.len());
             goals.extend_from_slice(&goals_pool[i]);
         }
+        drop(setup_zone);
         let mut reached = vec![false; n];
         let mut returns = vec![0.0f64; n];
         let mut obs = Vec::with_capacity(n * dims.obs);
@@ -354,7 +357,11 @@ impl Task for SacTask {
             for e in &envs {
                 obs.extend(e.state());
             }
-            let actions = self.deployed_actions(forward, &obs, &goals, n);
+            let actions = {
+                let _z = zone(Zone::EvalPolicy);
+                self.deployed_actions(forward, &obs, &goals, n)
+            };
+            let _z = zone(Zone::EvalEnvStep);
             for (i, e) in envs.iter_mut().enumerate() {
                 let a = &actions[i * dims.action..(i + 1) * dims.action];
                 let s2 = e.step(a);

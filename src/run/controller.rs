@@ -33,6 +33,7 @@ use crate::config::{GoalChoice, MethodParts, Relabel, Resets, SwitchRule};
 use crate::env::{Direction, EpisodeEnd, Truncation};
 use crate::error::{Error, Result};
 use crate::metrics::{BaselineDiagnostics, EvalRecord, Fig3Record, PhaseRecord, WalkerDiagnostics};
+use crate::profile::{Zone, zone};
 use crate::seed::{Rng, SeedStream};
 use crate::switcher::{GoalGenerator, ReverseCurriculumSwitcher, RiscSwitcher, SubgoalCurriculum};
 use serde::{Deserialize, Serialize};
@@ -339,14 +340,23 @@ impl<T: Task> Controller<T> {
         let d = self.phase.direction;
         let goal = self.phase_goal();
         let s = self.task.state();
-        let action = self.agent_mut(d).act(&s, &goal);
+        let action = {
+            let _z = zone(Zone::Act);
+            self.agent_mut(d).act(&s, &goal)
+        };
         self.phase.steps += 1;
         let t = self.phase.steps;
-        let s2 = self.task.step(&action);
+        let s2 = {
+            let _z = zone(Zone::EnvStep);
+            self.task.step(&action)
+        };
         self.since_intervention += 1;
         self.task.observe(d, &s, &s2);
         let terminated = self.parts.success_ends(d) && self.task.success(&s2, &goal);
-        let (switch, p) = self.decide_switch(d, t, &s, &goal);
+        let (switch, p) = {
+            let _z = zone(Zone::SwitchRule);
+            self.decide_switch(d, t, &s, &goal)
+        };
         let failure = t >= self.config.switcher.phase_step_limit;
         let horizon =
             self.config.train_horizon > 0 && self.since_intervention >= self.config.train_horizon;
@@ -354,8 +364,10 @@ impl<T: Task> Controller<T> {
         let reward = self.task.reward(&s2, &goal);
         self.after_env_step(d, &s2);
         if let Some(h) = self.hindsight.as_mut() {
+            let _z = zone(Zone::Relabel);
             h.record(&s, &action, &s2);
         }
+        let _update = zone(Zone::Update);
         let learned = self.agent_mut(d).update(Transition {
             obs: s,
             action,
@@ -365,6 +377,7 @@ impl<T: Task> Controller<T> {
             terminated,
             truncated,
         });
+        drop(_update);
         self.counters.updates += u64::from(learned);
         self.step += 1;
         let mut report = StepReport {
@@ -394,6 +407,7 @@ impl<T: Task> Controller<T> {
 
     /// Lets every agent see the state train step `self.step + 1` reached.
     fn after_env_step(&mut self, d: Direction, s2: &State<T>) {
+        let _z = zone(Zone::RewardModel);
         let step = self.step + 1;
         let shared = self.backward.is_none();
         self.forward
@@ -408,6 +422,7 @@ impl<T: Task> Controller<T> {
     fn end_phase(&mut self, d: Direction, t: u32, end: EpisodeEnd, p: Option<f32>) -> PhaseRecord {
         self.counters.record(end, d);
         if let Some(h) = self.hindsight.as_mut() {
+            let _z = zone(Zone::Relabel);
             for tr in h.relabel(&self.task) {
                 self.agent_mut(d).store(tr);
             }
@@ -419,6 +434,7 @@ impl<T: Task> Controller<T> {
             sw.new_phase();
         }
         if reset {
+            let _z = zone(Zone::Reset);
             self.task.reset();
             self.counters.resets += 1;
         }
@@ -447,6 +463,7 @@ impl<T: Task> Controller<T> {
 
     /// The deployed-policy evaluation, recorded as after train step `step`.
     pub fn evaluate(&mut self, step: u64) -> EvalRecord {
+        let _z = zone(Zone::Evaluation);
         let record = self
             .task
             .evaluate(&self.config, &mut self.forward, &mut self.eval_rng, step);
@@ -456,6 +473,7 @@ impl<T: Task> Controller<T> {
 
     /// The Figure 3 record at the current step, for tasks that have one.
     pub fn fig3_record(&mut self) -> Option<Fig3Record> {
+        let _z = zone(Zone::Fig3);
         self.task.fig3(
             &self.config,
             (&mut self.forward, self.backward.as_mut()),

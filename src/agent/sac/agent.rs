@@ -8,6 +8,7 @@ use crate::agent::intrinsic::Intrinsic;
 use crate::error::{Error, Result};
 use crate::nn::Adam;
 use crate::nn::init::polyak_update;
+use crate::profile::{Zone, zone};
 use crate::replay::CircularReplay;
 use crate::seed::fill_standard_normal;
 use crate::seed::{Rng, SeedStream};
@@ -628,7 +629,10 @@ impl SacAgent {
     /// # Panics
     /// If a vector of `tr` is shorter than its width.
     pub fn update(&mut self, tr: SacTransition) -> SacUpdateStats {
-        self.replay.add(tr);
+        {
+            let _z = zone(Zone::Replay);
+            self.replay.add(tr);
+        }
         if self.learn.update() && !self.replay.is_empty() {
             crate::nn::gemm::with_threads(self.threads, || self.learn_step())
         } else {
@@ -667,6 +671,7 @@ impl SacAgent {
             done[b] = f32::from(u8::from(d));
         }
         if let Some(intrinsic) = self.intrinsic.as_mut() {
+            let _z = zone(Zone::RewardModel);
             let mut states = Vec::with_capacity(bsz * o);
             for row in nx.chunks_exact(w) {
                 states.extend_from_slice(&row[..o]);
@@ -677,7 +682,11 @@ impl SacAgent {
 
     fn learn_step(&mut self) -> SacUpdateStats {
         let mut sc = std::mem::take(&mut self.scratch);
-        self.gather(&mut sc);
+        {
+            let _z = zone(Zone::Replay);
+            self.gather(&mut sc);
+        }
+        let critic_zone = zone(Zone::Critic);
         let (bsz, k) = (self.config.batch_size, self.dims.action);
         let gamma = self.config.discount_rate;
         let weight = self.config.critic_loss_weight;
@@ -721,7 +730,10 @@ impl SacAgent {
         self.critic_adam
             .step(&mut self.critic_params[..q_len], grads);
 
+        drop(critic_zone);
+
         // 2. Success critic (shares the trunk just stepped).
+        let success_zone = zone(Zone::SuccessCritic);
         let mut success_loss = 0.0;
         if let (Some(s), Some(adam)) = (&self.success, &mut self.success_adam) {
             let s_len = s.num_params();
@@ -755,7 +767,10 @@ impl SacAgent {
             adam.step(view, grads);
         }
 
+        drop(success_zone);
+
         // 3. Actor, with the pre-update α.
+        let actor_zone = zone(Zone::Actor);
         let eps = ensure(&mut sc.eps, bsz * k);
         fill_standard_normal(&mut self.update_rng, eps);
         let grads = ensure(&mut sc.actor_grads, self.actor_params.len());
@@ -774,7 +789,10 @@ impl SacAgent {
         );
         self.actor_adam.step(&mut self.actor_params, grads);
 
+        drop(actor_zone);
+
         // 4. α on a fresh sample of the updated actor.
+        let alpha_zone = zone(Zone::Alpha);
         self.actor
             .forward(&self.actor_params, &sc.x, bsz, &mut sc.actor_cache);
         self.actor
@@ -789,7 +807,10 @@ impl SacAgent {
         self.alpha_adam.step(&mut self.log_alpha, &[g]);
         self.alpha = self.log_alpha[0].exp();
 
+        drop(alpha_zone);
+
         // 5. Polyak.
+        let _target_zone = zone(Zone::Target);
         let tau = self.config.soft_update_fraction;
         polyak_update(&mut self.critic_target, &self.critic_params[..q_len], tau);
         if self.success.is_some() {
