@@ -56,6 +56,15 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+    /// A policy snapshot cannot be read (truncated, corrupt, another format, or for
+    /// other networks than the run's).
+    #[error("snapshot {source_name}: {reason}")]
+    Snapshot {
+        /// The file (or the name the page was given).
+        source_name: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A run directory does not hold what is expected.
     #[error("run directory {path}: {reason}")]
     RunDir {

@@ -54,9 +54,23 @@ fn hash_controls_and_play_through_the_test_hook() {
         harness.step();
         assert!(t0.elapsed().as_secs() < 120, "training did not advance");
     }
-    harness.step();
-    let status: serde_json::Value =
-        serde_json::from_str(&platform::status()).expect("status is JSON");
+    // The maps refresh on a 500 ms timer and the rates are per second of wall time, not
+    // per so many steps: on a fast machine the 1500 steps take less. Wait for maps taken
+    // after step 1500 (learning is on by then) and a first rate.
+    let mut status: serde_json::Value;
+    loop {
+        harness.step();
+        status = serde_json::from_str(&platform::status()).expect("status is JSON");
+        if status["maps_step"].as_u64().unwrap_or(0) >= 1500
+            && status["env_steps_per_s"].as_f64().unwrap_or(0.0) > 0.0
+        {
+            break;
+        }
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "no refreshed maps or rate: {status}"
+        );
+    }
     assert_eq!(status["playing"], true);
     assert!(status["step"].as_u64().unwrap_or(0) >= 1500, "{status}");
     assert!(status["evals"].as_u64().unwrap_or(0) >= 1, "{status}");

@@ -258,6 +258,12 @@ impl Critic {
         (loss / f64::from(n)) as f32
     }
 
+    fn set_params(&mut self, params: &[f32]) {
+        self.params.copy_from_slice(params);
+        // Cached outputs are keyed by the version: none of them describe these parameters.
+        self.version += 1;
+    }
+
     fn copy_target(&mut self) {
         hard_update(&mut self.target, &self.params);
         self.table.clear();
@@ -386,6 +392,23 @@ impl GridDqn {
     /// Current success-net parameters.
     pub fn success_params(&self) -> &[f32] {
         &self.success.params
+    }
+
+    /// Whether the success net learns (the methods that read `p(s, g)`).
+    pub fn trains_success(&self) -> bool {
+        self.train_success
+    }
+
+    /// Replaces the online Q-net's and (when given) the success net's parameters, as a
+    /// viewer loading a snapshot does; targets and optimisers are left as they are.
+    ///
+    /// # Panics
+    /// If a slice's length differs from its network's.
+    pub fn set_online_params(&mut self, q: &[f32], success: Option<&[f32]>) {
+        self.q.set_params(q);
+        if let Some(s) = success {
+            self.success.set_params(s);
+        }
     }
 
     /// Q-values `[n, 4]` of the online net (evaluated in chunks of `MAP_CHUNK` inputs,

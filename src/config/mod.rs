@@ -369,6 +369,10 @@ pub struct ExperimentConfig {
     pub visitation_window: usize,
     /// Checkpoint every this many train steps; 0 = only on Ctrl-C (default 10 000).
     pub checkpoint_frequency: u64,
+    /// Policy snapshots for the viewer (`snapshots/step-<step>.bin`: the actors or Q-nets
+    /// and the success critics in half precision) every this many train steps, at step 0
+    /// and at the end; 0 = none (default 50 000).
+    pub snapshot_frequency: u64,
     /// Separate forward and backward agents, each with its own replay (default true for
     /// 4rooms, `separate_agents` in `risc_4r.yaml`).
     pub separate_agents: bool,
@@ -415,6 +419,7 @@ impl Default for ExperimentConfig {
             vis_frequency: 2_000,
             visitation_window: 2_000,
             checkpoint_frequency: 10_000,
+            snapshot_frequency: 50_000,
             separate_agents: true,
             agent: DqnConfig::default(),
             switcher: SwitcherConfig::default(),

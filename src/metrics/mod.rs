@@ -20,4 +20,4 @@ pub use records::{
     BaselineDiagnostics, EvalRecord, Fig3Record, PhaseRecord, Summary, Timing, WalkerDiagnostics,
 };
 pub use run_dir::{CHECKPOINT, Outcome, RunDir};
-pub use run_files::{FileOffsets, RunFiles};
+pub use run_files::{FileOffsets, RunFiles, SNAPSHOT_INDEX_HEADER, snapshot_file};

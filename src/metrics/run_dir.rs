@@ -3,12 +3,13 @@
 //!
 //! A run directory holds `config.toml` (the effective config, with the build that wrote
 //! it), the metric files of [`RunFiles`], `checkpoint.bin` (every `checkpoint_frequency`
-//! steps, on a stop request, and at the end), `summary.json` once finished, and `run.lock`
-//! (the owner's PID) while a process drives it.
+//! steps, on a stop request, and at the end), the policy snapshots under `snapshots/`
+//! ([`crate::run::Snapshot`], every `snapshot_frequency` steps), `summary.json` once
+//! finished, and `run.lock` (the owner's PID) while a process drives it.
 
 use super::process;
 use super::records::{Summary, Timing};
-use super::run_files::RunFiles;
+use super::run_files::{RunFiles, SNAPSHOT_INDEX_HEADER};
 use crate::config::ExperimentConfig;
 use crate::error::{Error, Result};
 use crate::run::{BUILD, Run, StepReport, load_checkpoint, save_checkpoint};
@@ -32,6 +33,10 @@ fn write_atomic(path: &Path, text: &str) -> Result<()> {
     let tmp = path.with_extension("tmp");
     std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
+
+fn config_snapshots(config: &ExperimentConfig) -> bool {
+    config.snapshot_frequency > 0
 }
 
 fn dir_error(dir: &Path, reason: String) -> Error {
@@ -103,7 +108,7 @@ impl RunDir {
             format!("# Config of this run ({BUILD}). `risc train --config` accepts it as is.\n");
         write_atomic(&dir.join("config.toml"), &(header + &config.to_toml()))?;
         let run = Run::new(config)?;
-        let files = RunFiles::create(dir, run.has_fig3())?;
+        let files = RunFiles::create(dir, run.has_fig3(), config_snapshots(run.config()))?;
         Ok(Self {
             dir: dir.to_path_buf(),
             run,
@@ -151,7 +156,8 @@ impl RunDir {
         } else {
             None
         };
-        let files = RunFiles::resume(dir, ckpt.offsets, ckpt.trainer.has_fig3())?;
+        let with_snapshots = config_snapshots(ckpt.trainer.config());
+        let files = RunFiles::resume(dir, ckpt.offsets, ckpt.trainer.has_fig3(), with_snapshots)?;
         tracing::info!(
             step = ckpt.trainer.steps_done(),
             kind = ckpt.kind,
@@ -204,6 +210,12 @@ impl RunDir {
         let t0 = Instant::now();
         let cpu0 = process::cpu_seconds();
         let (step0, updates0) = (self.run.steps_done(), self.run.counters().updates);
+        if step0 == 0
+            && cfg.snapshot_frequency > 0
+            && self.files.offsets().snapshots == SNAPSHOT_INDEX_HEADER.len() as u64
+        {
+            self.files.snapshot(&self.run.snapshot())?;
+        }
         while !self.run.finished() {
             if stop.load(Ordering::SeqCst) {
                 self.checkpoint()?;
@@ -213,6 +225,11 @@ impl RunDir {
             self.record(&report)?;
             progress(&self.run, &report);
             let s = self.run.steps_done();
+            if cfg.snapshot_frequency > 0
+                && (s.is_multiple_of(cfg.snapshot_frequency) || s == cfg.train_steps)
+            {
+                self.files.snapshot(&self.run.snapshot())?;
+            }
             if cfg.checkpoint_frequency > 0
                 && s.is_multiple_of(cfg.checkpoint_frequency)
                 && s < cfg.train_steps

@@ -2,6 +2,7 @@
 
 use super::records::{EvalRecord, Fig3Record, PhaseRecord};
 use crate::error::{Error, Result};
+use crate::run::Snapshot;
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -16,6 +17,16 @@ pub struct FileOffsets {
     pub phases: u64,
     /// `fig3.jsonl`.
     pub fig3: u64,
+    /// `snapshots/index.csv`.
+    pub snapshots: u64,
+}
+
+/// The header of `snapshots/index.csv`.
+pub const SNAPSHOT_INDEX_HEADER: &str = "step,file,bytes\n";
+
+/// The directory of a run's policy snapshots, and the file of the one at `step`.
+pub fn snapshot_file(step: u64) -> String {
+    format!("step-{step:09}.bin")
 }
 
 /// The open metric files of one run.
@@ -26,6 +37,8 @@ pub struct RunFiles {
     phases: File,
     /// `fig3.jsonl`, for runs whose task has Figure 3 maps (4rooms).
     fig3: Option<File>,
+    /// `snapshots/index.csv`, for runs that take policy snapshots.
+    snapshots: Option<File>,
     offsets: FileOffsets,
 }
 
@@ -48,22 +61,36 @@ fn open_append(path: &Path, truncate_to: Option<u64>) -> Result<File> {
     Ok(f)
 }
 
+/// `snapshots/index.csv` (creating `snapshots/`), truncated to `len`.
+fn open_snapshot_index(dir: &Path, len: u64) -> Result<File> {
+    let sub = dir.join("snapshots");
+    std::fs::create_dir_all(&sub).map_err(|e| Error::io(&sub, e))?;
+    open_append(&sub.join("index.csv"), Some(len))
+}
+
 impl RunFiles {
-    /// Creates the files of a new run (with headers); `fig3.jsonl` only `with_fig3`.
+    /// Creates the files of a new run (with headers); `fig3.jsonl` only `with_fig3`,
+    /// `snapshots/` only `with_snapshots`.
     ///
     /// # Errors
     /// I/O errors with the path.
-    pub fn create(dir: &Path, with_fig3: bool) -> Result<Self> {
+    pub fn create(dir: &Path, with_fig3: bool, with_snapshots: bool) -> Result<Self> {
         let fig3 = dir.join("fig3.jsonl");
         let mut files = Self {
             dir: dir.to_path_buf(),
             eval: open_append(&dir.join("eval.csv"), Some(0))?,
             phases: open_append(&dir.join("phases.csv"), Some(0))?,
             fig3: with_fig3.then(|| open_append(&fig3, Some(0))).transpose()?,
+            snapshots: with_snapshots
+                .then(|| open_snapshot_index(dir, 0))
+                .transpose()?,
             offsets: FileOffsets::default(),
         };
         files.write_eval_raw(EvalRecord::HEADER)?;
         files.write_phase_raw(PhaseRecord::HEADER)?;
+        if files.snapshots.is_some() {
+            files.write_snapshot_row(SNAPSHOT_INDEX_HEADER)?;
+        }
         Ok(files)
     }
 
@@ -71,7 +98,12 @@ impl RunFiles {
     ///
     /// # Errors
     /// If a file is shorter than its offset (it was damaged) or on I/O errors.
-    pub fn resume(dir: &Path, offsets: FileOffsets, with_fig3: bool) -> Result<Self> {
+    pub fn resume(
+        dir: &Path,
+        offsets: FileOffsets,
+        with_fig3: bool,
+        with_snapshots: bool,
+    ) -> Result<Self> {
         let fig3 = dir.join("fig3.jsonl");
         Ok(Self {
             dir: dir.to_path_buf(),
@@ -79,6 +111,9 @@ impl RunFiles {
             phases: open_append(&dir.join("phases.csv"), Some(offsets.phases))?,
             fig3: with_fig3
                 .then(|| open_append(&fig3, Some(offsets.fig3)))
+                .transpose()?,
+            snapshots: with_snapshots
+                .then(|| open_snapshot_index(dir, offsets.snapshots))
                 .transpose()?,
             offsets,
         })
@@ -140,6 +175,36 @@ impl RunFiles {
         Ok(())
     }
 
+    fn write_snapshot_row(&mut self, s: &str) -> Result<()> {
+        let path = self.dir.join("snapshots").join("index.csv");
+        let Some(index) = self.snapshots.as_mut() else {
+            return Err(Error::RunDir {
+                path,
+                reason: "this run takes no snapshots (snapshot_frequency = 0)".into(),
+            });
+        };
+        index
+            .write_all(s.as_bytes())
+            .map_err(|e| Error::io(&path, e))?;
+        self.offsets.snapshots += s.len() as u64;
+        Ok(())
+    }
+
+    /// Writes a policy snapshot (`snapshots/step-<step>.bin`, atomically) and its row of
+    /// `snapshots/index.csv`.
+    ///
+    /// # Errors
+    /// I/O errors with the path, or a run that takes no snapshots.
+    pub fn snapshot(&mut self, snapshot: &Snapshot) -> Result<()> {
+        let name = snapshot_file(snapshot.step);
+        let path = self.dir.join("snapshots").join(&name);
+        let bytes = snapshot.to_bytes();
+        let tmp = path.with_extension("tmp");
+        std::fs::write(&tmp, &bytes).map_err(|e| Error::io(&tmp, e))?;
+        std::fs::rename(&tmp, &path).map_err(|e| Error::io(&path, e))?;
+        self.write_snapshot_row(&format!("{},{name},{}\n", snapshot.step, bytes.len()))
+    }
+
     /// Flushes everything to the OS and disk (before a checkpoint refers to the offsets).
     ///
     /// # Errors
@@ -149,6 +214,7 @@ impl RunFiles {
             (Some(&mut self.eval), "eval.csv"),
             (Some(&mut self.phases), "phases.csv"),
             (self.fig3.as_mut(), "fig3.jsonl"),
+            (self.snapshots.as_mut(), "snapshots/index.csv"),
         ] {
             let Some(f) = f else { continue };
             f.flush().map_err(|e| Error::io(self.dir.join(name), e))?;

@@ -5,6 +5,7 @@ use super::continuous::ContinuousTrainer;
 use super::controller::{Controller, StepReport};
 use super::counters::Counters;
 use super::grid::Trainer;
+use super::snapshot::Snapshot;
 use super::task::Task;
 use crate::config::ExperimentConfig;
 use crate::env::Direction;
@@ -92,6 +93,25 @@ impl Run {
     /// All evaluations so far as `(step, success, return)`.
     pub fn evals(&self) -> &[(u64, f64, f64)] {
         with_controller!(self, c => c.evals())
+    }
+
+    /// The networks a viewer needs at this step.
+    pub fn snapshot(&self) -> Snapshot {
+        with_controller!(self, c => c.snapshot())
+    }
+
+    /// Puts a snapshot's networks into this run's agents (see [`Controller::load_snapshot`]).
+    ///
+    /// # Errors
+    /// A snapshot of another task, method or network size.
+    pub fn load_snapshot(&mut self, snapshot: &Snapshot) -> Result<()> {
+        with_controller!(self, c => c.load_snapshot(snapshot))
+    }
+
+    /// The deployed-policy evaluation as if after train step `step`, from the run's
+    /// evaluation stream (a viewer's check of a loaded snapshot: it advances that stream).
+    pub fn evaluate(&mut self, step: u64) -> EvalRecord {
+        with_controller!(self, c => c.evaluate(step))
     }
 
     /// Threads per gradient step (never changes results).

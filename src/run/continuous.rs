@@ -15,6 +15,7 @@
 
 use super::controller::Controller;
 use super::evaluator::Evaluator;
+use super::snapshot::{Tensor, tensor_values};
 use super::task::{Agents, Learner, Task, Transition};
 use crate::agent::sac::{SacAgent, SacConfig, SacTransition};
 use crate::agent::{Discriminator, Intrinsic, IntrinsicDiagnostics, Novelty};
@@ -72,6 +73,30 @@ impl Learner for SacAgent {
 
     fn intrinsic(&self) -> Option<IntrinsicDiagnostics> {
         SacAgent::intrinsic(self).map(Intrinsic::diagnostics)
+    }
+
+    /// The actor (the deployed policy is its mean) and, when built, the success critic.
+    fn snapshot_tensors(&self) -> Vec<(&'static str, &[f32])> {
+        let mut out = vec![("actor", self.actor_params())];
+        if self.success_critic().is_some() {
+            out.push(("success", self.success_critic_params()));
+        }
+        out
+    }
+
+    fn load_snapshot(&mut self, tensors: &[Tensor], prefix: &str) -> Result<()> {
+        let actor = tensor_values(
+            tensors,
+            &format!("{prefix}actor"),
+            self.actor_params().len(),
+        )?;
+        self.set_actor_params(&actor);
+        if self.success_critic().is_some() {
+            let n = self.success_critic_params().len();
+            let success = tensor_values(tensors, &format!("{prefix}success"), n)?;
+            self.set_success_critic_params(&success);
+        }
+        Ok(())
     }
 
     fn set_threads(&mut self, threads: usize) {

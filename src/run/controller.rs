@@ -27,6 +27,7 @@
 use super::counters::Counters;
 use super::hindsight::Hindsight;
 use super::phase::Phase;
+use super::snapshot::{Snapshot, Tensor};
 use super::task::{Goal, Learner, State, Task, Transition};
 use crate::config::ExperimentConfig;
 use crate::config::{GoalChoice, MethodParts, Relabel, Resets, SwitchRule};
@@ -454,6 +455,51 @@ impl<T: Task> Controller<T> {
             end,
             success_prob: p,
         }
+    }
+
+    /// The networks a viewer needs at this step ([`Snapshot`]).
+    pub fn snapshot(&self) -> Snapshot {
+        let mut tensors = Vec::new();
+        let agents = [
+            ("forward/", Some(&self.forward)),
+            ("backward/", self.backward.as_ref()),
+        ];
+        for (prefix, agent) in agents {
+            for (name, values) in agent.map(Learner::snapshot_tensors).unwrap_or_default() {
+                tensors.push(Tensor::from_f32(format!("{prefix}{name}"), values));
+            }
+        }
+        Snapshot {
+            env: self.config.env.as_str().into(),
+            method: self.config.method.as_str().into(),
+            seed: self.config.seed,
+            step: self.step,
+            tensors,
+        }
+    }
+
+    /// Puts a snapshot's networks into this run's agents, so that its deployed policy and
+    /// maps are those of the snapshot's step (a viewer's run, built from the same config).
+    ///
+    /// # Errors
+    /// [`Error::Snapshot`] if the snapshot is of another task or method, or a tensor is
+    /// missing or of another size than this run's network.
+    pub fn load_snapshot(&mut self, snapshot: &Snapshot) -> Result<()> {
+        let (env, method) = (self.config.env.as_str(), self.config.method.as_str());
+        if snapshot.env != env || snapshot.method != method {
+            return Err(Error::Snapshot {
+                source_name: format!("of step {}", snapshot.step),
+                reason: format!(
+                    "it is of {} × {}, this run is {env} × {method}",
+                    snapshot.env, snapshot.method
+                ),
+            });
+        }
+        self.forward.load_snapshot(&snapshot.tensors, "forward/")?;
+        if let Some(b) = self.backward.as_mut() {
+            b.load_snapshot(&snapshot.tensors, "backward/")?;
+        }
+        Ok(())
     }
 
     /// The final evaluation, logged at `train_steps + 1` (as the original's logger does).

@@ -4,6 +4,7 @@
 
 use super::controller::Controller;
 use super::evaluator::Evaluator;
+use super::snapshot::{Tensor, tensor_values};
 use super::task::{Agents, Learner, Task, Transition};
 use crate::agent::{GridDqn, GridInput, GridTransition, IntrinsicDiagnostics, QOutput};
 use crate::compute::{ComputeError, Input, Job, QEvaluator};
@@ -70,6 +71,27 @@ impl Learner for GridDqn {
 
     fn intrinsic(&self) -> Option<IntrinsicDiagnostics> {
         None
+    }
+
+    /// The Q-net and, when it learns, the success net.
+    fn snapshot_tensors(&self) -> Vec<(&'static str, &[f32])> {
+        let mut out = vec![("q", self.q_params())];
+        if self.trains_success() {
+            out.push(("success", self.success_params()));
+        }
+        out
+    }
+
+    fn load_snapshot(&mut self, tensors: &[Tensor], prefix: &str) -> Result<()> {
+        let q = tensor_values(tensors, &format!("{prefix}q"), self.q_params().len())?;
+        let success = if self.trains_success() {
+            let n = self.success_params().len();
+            Some(tensor_values(tensors, &format!("{prefix}success"), n)?)
+        } else {
+            None
+        };
+        self.set_online_params(&q, success.as_deref());
+        Ok(())
     }
 
     fn set_threads(&mut self, threads: usize) {

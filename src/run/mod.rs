@@ -15,6 +15,7 @@ mod evaluator;
 mod grid;
 mod hindsight;
 mod phase;
+mod snapshot;
 mod task;
 
 pub use crate::config::{
@@ -31,4 +32,5 @@ pub use evaluator::Evaluator;
 pub use grid::{GridTask, Trainer, ValueMaps};
 pub use hindsight::Hindsight;
 pub use phase::Phase;
+pub use snapshot::{SNAPSHOT_FORMAT, Snapshot, Tensor, tensor_values};
 pub use task::{Action, Agents, Goal, Learner, State, Task, Transition};

@@ -65,6 +65,15 @@ pub trait Learner: Clone + Debug + Serialize + DeserializeOwned {
     fn values(&mut self, states: &[Self::State], goal: &Self::Goal) -> Option<Vec<f32>>;
     /// What the agent's own reward model reports (MEDAL, R3L), if it has one.
     fn intrinsic(&self) -> Option<IntrinsicDiagnostics>;
+    /// The parameters a viewer needs to run this agent and draw its maps, each named
+    /// (`actor`, `success`, `q`): what a [`super::Snapshot`] stores.
+    fn snapshot_tensors(&self) -> Vec<(&'static str, &[f32])>;
+    /// Puts the tensors `prefix` + the names of [`Learner::snapshot_tensors`] into this
+    /// agent's networks (what it acts and maps with; optimisers and targets untouched).
+    ///
+    /// # Errors
+    /// [`crate::Error::Snapshot`] naming a tensor that is missing or of another size.
+    fn load_snapshot(&mut self, tensors: &[super::Tensor], prefix: &str) -> Result<()>;
     /// Threads per gradient step (never changes results).
     fn set_threads(&mut self, threads: usize);
     /// Re-creates scratch state after deserialisation.

@@ -128,6 +128,7 @@ impl Controls {
         let mut sets = vec![
             format!("switcher.phase_step_limit={}", self.max_steps),
             "checkpoint_frequency=0".to_string(),
+            "snapshot_frequency=0".to_string(),
         ];
         if parts.switch == SwitchRule::Risc {
             sets.extend([

@@ -441,6 +441,24 @@ impl SacAgent {
         &self.actor_params
     }
 
+    /// Replaces the actor's parameters (a viewer loading a snapshot).
+    ///
+    /// # Panics
+    /// If `params` is not [`GaussianActor::num_params`] long.
+    pub fn set_actor_params(&mut self, params: &[f32]) {
+        self.actor_params.copy_from_slice(params);
+    }
+
+    /// Replaces the success critic's online parameters `[trunk | success heads]` (the
+    /// trunk is the Q-critic's too).
+    ///
+    /// # Panics
+    /// If `params` is not [`SacAgent::success_critic_params`]' length.
+    pub fn set_success_critic_params(&mut self, params: &[f32]) {
+        let start = self.critic.heads_range().len();
+        self.critic_params[start..].copy_from_slice(params);
+    }
+
     /// All critic parameters, `[Q heads | shared trunk | success heads]`.
     pub fn critic_params(&self) -> &[f32] {
         &self.critic_params
