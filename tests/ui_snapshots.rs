@@ -142,3 +142,48 @@ fn rapier_scenes_snapshot() {
     harness.run();
     harness.snapshot("rapier_scenes");
 }
+
+/// The playground's curves from their first point: one evaluation at step 10 000 spans
+/// 0 … 10k (not 9 999.6 … 10 000.4), and a legend of several series sits in its own row
+/// above the plot, never on its lines.
+#[test]
+fn curves_from_the_first_point_snapshot() {
+    use risc::ui::curves::{LinePlot, Series};
+    let one = vec![Series {
+        label: String::new(),
+        colour: egui::Color32::from_rgb(31, 119, 180),
+        points: vec![(10_000.0, 0.4)],
+    }];
+    let series = |label: &str, colour: egui::Color32, y0: f64| Series {
+        label: label.into(),
+        colour,
+        points: (0..=20)
+            .map(|i| (f64::from(i) * 500.0, y0 + 0.02 * f64::from(i)))
+            .collect(),
+    };
+    let many = vec![
+        series("switched", egui::Color32::from_rgb(214, 39, 40), 0.55),
+        series("p at end", egui::Color32::from_rgb(44, 160, 44), 0.6),
+        series("forward", egui::Color32::from_rgb(31, 119, 180), 0.5),
+        series("backward", egui::Color32::from_rgb(255, 127, 14), 0.65),
+    ];
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(640.0, 220.0))
+        .with_theme(egui::Theme::Light)
+        .wgpu()
+        .build_ui(move |ui| {
+            ui.horizontal(|ui| {
+                let size = egui::vec2(300.0, 200.0);
+                LinePlot::new("Eval success", "step", "success")
+                    .x_from_zero()
+                    .y_range(0.0, 1.05)
+                    .ui(ui, &one, size);
+                LinePlot::new("Switching (smoothed)", "step", "fraction / prob.")
+                    .x_from_zero()
+                    .y_range(0.0, 1.05)
+                    .ui(ui, &many, size);
+            });
+        });
+    harness.run();
+    harness.snapshot("curves_first_point");
+}

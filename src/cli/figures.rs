@@ -150,10 +150,41 @@ pub struct ChartText<'a> {
     pub x_desc: &'a str,
     /// y-axis label.
     pub y_desc: &'a str,
-    /// Where the legend goes.
-    pub legend: SeriesLabelPosition,
     /// How x tick values are written (e.g. [`step_label`]).
     pub x_label: fn(&f64) -> String,
+}
+
+/// Width of the legend column right of a [`band_chart`].
+const LEGEND_WIDTH: u32 = 210;
+
+/// The legend of a [`band_chart`] in its own column: one row per band, a dashed lighter
+/// sample for the paper's curves.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    bands: &[Band],
+) -> Result<()> {
+    for (i, b) in bands.iter().enumerate() {
+        let y = 46 + 20 * i as i32;
+        let (colour, dashes) = if b.faded {
+            (b.colour.mix(0.55), &[(4, 10), (14, 20)][..])
+        } else {
+            (b.colour.mix(1.0), &[(4, 24)][..])
+        };
+        for &(x0, x1) in dashes {
+            area.draw(&PathElement::new(
+                vec![(x0, y), (x1, y)],
+                colour.stroke_width(2),
+            ))
+            .map_err(plot_err)?;
+        }
+        area.draw(&Text::new(
+            b.label.clone(),
+            (30, y - 7),
+            ("sans-serif", 13).into_font(),
+        ))
+        .map_err(plot_err)?;
+    }
+    Ok(())
 }
 
 /// A step as a tick label: `0`, `500`, `25k`, `1.5M`.
@@ -178,8 +209,13 @@ pub fn band_chart(
 ) -> Result<String> {
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, CHART_SIZE).into_drawing_area();
+        // The legend has a column of its own right of the plot: on the plot it would
+        // cover lines whichever corner it took.
+        let legend_width = if bands.is_empty() { 0 } else { LEGEND_WIDTH };
+        let size = (CHART_SIZE.0 + legend_width, CHART_SIZE.1);
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
+        let (plot_area, legend_area) = root.split_horizontally(CHART_SIZE.0);
         let x_hi = if x_range.1 > x_range.0 {
             x_range.1
         } else {
@@ -190,7 +226,7 @@ pub fn band_chart(
         } else {
             y_range.0 + 1.0
         };
-        let mut chart = ChartBuilder::on(&root)
+        let mut chart = ChartBuilder::on(&plot_area)
             .caption(text.title, ("sans-serif", 18))
             .margin(12)
             .x_label_area_size(36)
@@ -229,39 +265,22 @@ pub fn band_chart(
                     .map_err(plot_err)?;
             }
             let pts = b.points.iter().map(|p| (p.0, p.1));
-            let legend =
-                move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 18, y)], line);
             if b.points.len() == 1 {
                 // A single evaluation has no line: mark it.
                 chart
                     .draw_series(pts.map(|p| Circle::new(p, 4, line.filled())))
-                    .map_err(plot_err)?
-                    .label(b.label.clone())
-                    .legend(legend);
+                    .map_err(plot_err)?;
             } else if b.faded {
                 chart
                     .draw_series(DashedLineSeries::new(pts, 7, 4, line))
-                    .map_err(plot_err)?
-                    .label(b.label.clone())
-                    .legend(legend);
+                    .map_err(plot_err)?;
             } else {
                 chart
                     .draw_series(LineSeries::new(pts, line))
-                    .map_err(plot_err)?
-                    .label(b.label.clone())
-                    .legend(legend);
+                    .map_err(plot_err)?;
             }
         }
-        if !bands.is_empty() {
-            chart
-                .configure_series_labels()
-                .position(text.legend.clone())
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 13))
-                .draw()
-                .map_err(plot_err)?;
-        }
+        draw_legend(&legend_area, bands)?;
         root.present().map_err(plot_err)?;
     }
     Ok(svg)

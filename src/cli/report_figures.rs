@@ -6,7 +6,6 @@
 use super::figure_files::write_svg_png;
 use super::figures::{Band, ChartText, band_chart, group_colour, paper_gap_series, step_label};
 use anyhow::{Context, Result};
-use plotters::chart::SeriesLabelPosition;
 use risc::config::{EnvName, Method};
 use risc::report::{
     CurveMetric, MeanCurve, PaperData, PaperEnv, ProgressPoint, ProgressTask, curve_area,
@@ -275,7 +274,6 @@ fn learning_curves(
                 title: &title,
                 x_desc: "train step",
                 y_desc: metric.name(),
-                legend: SeriesLabelPosition::UpperLeft,
                 x_label: step_label,
             },
             (0.0, x_max),
@@ -500,7 +498,6 @@ fn progress(
             title,
             x_desc: "% of training",
             y_desc: "IQM (normalised)",
-            legend: SeriesLabelPosition::UpperLeft,
             x_label: |x| format!("{x}%"),
         },
         (0.0, 100.0),
@@ -605,7 +602,6 @@ fn gap_curves(
                 title: &title,
                 x_desc: "train step",
                 y_desc: "gap %",
-                legend: SeriesLabelPosition::UpperRight,
                 x_label: step_label,
             },
             (0.0, x_max),

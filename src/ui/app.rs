@@ -718,28 +718,34 @@ impl PlaygroundApp {
         };
         ui.horizontal(|ui| {
             LinePlot::new("Eval success", "step", "success")
+                .x_from_zero()
                 .y_range(0.0, 1.05)
                 .ui(ui, &[success], size);
-            LinePlot::new("Eval return", "step", "return").ui(ui, &[ret], size);
+            LinePlot::new("Eval return", "step", "return")
+                .x_from_zero()
+                .ui(ui, &[ret], size);
         });
         ui.horizontal(|ui| {
-            LinePlot::new("Phase length (smoothed)", "step", "steps").ui(
-                ui,
-                &[
-                    Series {
-                        label: "forward".into(),
-                        colour: FORWARD,
-                        points: by_dir(Direction::Forward),
-                    },
-                    Series {
-                        label: "backward".into(),
-                        colour: BACKWARD,
-                        points: by_dir(Direction::Backward),
-                    },
-                ],
-                size,
-            );
+            LinePlot::new("Phase length (smoothed)", "step", "steps")
+                .x_from_zero()
+                .ui(
+                    ui,
+                    &[
+                        Series {
+                            label: "forward".into(),
+                            colour: FORWARD,
+                            points: by_dir(Direction::Forward),
+                        },
+                        Series {
+                            label: "backward".into(),
+                            colour: BACKWARD,
+                            points: by_dir(Direction::Backward),
+                        },
+                    ],
+                    size,
+                );
             LinePlot::new("Switching (smoothed)", "step", "fraction / prob.")
+                .x_from_zero()
                 .y_range(0.0, 1.05)
                 .ui(
                     ui,

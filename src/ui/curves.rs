@@ -54,8 +54,27 @@ pub fn smooth(values: &[f64], window: usize) -> Vec<f64> {
         .collect()
 }
 
-fn label(v: f64, step: f64) -> String {
-    if v.abs() >= 10_000.0 && step >= 1000.0 {
+/// `[lo, hi]` widened to a positive span: a single value `v` gets ±max(5 % of |v|, 0.5),
+/// no data gets `[0, 1]`.
+fn span(lo: f64, hi: f64) -> (f64, f64) {
+    if !(lo.is_finite() && hi.is_finite()) {
+        (0.0, 1.0)
+    } else if hi > lo {
+        (lo, hi)
+    } else {
+        let pad = (0.05 * lo.abs()).max(0.5);
+        (lo - pad, hi + pad)
+    }
+}
+
+fn span_of((lo, hi): (f64, f64)) -> (f64, f64) {
+    span(lo, hi)
+}
+
+/// Tick label of `v` on an axis with tick spacing `step`; `thousands` writes every tick
+/// of the axis in k (an axis reaching 10 000 with steps of 1 000 or more).
+fn label(v: f64, step: f64, thousands: bool) -> String {
+    if thousands && v != 0.0 {
         format!("{}k", v / 1000.0)
     } else if step >= 1.0 {
         format!("{v:.0}")
@@ -79,6 +98,8 @@ pub struct LinePlot {
     pub y_range: Option<(f64, f64)>,
     /// Fixed x range; `None` = from the data.
     pub x_range: Option<(f64, f64)>,
+    /// The data's x range starts at 0 (training steps: a run starts at step 0).
+    pub x_from_zero: bool,
 }
 
 impl LinePlot {
@@ -94,7 +115,15 @@ impl LinePlot {
             y_label: y_label.into(),
             y_range: None,
             x_range: None,
+            x_from_zero: false,
         }
+    }
+
+    /// With the x range taken from 0 to the data's end (training curves: one evaluation
+    /// at step 10 000 spans 0 … 10 000, not 9 999.5 … 10 000.5).
+    pub fn x_from_zero(mut self) -> Self {
+        self.x_from_zero = true;
+        self
     }
 
     /// With a fixed y range.
@@ -117,18 +146,17 @@ impl LinePlot {
                     (a.min(v), b.max(v))
                 })
         };
-        let fix = |(a, b): (f64, f64)| {
-            if !a.is_finite() {
-                (0.0, 1.0)
-            } else if b > a {
-                (a, b)
+        let x = self.x_range.unwrap_or_else(|| {
+            let (a, b) = fold(|p| p.0);
+            if self.x_from_zero {
+                let lo = a.min(0.0);
+                span(lo, b.max(lo + 1.0))
             } else {
-                (a - 0.5, a + 0.5)
+                span(a, b)
             }
-        };
-        let x = self.x_range.unwrap_or_else(|| fix(fold(|p| p.0)));
+        });
         let y = self.y_range.unwrap_or_else(|| {
-            let (a, b) = fix(fold(|p| p.1));
+            let (a, b) = span_of(fold(|p| p.1));
             let pad = 0.05 * (b - a);
             (a - pad, b + pad)
         });
@@ -147,7 +175,14 @@ impl LinePlot {
         let text = ui.visuals().text_color();
         let grid = ui.visuals().weak_text_color().gamma_multiply(0.3);
         let small = FontId::proportional(11.0);
-        let plot = Rect::from_min_max(rect.min + vec2(52.0, 22.0), rect.max - vec2(26.0, 34.0));
+        let left = rect.left() + 52.0;
+        let right = rect.right() - 26.0;
+        let legend = legend_layout(ui, series, &small, text, right - left);
+        let legend_h = legend.last().map_or(0.0, |e| e.1.y + LEGEND_ROW);
+        let plot = Rect::from_min_max(
+            pos2(left, rect.top() + 22.0 + legend_h),
+            pos2(right, rect.bottom() - 34.0),
+        );
         if plot.width() <= 0.0 || plot.height() <= 0.0 {
             return;
         }
@@ -169,6 +204,9 @@ impl LinePlot {
         let yt = nice_ticks(y0, y1, 4);
         let xstep = if xt.len() > 1 { xt[1] - xt[0] } else { 1.0 };
         let ystep = if yt.len() > 1 { yt[1] - yt[0] } else { 1.0 };
+        let in_k =
+            |ticks: &[f64], step: f64| step >= 1000.0 && ticks.iter().any(|t| t.abs() >= 10_000.0);
+        let (xk, yk) = (in_k(&xt, xstep), in_k(&yt, ystep));
         for &x in &xt {
             let p = to_screen(x, y0);
             painter.line_segment(
@@ -179,7 +217,7 @@ impl LinePlot {
             painter.text(
                 p + vec2(0.0, 5.0),
                 Align2::CENTER_TOP,
-                label(x, xstep),
+                label(x, xstep, xk),
                 small.clone(),
                 text,
             );
@@ -194,7 +232,7 @@ impl LinePlot {
             painter.text(
                 p - vec2(6.0, 0.0),
                 Align2::RIGHT_CENTER,
-                label(y, ystep),
+                label(y, ystep, yk),
                 small.clone(),
                 text,
             );
@@ -207,12 +245,12 @@ impl LinePlot {
             small.clone(),
             text,
         );
-        painter.text(
-            pos2(rect.left() + 2.0, plot.top() - 4.0),
-            Align2::LEFT_BOTTOM,
-            &self.y_label,
-            small.clone(),
-            text,
+        // The y label reads upwards along the axis, clear of the legend above the plot.
+        let y_label = painter.layout_no_wrap(self.y_label.clone(), small.clone(), text);
+        let at = pos2(rect.left() + 1.0, plot.center().y + y_label.size().x / 2.0);
+        painter.add(
+            egui::epaint::TextShape::new(at, y_label, text)
+                .with_angle(-std::f32::consts::FRAC_PI_2),
         );
         let clip = painter.with_clip_rect(plot);
         for s in series {
@@ -228,23 +266,45 @@ impl LinePlot {
                 clip.add(egui::Shape::line(pts, Stroke::new(1.8, s.colour)));
             }
         }
-        let mut y = plot.top() + 4.0;
-        for s in series.iter().filter(|s| !s.label.is_empty()) {
-            let x = plot.right() - 120.0;
+        // The legend sits in its own rows between the title and the plot, never on a line.
+        let origin = pos2(left, rect.top() + 20.0);
+        for (galley, at, colour) in legend {
+            let p = origin + at;
             painter.line_segment(
-                [pos2(x, y + 6.0), pos2(x + 16.0, y + 6.0)],
-                Stroke::new(2.0, s.colour),
+                [pos2(p.x, p.y + 6.0), pos2(p.x + 16.0, p.y + 6.0)],
+                Stroke::new(2.0, colour),
             );
-            painter.text(
-                pos2(x + 20.0, y),
-                Align2::LEFT_TOP,
-                &s.label,
-                small.clone(),
-                text,
-            );
-            y += 15.0;
+            painter.galley(pos2(p.x + 20.0, p.y), galley, text);
         }
     }
+}
+
+/// Height of one legend row.
+const LEGEND_ROW: f32 = 15.0;
+
+/// The legend's entries (label, offset from the legend's top-left, colour), flowed left to
+/// right in rows no wider than `width`.
+fn legend_layout(
+    ui: &Ui,
+    series: &[Series],
+    font: &FontId,
+    text: Color32,
+    width: f32,
+) -> Vec<(std::sync::Arc<egui::Galley>, Vec2, Color32)> {
+    let mut out = Vec::new();
+    let mut at = vec2(0.0, 0.0);
+    for s in series.iter().filter(|s| !s.label.is_empty()) {
+        let galley = ui
+            .painter()
+            .layout_no_wrap(s.label.clone(), font.clone(), text);
+        let w = 20.0 + galley.size().x + 14.0;
+        if at.x > 0.0 && at.x + w > width {
+            at = vec2(0.0, at.y + LEGEND_ROW);
+        }
+        out.push((galley, at, s.colour));
+        at.x += w;
+    }
+    out
 }
 
 #[cfg(test)]
@@ -278,5 +338,27 @@ mod tests {
         assert!(x1 > x0 && y1 > y0);
         let p = p.y_range(0.0, 1.0);
         assert_eq!(p.ranges(&[]).1, (0.0, 1.0));
+    }
+
+    fn one_point(x: f64, y: f64) -> Vec<Series> {
+        vec![Series {
+            label: "s".into(),
+            colour: Color32::RED,
+            points: vec![(x, y)],
+        }]
+    }
+
+    #[test]
+    fn one_evaluation_spans_from_step_zero_with_round_ticks() {
+        let p = LinePlot::new("t", "step", "success").x_from_zero();
+        let ((x0, x1), (y0, y1)) = p.ranges(&one_point(10_000.0, 0.3));
+        assert_eq!((x0, x1), (0.0, 10_000.0));
+        assert_eq!(nice_ticks(x0, x1, 5).last().copied(), Some(10_000.0));
+        assert!(y0 < 0.3 && y1 > 0.3 && y1 - y0 >= 1.0, "{y0} … {y1}");
+        assert_eq!(p.ranges(&one_point(0.0, 0.0)).0, (0.0, 1.0));
+        assert_eq!(p.ranges(&[]).0, (0.0, 1.0));
+        // Without from-zero a single point gets a margin of 5 % of its value.
+        let ((a, b), _) = LinePlot::new("t", "x", "y").ranges(&one_point(10_000.0, 0.3));
+        assert_eq!((a, b), (9_500.0, 10_500.0));
     }
 }

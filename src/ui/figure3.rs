@@ -164,4 +164,5 @@ pub fn gap_plot() -> LinePlot {
         "train step",
         "|Q − Q*| / Q* (%)",
     )
+    .x_from_zero()
 }
