@@ -66,6 +66,22 @@ impl Conv2d {
     /// (`row[c·k² + ky·k + kx] = x[c, oy+ky, ox+kx]`).
     pub fn patch_row(&self, x: &[f32], oy: usize, ox: usize, row: &mut [f32]) {
         let k = self.kernel;
+        if k == 3 {
+            // The 4rooms nets' kernel: three-element copies written out, which the
+            // compiler keeps in registers instead of calling memcpy for each of them (a
+            // tenth of a 4rooms update went to those calls).
+            let plane = self.in_h * self.in_w;
+            for (c, out) in row[..self.in_channels * 9].chunks_exact_mut(9).enumerate() {
+                for (ky, dst) in out.chunks_exact_mut(3).enumerate() {
+                    let r = c * plane + (oy + ky) * self.in_w + ox;
+                    let src = &x[r..r + 3];
+                    dst[0] = src[0];
+                    dst[1] = src[1];
+                    dst[2] = src[2];
+                }
+            }
+            return;
+        }
         let mut j = 0;
         for c in 0..self.in_channels {
             let base = c * self.in_h * self.in_w;
