@@ -235,22 +235,25 @@ fn print(b: &Breakdown, bench: &TrainBench, peak: f64) {
 
 /// Prints the comparison of every measured task × method.
 fn print_summary(all: &[Breakdown]) {
-    println!("## summary (ms per step; ratio to the first method on the same task)");
     println!(
-        "| task | method | total | ratio | update | switch rule | reward model | act | env step | evaluation |"
+        "## summary (ms per step; ratios to the first method on the same task: of the time, and of the GEMM FLOPs, which is what the method's networks make inherent)"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "| task | method | total | ratio | GEMM GFLOP | FLOP ratio | update | switch rule | reward model | act | env step | evaluation |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for b in all {
-        let reference = all
-            .iter()
-            .find(|r| r.env == b.env)
-            .map_or(f64::NAN, Breakdown::total_ms);
+        let reference = all.iter().find(|r| r.env == b.env);
+        let ms = reference.map_or(f64::NAN, Breakdown::total_ms);
+        let flop = reference.map_or(f64::NAN, |r| r.gemm_gflop);
         println!(
-            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            "| {} | {} | {:.2} | {:.2} | {:.3} | {:.2} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
             b.env.as_str(),
             b.method.as_str(),
             b.total_ms(),
-            b.total_ms() / reference,
+            b.total_ms() / ms,
+            b.gemm_gflop,
+            b.gemm_gflop / flop,
             b.update_ms,
             b.row_ms(Zone::SwitchRule.label()),
             b.row_ms(Zone::RewardModel.label()),

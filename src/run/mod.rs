@@ -4,7 +4,9 @@
 //! about it) and a [`Learner`] (one goal-conditioned agent) are what it drives, and
 //! [`MethodParts`] is what a method is made of. [`Run`] is a run of either task family
 //! (4rooms with DQN, [`Trainer`]; the continuous tasks with SAC, [`ContinuousTrainer`]):
-//! what the CLI, the sweeps, the checkpoints and the playground hold.
+//! what the CLI, the sweeps, the checkpoints and the playground hold. A [`Snapshot`] is
+//! the part of a run a viewer needs at one step (the deployed policy and the critics its
+//! maps draw), written into the run directory every `snapshot_frequency` steps.
 
 mod any_run;
 mod checkpoint;
