@@ -161,6 +161,15 @@ struct State {
     mark: Option<Instant>,
 }
 
+impl State {
+    /// Charges the innermost open zone with the time since the last mark.
+    fn charge_top(&mut self, now: Instant) {
+        if let (Some(&top), Some(mark)) = (self.stack.last(), self.mark) {
+            self.profile.seconds[top.index()] += (now - mark).as_secs_f64();
+        }
+    }
+}
+
 thread_local! {
     static ON: Cell<bool> = const { Cell::new(false) };
     static STATE: RefCell<State> = RefCell::new(State::default());
@@ -182,10 +191,7 @@ impl Profiler {
         ON.with(|on| on.set(false));
         STATE.with(|s| {
             let mut s = s.borrow_mut();
-            let now = Instant::now();
-            if let (Some(&top), Some(mark)) = (s.stack.last(), s.mark) {
-                s.profile.seconds[top.index()] += (now - mark).as_secs_f64();
-            }
+            s.charge_top(Instant::now());
             std::mem::take(&mut *s).profile
         })
     }
@@ -208,8 +214,8 @@ impl Drop for ZoneGuard {
             STATE.with(|s| {
                 let mut s = s.borrow_mut();
                 let now = Instant::now();
-                if let (Some(top), Some(mark)) = (s.stack.pop(), s.mark) {
-                    s.profile.seconds[top.index()] += (now - mark).as_secs_f64();
+                s.charge_top(now);
+                if let Some(top) = s.stack.pop() {
                     s.profile.calls[top.index()] += 1;
                 }
                 s.mark = Some(now);
@@ -226,9 +232,7 @@ pub fn zone(zone: Zone) -> ZoneGuard {
     STATE.with(|s| {
         let mut s = s.borrow_mut();
         let now = Instant::now();
-        if let (Some(&top), Some(mark)) = (s.stack.last(), s.mark) {
-            s.profile.seconds[top.index()] += (now - mark).as_secs_f64();
-        }
+        s.charge_top(now);
         s.stack.push(zone);
         s.mark = Some(now);
     });

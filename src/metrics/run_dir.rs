@@ -9,7 +9,7 @@
 
 use super::process;
 use super::records::{Summary, Timing};
-use super::run_files::{RunFiles, SNAPSHOT_INDEX_HEADER};
+use super::run_files::RunFiles;
 use crate::config::ExperimentConfig;
 use crate::error::{Error, Result};
 use crate::run::{BUILD, Run, StepReport, load_checkpoint, save_checkpoint};
@@ -33,10 +33,6 @@ fn write_atomic(path: &Path, text: &str) -> Result<()> {
     let tmp = path.with_extension("tmp");
     std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
-}
-
-fn config_snapshots(config: &ExperimentConfig) -> bool {
-    config.snapshot_frequency > 0
 }
 
 fn dir_error(dir: &Path, reason: String) -> Error {
@@ -108,7 +104,11 @@ impl RunDir {
             format!("# Config of this run ({BUILD}). `risc train --config` accepts it as is.\n");
         write_atomic(&dir.join("config.toml"), &(header + &config.to_toml()))?;
         let run = Run::new(config)?;
-        let files = RunFiles::create(dir, run.has_fig3(), config_snapshots(run.config()))?;
+        let snapshots = run.config().snapshot_frequency > 0;
+        let mut files = RunFiles::create(dir, run.has_fig3(), snapshots)?;
+        if snapshots {
+            files.snapshot(&run.snapshot())?;
+        }
         Ok(Self {
             dir: dir.to_path_buf(),
             run,
@@ -156,7 +156,7 @@ impl RunDir {
         } else {
             None
         };
-        let with_snapshots = config_snapshots(ckpt.trainer.config());
+        let with_snapshots = ckpt.trainer.config().snapshot_frequency > 0;
         let files = RunFiles::resume(dir, ckpt.offsets, ckpt.trainer.has_fig3(), with_snapshots)?;
         tracing::info!(
             step = ckpt.trainer.steps_done(),
@@ -210,12 +210,6 @@ impl RunDir {
         let t0 = Instant::now();
         let cpu0 = process::cpu_seconds();
         let (step0, updates0) = (self.run.steps_done(), self.run.counters().updates);
-        if step0 == 0
-            && cfg.snapshot_frequency > 0
-            && self.files.offsets().snapshots == SNAPSHOT_INDEX_HEADER.len() as u64
-        {
-            self.files.snapshot(&self.run.snapshot())?;
-        }
         while !self.run.finished() {
             if stop.load(Ordering::SeqCst) {
                 self.checkpoint()?;
