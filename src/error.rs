@@ -65,6 +65,15 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+    /// A run's file, given by name (a file picked or dropped into the page, or fetched
+    /// beside it), is not what its name says.
+    #[error("{file}: {reason}")]
+    RunFile {
+        /// The file's name as given (`eval.csv`, `snapshots/step-000050000.bin`, …).
+        file: String,
+        /// What was expected instead.
+        reason: String,
+    },
     /// A run directory does not hold what is expected.
     #[error("run directory {path}: {reason}")]
     RunDir {

@@ -52,6 +52,13 @@ impl Direction {
             Direction::Backward => "backward",
         }
     }
+
+    /// The direction [`Direction::as_str`] names, if `label` is one.
+    pub fn from_label(label: &str) -> Option<Self> {
+        [Direction::Forward, Direction::Backward]
+            .into_iter()
+            .find(|d| d.as_str() == label)
+    }
 }
 
 /// Why a phase or an episode was cut without reaching a terminal state.
@@ -88,5 +95,17 @@ impl EpisodeEnd {
             EpisodeEnd::Truncated(Truncation::PhaseLimit) => "phase_limit",
             EpisodeEnd::Truncated(Truncation::EnvHorizon) => "env_horizon",
         }
+    }
+
+    /// The end [`EpisodeEnd::as_str`] labels, if `label` is one.
+    pub fn from_label(label: &str) -> Option<Self> {
+        [
+            EpisodeEnd::Terminated,
+            EpisodeEnd::Truncated(Truncation::Switch),
+            EpisodeEnd::Truncated(Truncation::PhaseLimit),
+            EpisodeEnd::Truncated(Truncation::EnvHorizon),
+        ]
+        .into_iter()
+        .find(|e| e.as_str() == label)
     }
 }

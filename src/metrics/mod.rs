@@ -10,12 +10,15 @@
 //!
 //! Rows are appended as they happen; the byte length of each file is part of every
 //! checkpoint, so a resumed run truncates back to it and continues byte for byte.
+//! [`RecordedRun`] reads them back from bytes (the playground's viewer).
 
 pub mod process;
+mod recorded_run;
 mod records;
 mod run_dir;
 mod run_files;
 
+pub use recorded_run::{RecordedRun, RunFile, parse_evals, parse_fig3, parse_phases};
 pub use records::{
     BaselineDiagnostics, EvalRecord, Fig3Record, PhaseRecord, Summary, Timing, WalkerDiagnostics,
 };

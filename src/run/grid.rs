@@ -492,6 +492,11 @@ impl Controller<GridTask> {
         self.task().evaluator.name()
     }
 
+    /// The grid the run trains in.
+    pub fn layout(&self) -> &FourRoomsLayout {
+        self.task().env.layout()
+    }
+
     /// The agent's cell in the training env.
     pub fn agent_cell(&self) -> Cell {
         self.task().env.agent()

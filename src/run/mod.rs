@@ -13,6 +13,7 @@ mod checkpoint;
 mod continuous;
 mod controller;
 mod counters;
+mod deployment;
 mod evaluator;
 mod grid;
 mod hindsight;
@@ -30,6 +31,7 @@ pub use checkpoint::{
 pub use continuous::{ContinuousTrainer, SacTask};
 pub use controller::{Controller, StepReport};
 pub use counters::Counters;
+pub use deployment::Deployment;
 pub use evaluator::Evaluator;
 pub use grid::{GridTask, Trainer, ValueMaps};
 pub use hindsight::Hindsight;
