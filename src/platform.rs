@@ -20,6 +20,8 @@ pub use web_time::Instant;
 /// Shared state of the test hook (single-threaded on the web; a mutex natively).
 struct Hook {
     play_requested: bool,
+    /// Viewer requests from the test hook, oldest first.
+    viewer: Vec<ViewerRequest>,
     status: String,
     /// The native stand-in for the URL hash (the web reads the real one).
     #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
@@ -28,6 +30,7 @@ struct Hook {
 
 static HOOK: Mutex<Hook> = Mutex::new(Hook {
     play_requested: false,
+    viewer: Vec::new(),
     status: String::new(),
     hash: String::new(),
 });
@@ -56,6 +59,142 @@ pub fn request_play() {
 /// Takes a pending play request (the app calls this every frame).
 pub fn take_play_request() -> bool {
     with_hook(|h| std::mem::take(&mut h.play_requested))
+}
+
+/// What a browser test asks the viewer to do.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ViewerRequest {
+    /// Open the served run at this gallery path, beside the open one or instead of it.
+    Open {
+        /// Path under the gallery root.
+        path: String,
+        /// Keep the open run and show this one beside it.
+        beside: bool,
+    },
+    /// Move the timeline to this train step.
+    Seek(u64),
+    /// Read these files as if the user had dropped them: `(name, bytes)`.
+    Drop(Vec<(String, Vec<u8>)>),
+}
+
+/// Queues a viewer request (the browser test's hook).
+pub fn request_viewer(r: ViewerRequest) {
+    with_hook(|h| h.viewer.push(r));
+}
+
+/// Takes the pending viewer requests (the app calls this every frame).
+pub fn take_viewer_requests() -> Vec<ViewerRequest> {
+    with_hook(|h| std::mem::take(&mut h.viewer))
+}
+
+/// Where natively served runs live (relative to the working directory): the committed
+/// results. On the web the gallery is `runs/` beside the page (`web/gallery.py`).
+pub const NATIVE_GALLERY_ROOT: &str = "assets/results";
+
+/// Reads a file of the gallery: on the web fetched from `runs/<path>` beside the page,
+/// natively read from [`NATIVE_GALLERY_ROOT`]`/<path>`. The error names the file.
+pub async fn read_served(path: String) -> Result<Vec<u8>, String> {
+    #[cfg(target_arch = "wasm32")]
+    {
+        use wasm_bindgen::JsCast;
+        let url = format!("runs/{path}");
+        let window = web_sys::window().ok_or_else(|| format!("{url}: no window"))?;
+        let js = |e: wasm_bindgen::JsValue| format!("{url}: {e:?}");
+        let resp = wasm_bindgen_futures::JsFuture::from(window.fetch_with_str(&url))
+            .await
+            .map_err(js)?;
+        let resp: web_sys::Response = resp.dyn_into().map_err(js)?;
+        if !resp.ok() {
+            return Err(format!(
+                "{url}: HTTP {} (not served beside the page)",
+                resp.status()
+            ));
+        }
+        let buf = wasm_bindgen_futures::JsFuture::from(resp.array_buffer().map_err(js)?)
+            .await
+            .map_err(js)?;
+        Ok(js_sys::Uint8Array::new(&buf).to_vec())
+    }
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        let p = std::path::Path::new(NATIVE_GALLERY_ROOT).join(&path);
+        std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))
+    }
+}
+
+/// The files of a directory and of its `snapshots/` (natively dropped run directories).
+#[cfg(not(target_arch = "wasm32"))]
+fn dir_files(dir: &std::path::Path) -> Result<Vec<(String, Vec<u8>)>, String> {
+    let mut out = Vec::new();
+    for (sub, d) in [
+        ("", dir.to_path_buf()),
+        ("snapshots/", dir.join("snapshots")),
+    ] {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        let mut paths: Vec<_> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+        paths.sort();
+        for p in paths.into_iter().filter(|p| p.is_file()) {
+            let name = p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let bytes = std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+            out.push((format!("{sub}{name}"), bytes));
+        }
+    }
+    Ok(out)
+}
+
+/// Reads dropped files as `(name, bytes)`; natively a dropped directory gives its files
+/// and those of its `snapshots/`. The error names the file.
+pub async fn read_dropped(
+    files: Vec<egui::DroppedFileHandle>,
+) -> Result<Vec<(String, Vec<u8>)>, String> {
+    let mut out = Vec::new();
+    for f in files {
+        let p = f.path();
+        let name = p.file_name().map_or_else(
+            || p.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        #[cfg(target_arch = "wasm32")]
+        out.push((
+            name.clone(),
+            f.bytes_async().await.map_err(|e| format!("{name}: {e}"))?,
+        ));
+        #[cfg(not(target_arch = "wasm32"))]
+        if p.is_dir() {
+            out.extend(dir_files(p)?);
+        } else {
+            out.push((name.clone(), f.bytes().map_err(|e| format!("{name}: {e}"))?));
+        }
+    }
+    Ok(out)
+}
+
+/// Whether [`pick_files`] opens a dialog (the web: the browser's file picker).
+pub fn can_pick_files() -> bool {
+    cfg!(target_arch = "wasm32")
+}
+
+/// Lets the user pick files (web: the browser's file dialog; natively nothing, the viewer
+/// takes a directory path or a drop). `None` when cancelled.
+pub async fn pick_files() -> Option<Vec<(String, Vec<u8>)>> {
+    #[cfg(target_arch = "wasm32")]
+    {
+        let handles = rfd::AsyncFileDialog::new().pick_files().await?;
+        let mut out = Vec::with_capacity(handles.len());
+        for h in handles {
+            out.push((h.file_name(), h.read().await));
+        }
+        Some(out)
+    }
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        None
+    }
 }
 
 /// Publishes the app's status (JSON) for the test hook.
@@ -250,6 +389,18 @@ pub fn risc_test_play() {
 #[cfg_attr(target_arch = "wasm32", wasm_bindgen::prelude::wasm_bindgen)]
 pub fn risc_test_status() -> String {
     status()
+}
+
+/// The browser test's "open this served run in the viewer" (exported on the web).
+#[cfg_attr(target_arch = "wasm32", wasm_bindgen::prelude::wasm_bindgen)]
+pub fn risc_test_open(path: String, beside: bool) {
+    request_viewer(ViewerRequest::Open { path, beside });
+}
+
+/// The browser test's "move the viewer's timeline to `step`" (exported on the web).
+#[cfg_attr(target_arch = "wasm32", wasm_bindgen::prelude::wasm_bindgen)]
+pub fn risc_test_seek(step: f64) {
+    request_viewer(ViewerRequest::Seek(step.max(0.0) as u64));
 }
 
 #[cfg(test)]

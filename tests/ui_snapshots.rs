@@ -1,6 +1,7 @@
 //! Snapshot tests of the egui views (egui_kittest on a software wgpu adapter): the heatmap
 //! panel with its colour bar, a small Figure 3 sheet, from fixed synthetic data, and the
-//! door, peg and walker scenes at fixed states with their goal ghosts.
+//! door, peg and walker scenes at fixed states with their goal ghosts, the viewer's timeline
+//! on a committed run and two committed runs side by side.
 //! Thresholds are in `kittest.toml`; accept intended changes with `UPDATE_SNAPSHOTS=1`.
 #![cfg(not(target_arch = "wasm32"))]
 
@@ -186,4 +187,74 @@ fn curves_from_the_first_point_snapshot() {
         });
     harness.run();
     harness.snapshot("curves_first_point");
+}
+
+/// A run's files as the viewer gets them (names relative to the run directory).
+fn run_files(dir: &str) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    for sub in ["", "snapshots/"] {
+        let d = std::path::Path::new(dir).join(sub);
+        let mut names: Vec<String> = std::fs::read_dir(&d)
+            .expect("a committed run")
+            .filter_map(|e| e.ok())
+            .filter(|e| e.path().is_file())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        for n in names {
+            let bytes = std::fs::read(d.join(&n)).expect("readable");
+            out.push((format!("{sub}{n}"), bytes));
+        }
+    }
+    out
+}
+
+fn viewer_harness(mut viewer: risc::ui::viewer::Viewer, size: egui::Vec2) -> Harness<'static> {
+    Harness::builder()
+        .with_size(size)
+        .with_theme(egui::Theme::Light)
+        .wgpu()
+        .build_ui(move |ui| viewer.main_ui(ui))
+}
+
+/// The viewer's timeline on the committed tabletop RISC run at 150k: the marker on every
+/// chart, the deployed policy of the 150k snapshot after its 200-step episode (the goal
+/// reached), and the success-critic slice at its last state.
+#[test]
+fn viewer_timeline_snapshot() {
+    let mut viewer = risc::ui::viewer::Viewer::new();
+    let files = run_files("assets/results/tabletop/viewer/tabletop-risc-s0");
+    viewer.open_files("tabletop-risc-s0", files, false);
+    viewer.seek(150_000);
+    viewer.advance(200);
+    let status = viewer.status();
+    assert_eq!(status["runs"][0]["results"][0]["success"], true, "{status}");
+    let mut harness = viewer_harness(viewer, egui::vec2(1000.0, 820.0));
+    harness.run();
+    harness.snapshot("viewer_timeline");
+}
+
+/// Two runs side by side on one timeline: 4rooms RC and RISC at 30k, each with its deployed
+/// policy, the Figure 3 maps of that step and its curves with the marker.
+#[test]
+fn viewer_side_by_side_snapshot() {
+    let mut viewer = risc::ui::viewer::Viewer::new();
+    for (i, name) in ["four-rooms-rc-s0", "four-rooms-risc-s0"]
+        .iter()
+        .enumerate()
+    {
+        let files = run_files(&format!("assets/results/four-rooms/viewer/{name}"));
+        viewer.open_files(name, files, i > 0);
+    }
+    viewer.seek(30_000);
+    viewer.advance(100);
+    let status = viewer.status();
+    assert_eq!(status["runs"].as_array().map(Vec::len), Some(2), "{status}");
+    for r in 0..2 {
+        assert_eq!(status["runs"][r]["maps_step"], 30_000, "{status}");
+        assert_eq!(status["runs"][r]["snapshot_step"], 30_000, "{status}");
+    }
+    let mut harness = viewer_harness(viewer, egui::vec2(1300.0, 1150.0));
+    harness.run();
+    harness.snapshot("viewer_side_by_side");
 }

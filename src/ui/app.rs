@@ -6,17 +6,18 @@
 //! frame (natively, and in the browser on request), always behind a [`Session`].
 
 use super::controls::Controls;
-use super::controls::TrainIn;
-use super::curves::{LinePlot, Series, smooth};
+use super::controls::{Tab, TrainIn};
 use super::env_view::{BACKWARD, EnvView, FORWARD};
 use super::grid_maps::{GridMaps, SIDE};
 use super::heatmap::{HeatmapPanel, ValueRange};
+use super::run_charts::RunCharts;
 use super::scene_view::{SceneView, role_colour};
 use super::session::{Command, Session, Update};
 use super::slice_map::SliceMap;
+use super::viewer::Viewer;
 use crate::compute::{DevicePref, GpuEvaluator, QEvaluator};
 use crate::env::scene::Role;
-use crate::env::{Cell, Direction, EpisodeEnd, FourRoomsLayout, Truncation};
+use crate::env::{Cell, Direction, FourRoomsLayout};
 use crate::metrics::PhaseRecord;
 use crate::platform::{self, Instant, TrainingWorker, WorkerMessage};
 use crate::run::{Counters, Phase};
@@ -138,6 +139,8 @@ pub struct PlaygroundApp {
     /// The run generation a GPU map submission belongs to (`None`: nothing pending).
     maps_pending: Option<u64>,
     generation: u64,
+    /// The "Watch a run" tab.
+    viewer: Viewer,
 }
 
 /// The heatmaps' evaluator, set up asynchronously (WebGPU adapters arrive in a future).
@@ -192,9 +195,19 @@ impl PlaygroundApp {
             gpu: Rc::new(RefCell::new(GpuState::Off)),
             maps_pending: None,
             generation: 0,
+            viewer: Viewer::new(),
         };
+        app.viewer.start_at(app.controls.view_step);
+        for (i, path) in app.controls.view.clone().iter().enumerate() {
+            app.viewer.open_served(path, i > 0);
+        }
         app.reset();
         app
+    }
+
+    /// The viewer (the "Watch a run" tab).
+    pub fn viewer(&self) -> &Viewer {
+        &self.viewer
     }
 
     /// Rebuilds the run from the controls, in a web worker when they ask for one and the
@@ -468,6 +481,8 @@ impl PlaygroundApp {
             "scene_shapes": self.scene.scene.as_ref().map(|s| s.shapes.len()),
             "scene_trail": self.scene.trail.steps().len(),
             "slice_step": self.slice.as_ref().map(|s| s.step),
+            "tab": if self.controls.tab == Tab::Watch { "watch" } else { "train" },
+            "viewer": self.viewer.status(),
         })
         .to_string()
     }
@@ -673,97 +688,13 @@ impl PlaygroundApp {
     }
 
     fn curves_ui(&self, ui: &mut Ui) {
-        let size = vec2(330.0, 180.0);
-        let evals = &self.run.evals;
-        let success = Series {
-            label: "success".into(),
-            colour: FORWARD,
-            points: evals.iter().map(|e| (e.0 as f64, e.1)).collect(),
-        };
-        let ret = Series {
-            label: "return".into(),
-            colour: FORWARD,
-            points: evals.iter().map(|e| (e.0 as f64, e.2)).collect(),
-        };
-        let by_dir = |d: Direction| -> Vec<(f64, f64)> {
-            let pts: Vec<(f64, f64)> = self
-                .phases
-                .iter()
-                .filter(|p| p.direction == d)
-                .map(|p| (p.step as f64, f64::from(p.length)))
-                .collect();
-            let ys: Vec<f64> = pts.iter().map(|p| p.1).collect();
-            pts.iter().map(|p| p.0).zip(smooth(&ys, 25)).collect()
-        };
-        let switch_rate: Vec<(f64, f64)> = {
-            let flags: Vec<f64> = self
-                .phases
-                .iter()
-                .map(|p| f64::from(u8::from(p.end == EpisodeEnd::Truncated(Truncation::Switch))))
-                .collect();
-            self.phases
-                .iter()
-                .map(|p| p.step as f64)
-                .zip(smooth(&flags, 50))
-                .collect()
-        };
-        let p_switch: Vec<(f64, f64)> = {
-            let pts: Vec<(f64, f64)> = self
-                .phases
-                .iter()
-                .filter_map(|p| p.success_prob.map(|s| (p.step as f64, f64::from(s))))
-                .collect();
-            let ys: Vec<f64> = pts.iter().map(|p| p.1).collect();
-            pts.iter().map(|p| p.0).zip(smooth(&ys, 50)).collect()
-        };
-        ui.horizontal(|ui| {
-            LinePlot::new("Eval success", "step", "success")
-                .x_from_zero()
-                .y_range(0.0, 1.05)
-                .ui(ui, &[success], size);
-            LinePlot::new("Eval return", "step", "return")
-                .x_from_zero()
-                .ui(ui, &[ret], size);
-        });
-        ui.horizontal(|ui| {
-            LinePlot::new("Phase length (smoothed)", "step", "steps")
-                .x_from_zero()
-                .ui(
-                    ui,
-                    &[
-                        Series {
-                            label: "forward".into(),
-                            colour: FORWARD,
-                            points: by_dir(Direction::Forward),
-                        },
-                        Series {
-                            label: "backward".into(),
-                            colour: BACKWARD,
-                            points: by_dir(Direction::Backward),
-                        },
-                    ],
-                    size,
-                );
-            LinePlot::new("Switching (smoothed)", "step", "fraction / prob.")
-                .x_from_zero()
-                .y_range(0.0, 1.05)
-                .ui(
-                    ui,
-                    &[
-                        Series {
-                            label: "switched".into(),
-                            colour: Color32::from_rgb(214, 39, 40),
-                            points: switch_rate,
-                        },
-                        Series {
-                            label: "p at end".into(),
-                            colour: Color32::from_rgb(44, 160, 44),
-                            points: p_switch,
-                        },
-                    ],
-                    size,
-                );
-        });
+        RunCharts {
+            evals: &self.run.evals,
+            phases: self.phases.iter().collect(),
+            marker: None,
+            x_max: None,
+        }
+        .ui(ui, vec2(330.0, 180.0), 2);
     }
 
     /// One frame: train within the budget, then draw everything.
@@ -782,21 +713,42 @@ impl PlaygroundApp {
         }
         self.sync_controls();
         self.advance(budget);
+        let requests = platform::take_viewer_requests();
+        if !requests.is_empty() || self.viewer.take_dropped(ui) {
+            self.controls.tab = Tab::Watch;
+        }
+        self.viewer.update(ui, requests);
+        self.controls.view = self.viewer.served_paths();
+        self.controls.view_step = self.viewer.step();
+        let watching = self.controls.tab == Tab::Watch;
         egui::Panel::left("controls")
             .resizable(false)
             .default_size(260.0)
             .show(ui, |ui| {
+                ui.horizontal(|ui| {
+                    ui.selectable_value(&mut self.controls.tab, Tab::Train, "Train live");
+                    ui.selectable_value(&mut self.controls.tab, Tab::Watch, "Watch a run");
+                });
+                ui.separator();
                 egui::ScrollArea::vertical().show(ui, |ui| {
-                    self.controls_ui(ui);
-                    ui.separator();
-                    self.counters_ui(ui);
+                    if watching {
+                        self.viewer.side_ui(ui);
+                    } else {
+                        self.controls_ui(ui);
+                        ui.separator();
+                        self.counters_ui(ui);
+                    }
                 });
             });
         egui::CentralPanel::default().show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
-                self.maps_ui(ui);
-                ui.separator();
-                self.curves_ui(ui);
+                if watching {
+                    self.viewer.main_ui(ui);
+                } else {
+                    self.maps_ui(ui);
+                    ui.separator();
+                    self.curves_ui(ui);
+                }
             });
         });
         let hash = self.controls.to_hash();
@@ -809,7 +761,7 @@ impl PlaygroundApp {
         let busy = match &self.engine {
             Engine::Page(s) => !s.idle(),
             Engine::Worker(_) => self.controls.playing,
-        };
+        } || (watching && (self.viewer.animating() || self.viewer.loading()));
         if busy {
             ui.ctx().request_repaint();
         } else {

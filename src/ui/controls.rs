@@ -48,6 +48,24 @@ pub struct Controls {
     pub train_in: TrainIn,
     /// Whether training runs (default false).
     pub playing: bool,
+    /// The page's tab (default `train`; `watch` when `view` is given).
+    pub tab: Tab,
+    /// Runs of the gallery open in the viewer, by path (`tabletop/viewer/tabletop-risc-s0`;
+    /// two are shown side by side). Default none.
+    pub view: Vec<String>,
+    /// The viewer's timeline step (default 0).
+    pub view_step: u64,
+}
+
+/// The playground's tabs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Tab {
+    /// Train a run live.
+    #[default]
+    Train,
+    /// Watch recorded runs ([`super::viewer::Viewer`]).
+    Watch,
 }
 
 impl Default for Controls {
@@ -67,6 +85,9 @@ impl Default for Controls {
             train_in: TrainIn::Worker,
             playing: false,
             device: DevicePref::Auto,
+            tab: Tab::Train,
+            view: Vec::new(),
+            view_step: 0,
         }
     }
 }
@@ -226,6 +247,9 @@ impl Controls {
             Ok(serde_json::Value::Object(m)) => m,
             _ => serde_json::Map::new(),
         };
+        if given.contains_key("view") && !given.contains_key("tab") {
+            merged.insert("tab".into(), serde_json::Value::from("watch"));
+        }
         merged.extend(given);
         serde_json::from_value(serde_json::Value::Object(merged)).map_err(|e| bad(e.to_string()))
     }
@@ -245,6 +269,9 @@ impl Controls {
             speed: 0,
             playing: false,
             device: DevicePref::Auto,
+            tab: Tab::Train,
+            view: Vec::new(),
+            view_step: 0,
             ..c.clone()
         };
         strip(self) == strip(other)

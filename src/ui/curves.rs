@@ -100,6 +100,8 @@ pub struct LinePlot {
     pub x_range: Option<(f64, f64)>,
     /// The data's x range starts at 0 (training steps: a run starts at step 0).
     pub x_from_zero: bool,
+    /// A vertical marker at this x (the viewer's timeline step).
+    pub marker: Option<f64>,
 }
 
 impl LinePlot {
@@ -116,7 +118,20 @@ impl LinePlot {
             y_range: None,
             x_range: None,
             x_from_zero: false,
+            marker: None,
         }
+    }
+
+    /// With a fixed x range (charts of one timeline share it).
+    pub fn x_range(mut self, lo: f64, hi: f64) -> Self {
+        self.x_range = Some((lo, hi.max(lo + 1.0)));
+        self
+    }
+
+    /// With a vertical marker at `x`.
+    pub fn marker(mut self, x: f64) -> Self {
+        self.marker = Some(x);
+        self
     }
 
     /// With the x range taken from 0 to the data's end (training curves: one evaluation
@@ -266,6 +281,13 @@ impl LinePlot {
                 clip.add(egui::Shape::line(pts, Stroke::new(1.8, s.colour)));
             }
         }
+        if let Some(m) = self.marker.filter(|m| m.is_finite()) {
+            let x = to_screen(m, y0).x;
+            clip.line_segment(
+                [pos2(x, plot.top()), pos2(x, plot.bottom())],
+                Stroke::new(1.5, MARKER),
+            );
+        }
         // The legend sits in its own rows between the title and the plot, never on a line.
         let origin = pos2(left, rect.top() + 20.0);
         for (galley, at, colour) in legend {
@@ -278,6 +300,9 @@ impl LinePlot {
         }
     }
 }
+
+/// The colour of a plot's marker line.
+pub const MARKER: Color32 = Color32::from_rgb(230, 200, 40);
 
 /// Height of one legend row.
 const LEGEND_ROW: f32 = 15.0;

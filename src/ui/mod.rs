@@ -10,6 +10,11 @@
 //! * [`figure3`]: the paper's Figure 3 sheet and bottom plot;
 //! * [`session`]: the playground's run behind commands and updates, in the page or in a
 //!   web worker;
+//! * [`run_charts`]: a run's learning charts (live, and per viewed run with the timeline's
+//!   marker);
+//! * [`gallery`], [`viewed_run`] and [`viewer`]: the "Watch a run" tab — runs opened from
+//!   the gallery served beside the page or from the user's files, on one timeline, with
+//!   the nearest snapshot's policy deployed live;
 //! * [`controls`] and [`app`]: the playground (an `eframe::App`).
 //!
 //! The UI only reads from [`crate::run`], [`crate::config`] and [`crate::metrics`].
@@ -19,9 +24,13 @@ pub mod controls;
 pub mod curves;
 pub mod env_view;
 pub mod figure3;
+pub mod gallery;
 pub mod grid_maps;
 pub mod heatmap;
+pub mod run_charts;
 pub mod scene_view;
 pub mod session;
 pub mod slice_map;
 pub mod trail;
+pub mod viewed_run;
+pub mod viewer;

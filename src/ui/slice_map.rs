@@ -3,8 +3,10 @@
 //! the current phase's goal: "how sure is the acting controller that it would succeed if the
 //! object were here?".
 
+use crate::agent::sac::SacAgent;
 use crate::compute::StateSlice;
 use crate::env::scene::Scene;
+use crate::env::{Direction, TaskKind};
 use crate::run::ContinuousTrainer;
 use serde::{Deserialize, Serialize};
 
@@ -26,22 +28,36 @@ pub struct SliceMap {
     /// What the slice is over.
     pub label: String,
     /// Which direction's controller it shows.
-    pub direction: crate::env::Direction,
+    pub direction: Direction,
 }
 
 impl SliceMap {
     /// The slice of the run's acting agent at its current state and goal; `None` when the
     /// run has no success critic (FBRL, naive, episodic) or no goal yet.
     pub fn from_trainer(t: &mut ContinuousTrainer) -> Option<Self> {
-        let axes = Scene::slice_axes(t.env().kind());
         let phase = t.phase();
         let direction = phase.direction;
         let goal = phase
             .goal
             .clone()
             .or_else(|| t.env().goal_states().into_iter().next())?;
-        let mut base = t.env().state();
-        base.extend_from_slice(&goal);
+        let (kind, state, step) = (t.env().kind(), t.env().state(), t.steps_done());
+        Self::of(t.agent_mut(direction), kind, state, &goal, direction, step)
+    }
+
+    /// The slice of `agent`'s success critic for a `kind` task at `state` towards `goal`
+    /// (a viewer's deployed episode); `None` when the agent has no success critic.
+    pub fn of(
+        agent: &mut SacAgent,
+        kind: TaskKind,
+        state: Vec<f32>,
+        goal: &[f32],
+        direction: Direction,
+        step: u64,
+    ) -> Option<Self> {
+        let axes = Scene::slice_axes(kind);
+        let mut base = state;
+        base.extend_from_slice(goal);
         let [cols, rows] = [SLICE_RESOLUTION; 2];
         let slice = StateSlice {
             base,
@@ -50,8 +66,7 @@ impl SliceMap {
             resolution: [cols, rows],
         };
         let inputs = slice.inputs();
-        let step = t.steps_done();
-        let p = t.agent_mut(direction).success_map(&inputs, slice.len())?;
+        let p = agent.success_map(&inputs, slice.len())?;
         // StateSlice rows go up from the low end; the map's row 0 is the top.
         let mut values = Vec::with_capacity(p.len());
         for r in (0..rows).rev() {

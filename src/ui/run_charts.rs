@@ -1,0 +1,127 @@
+//! [`RunCharts`]: a run's four learning charts — eval success, eval return, phase lengths
+//! by direction and the switching rate with the switcher's probability at phase ends — for
+//! the live playground and for each run of the viewer, where a marker shows the timeline's
+//! step and runs side by side share one x range.
+
+use super::curves::{LinePlot, Series, smooth};
+use super::env_view::{BACKWARD, FORWARD};
+use crate::env::{Direction, EpisodeEnd, Truncation};
+use crate::metrics::PhaseRecord;
+use egui::{Color32, Ui, Vec2};
+
+/// The charts of one run.
+pub struct RunCharts<'a> {
+    /// `(step, success, return)` per evaluation.
+    pub evals: &'a [(u64, f64, f64)],
+    /// Phase ends, in step order.
+    pub phases: Vec<&'a PhaseRecord>,
+    /// The timeline's step, drawn as a vertical line.
+    pub marker: Option<u64>,
+    /// A common x range `0 … x_max` (runs side by side); `None`: from the data.
+    pub x_max: Option<u64>,
+}
+
+impl RunCharts<'_> {
+    fn plot(&self, title: &str, y_label: &str) -> LinePlot {
+        let mut p = LinePlot::new(title, "step", y_label).x_from_zero();
+        if let Some(x) = self.x_max {
+            p = p.x_range(0.0, x as f64);
+        }
+        if let Some(m) = self.marker {
+            p = p.marker(m as f64);
+        }
+        p
+    }
+
+    fn phase_lengths(&self, d: Direction) -> Vec<(f64, f64)> {
+        let pts: Vec<(f64, f64)> = self
+            .phases
+            .iter()
+            .filter(|p| p.direction == d)
+            .map(|p| (p.step as f64, f64::from(p.length)))
+            .collect();
+        let ys: Vec<f64> = pts.iter().map(|p| p.1).collect();
+        pts.iter().map(|p| p.0).zip(smooth(&ys, 25)).collect()
+    }
+
+    fn switch_rate(&self) -> Vec<(f64, f64)> {
+        let flags: Vec<f64> = self
+            .phases
+            .iter()
+            .map(|p| f64::from(u8::from(p.end == EpisodeEnd::Truncated(Truncation::Switch))))
+            .collect();
+        self.phases
+            .iter()
+            .map(|p| p.step as f64)
+            .zip(smooth(&flags, 50))
+            .collect()
+    }
+
+    fn switch_probability(&self) -> Vec<(f64, f64)> {
+        let pts: Vec<(f64, f64)> = self
+            .phases
+            .iter()
+            .filter_map(|p| p.success_prob.map(|s| (p.step as f64, f64::from(s))))
+            .collect();
+        let ys: Vec<f64> = pts.iter().map(|p| p.1).collect();
+        pts.iter().map(|p| p.0).zip(smooth(&ys, 50)).collect()
+    }
+
+    fn series(label: &str, colour: Color32, points: Vec<(f64, f64)>) -> Series {
+        Series {
+            label: label.into(),
+            colour,
+            points,
+        }
+    }
+
+    /// The eval charts in one row and the phase charts in the next (`columns = 2`), or
+    /// all four stacked (`columns = 1`, a narrow side-by-side column).
+    pub fn ui(&self, ui: &mut Ui, size: Vec2, columns: usize) {
+        let evals = |f: fn(&(u64, f64, f64)) -> f64| -> Vec<(f64, f64)> {
+            self.evals.iter().map(|e| (e.0 as f64, f(e))).collect()
+        };
+        let success = [Self::series("success", FORWARD, evals(|e| e.1))];
+        let ret = [Self::series("return", FORWARD, evals(|e| e.2))];
+        let lengths = [
+            Self::series("forward", FORWARD, self.phase_lengths(Direction::Forward)),
+            Self::series(
+                "backward",
+                BACKWARD,
+                self.phase_lengths(Direction::Backward),
+            ),
+        ];
+        let switching = [
+            Self::series(
+                "switched",
+                Color32::from_rgb(214, 39, 40),
+                self.switch_rate(),
+            ),
+            Self::series(
+                "p at end",
+                Color32::from_rgb(44, 160, 44),
+                self.switch_probability(),
+            ),
+        ];
+        let charts: [(LinePlot, &[Series]); 4] = [
+            (
+                self.plot("Eval success", "success").y_range(0.0, 1.05),
+                &success,
+            ),
+            (self.plot("Eval return", "return"), &ret),
+            (self.plot("Phase length (smoothed)", "steps"), &lengths),
+            (
+                self.plot("Switching (smoothed)", "fraction / prob.")
+                    .y_range(0.0, 1.05),
+                &switching,
+            ),
+        ];
+        for row in charts.chunks(columns.max(1)) {
+            ui.horizontal(|ui| {
+                for (plot, series) in row {
+                    plot.ui(ui, series, size);
+                }
+            });
+        }
+    }
+}

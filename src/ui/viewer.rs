@@ -1,0 +1,508 @@
+//! [`Viewer`]: the playground's "Watch a run" tab. It opens runs — from the gallery served
+//! beside the page (`runs/index.json`, the committed runs), from files the user picks or
+//! drops (a run directory's `config.toml`, `eval.csv`, `phases.csv`, `fig3.jsonl`,
+//! `snapshots/…`), or from the URL hash — and shows one or two of them on one timeline:
+//! dragging it to a step deploys the nearest snapshot's policy live beside that step's
+//! curves and maps. A file that cannot be read is named in a message, and nothing open is
+//! lost.
+
+use super::gallery::{Gallery, GalleryEntry};
+use super::viewed_run::ViewedRun;
+use crate::metrics::{RecordedRun, RunFile};
+use crate::platform::{self, ViewerRequest};
+use egui::{Color32, RichText, Ui};
+use std::cell::RefCell;
+use std::rc::Rc;
+
+/// Runs shown side by side at most.
+pub const MAX_RUNS: usize = 2;
+/// Seconds the timeline takes to play from 0 to the end.
+const PLAY_SECONDS: f64 = 30.0;
+
+/// What an asynchronous read delivered.
+enum Loaded {
+    Gallery(Result<Gallery, String>),
+    Files {
+        source: String,
+        served: Option<String>,
+        beside: bool,
+        files: Result<Vec<(String, Vec<u8>)>, String>,
+    },
+}
+
+/// The viewer's state.
+pub struct Viewer {
+    runs: Vec<ViewedRun>,
+    /// Gallery paths of the open runs (`None` for files the user gave), in `runs` order.
+    served: Vec<Option<String>>,
+    step: u64,
+    playing: bool,
+    speed: usize,
+    error: Option<String>,
+    gallery: Option<Result<Gallery, String>>,
+    gallery_asked: bool,
+    /// Served runs asked for before the gallery arrived.
+    wanted: Vec<(String, bool)>,
+    inbox: Rc<RefCell<Vec<Loaded>>>,
+    loading: usize,
+    path: String,
+    filter: String,
+}
+
+impl Default for Viewer {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Viewer {
+    /// An empty viewer; the gallery is read the first time the tab is drawn.
+    pub fn new() -> Self {
+        Self {
+            runs: Vec::new(),
+            served: Vec::new(),
+            step: 0,
+            playing: false,
+            speed: 2,
+            error: None,
+            gallery: None,
+            gallery_asked: false,
+            wanted: Vec::new(),
+            inbox: Rc::new(RefCell::new(Vec::new())),
+            loading: 0,
+            path: String::new(),
+            filter: String::new(),
+        }
+    }
+
+    /// Sets the timeline's step before any run is open (a link's `view_step`).
+    pub fn start_at(&mut self, step: u64) {
+        self.step = step;
+    }
+
+    /// Whether anything moves (the timeline plays, or a run is open: its deployed policy
+    /// runs).
+    pub fn animating(&self) -> bool {
+        self.playing || !self.runs.is_empty()
+    }
+
+    /// The timeline's step.
+    pub fn step(&self) -> u64 {
+        self.step
+    }
+
+    /// The gallery paths of the open runs that came from the gallery (for the URL hash).
+    pub fn served_paths(&self) -> Vec<String> {
+        self.served.iter().flatten().cloned().collect()
+    }
+
+    /// The last error, if any.
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
+
+    /// Whether the viewer is reading something.
+    pub fn loading(&self) -> bool {
+        self.loading > 0 || self.gallery.is_none()
+    }
+
+    fn deliver(&self, fut: impl std::future::Future<Output = Loaded> + 'static) {
+        let inbox = Rc::clone(&self.inbox);
+        platform::spawn(async move {
+            let loaded = fut.await;
+            inbox.borrow_mut().push(loaded);
+        });
+    }
+
+    fn ask_gallery(&mut self) {
+        if self.gallery_asked {
+            return;
+        }
+        self.gallery_asked = true;
+        self.loading += 1;
+        self.deliver(async {
+            let g = match platform::read_served("index.json".into()).await {
+                Ok(bytes) => Gallery::from_json(&bytes),
+                Err(e) => {
+                    let scanned =
+                        Gallery::scan(std::path::Path::new(platform::NATIVE_GALLERY_ROOT));
+                    if scanned.runs.is_empty() {
+                        Err(e)
+                    } else {
+                        Ok(scanned)
+                    }
+                }
+            };
+            Loaded::Gallery(g)
+        });
+    }
+
+    /// Opens the gallery's run at `path`, beside the open one or in its place.
+    pub fn open_served(&mut self, path: &str, beside: bool) {
+        let entry = match &self.gallery {
+            Some(Ok(g)) => g.runs.iter().find(|e| e.path == path).cloned(),
+            Some(Err(e)) => {
+                self.error = Some(format!("cannot open {path}: no gallery ({e})"));
+                return;
+            }
+            None => {
+                self.wanted.push((path.to_string(), beside));
+                self.ask_gallery();
+                return;
+            }
+        };
+        let Some(entry) = entry else {
+            self.error = Some(format!(
+                "{path}: not in the gallery (runs/index.json lists the runs served beside the page)"
+            ));
+            return;
+        };
+        self.fetch(entry, beside);
+    }
+
+    fn fetch(&mut self, entry: GalleryEntry, beside: bool) {
+        self.loading += 1;
+        self.deliver(async move {
+            let mut files = Vec::with_capacity(entry.files.len());
+            let mut failed = None;
+            for f in &entry.files {
+                match platform::read_served(format!("{}/{f}", entry.path)).await {
+                    Ok(bytes) => files.push((f.clone(), bytes)),
+                    Err(e) => {
+                        failed = Some(e);
+                        break;
+                    }
+                }
+            }
+            Loaded::Files {
+                source: entry.path.clone(),
+                served: Some(entry.path.clone()),
+                beside,
+                files: failed.map_or(Ok(files), Err),
+            }
+        });
+    }
+
+    /// Opens files the user gave (picked, dropped, or a native directory's).
+    pub fn open_files(&mut self, source: &str, files: Vec<(String, Vec<u8>)>, beside: bool) {
+        self.add(source.to_string(), None, beside, Ok(files));
+    }
+
+    /// Parses delivered files into a run and shows it; an error is kept in the message and
+    /// the open runs stay.
+    fn add(
+        &mut self,
+        source: String,
+        served: Option<String>,
+        beside: bool,
+        files: Result<Vec<(String, Vec<u8>)>, String>,
+    ) {
+        let files: Vec<RunFile> = match files {
+            Ok(f) => f
+                .into_iter()
+                .map(|(name, bytes)| RunFile { name, bytes })
+                .collect(),
+            Err(e) => {
+                self.error = Some(format!("could not read {source}: {e}"));
+                return;
+            }
+        };
+        let name = served
+            .as_deref()
+            .and_then(|p| p.rsplit('/').next())
+            .unwrap_or(&source)
+            .to_string();
+        let run = match RecordedRun::from_files(&name, &files) {
+            Ok(r) => r,
+            Err(e) => {
+                self.error = Some(format!("could not open {source}: {e}"));
+                return;
+            }
+        };
+        self.error = None;
+        if !beside || self.runs.len() >= MAX_RUNS {
+            let keep = usize::from(beside);
+            self.runs.truncate(keep);
+            self.served.truncate(keep);
+        }
+        let mut v = ViewedRun::new(source, run);
+        v.seek(self.step);
+        self.runs.push(v);
+        self.served.push(served);
+    }
+
+    /// Moves the timeline to `step` (clamped to the longest open run).
+    pub fn seek(&mut self, step: u64) {
+        self.step = step.min(self.x_max());
+        for r in &mut self.runs {
+            r.seek(self.step);
+        }
+    }
+
+    fn x_max(&self) -> u64 {
+        self.runs
+            .iter()
+            .map(|r| r.run.last_step())
+            .max()
+            .unwrap_or(0)
+            .max(1)
+    }
+
+    /// Takes what the asynchronous reads delivered, and the test hook's requests.
+    fn poll(&mut self, requests: Vec<ViewerRequest>) {
+        let delivered: Vec<Loaded> = self.inbox.borrow_mut().drain(..).collect();
+        for l in delivered {
+            self.loading = self.loading.saturating_sub(1);
+            match l {
+                Loaded::Gallery(g) => {
+                    self.gallery = Some(g);
+                    for (path, beside) in std::mem::take(&mut self.wanted) {
+                        self.open_served(&path, beside);
+                    }
+                }
+                Loaded::Files {
+                    source,
+                    served,
+                    beside,
+                    files,
+                } => self.add(source, served, beside, files),
+            }
+        }
+        for r in requests {
+            match r {
+                ViewerRequest::Open { path, beside } => self.open_served(&path, beside),
+                ViewerRequest::Seek(step) => self.seek(step),
+                ViewerRequest::Drop(files) => self.open_files("dropped files", files, false),
+            }
+        }
+    }
+
+    /// Reads files dropped on the page (any tab); `true` if there were some.
+    pub fn take_dropped(&mut self, ui: &Ui) -> bool {
+        let dropped = ui.ctx().input(|i| i.raw.dropped_files.clone());
+        if dropped.is_empty() {
+            return false;
+        }
+        self.loading += 1;
+        self.deliver(async move {
+            Loaded::Files {
+                source: "dropped files".into(),
+                served: None,
+                beside: false,
+                files: platform::read_dropped(dropped).await,
+            }
+        });
+        true
+    }
+
+    /// One frame's work: deliveries, requests, the timeline's play and the deployed
+    /// episodes.
+    pub fn update(&mut self, ui: &Ui, requests: Vec<ViewerRequest>) {
+        self.ask_gallery();
+        self.poll(requests);
+        if self.playing {
+            let dt = f64::from(ui.input(|i| i.stable_dt)).min(0.1);
+            let next = self.step + ((self.x_max() as f64 * dt / PLAY_SECONDS).ceil() as u64).max(1);
+            if next >= self.x_max() {
+                self.playing = false;
+            }
+            self.seek(next);
+        }
+        self.advance(self.speed);
+    }
+
+    /// Runs every open run's deployed policy `steps` env steps on (one frame's worth).
+    pub fn advance(&mut self, steps: usize) {
+        for r in &mut self.runs {
+            r.advance(steps);
+        }
+    }
+
+    /// The side panel: how to open runs, the gallery, and the last error.
+    pub fn side_ui(&mut self, ui: &mut Ui) {
+        ui.label(RichText::new("Open a run").strong());
+        ui.small(
+            "Drop a run directory's files on the page (config.toml, eval.csv, phases.csv, \
+             fig3.jsonl, snapshots/…), pick them, or choose a committed run below.",
+        );
+        ui.horizontal(|ui| {
+            if platform::can_pick_files() && ui.button("Open files…").clicked() {
+                self.pick(false);
+            }
+            if platform::can_pick_files() && ui.button("…beside").clicked() {
+                self.pick(true);
+            }
+        });
+        if platform::has_filesystem() {
+            ui.horizontal(|ui| {
+                let label = ui.label("directory");
+                ui.text_edit_singleline(&mut self.path)
+                    .labelled_by(label.id)
+                    .on_hover_text("a run directory");
+                if ui.button("Open").clicked() {
+                    self.open_dir();
+                }
+            });
+        }
+        if let Some(e) = &self.error {
+            ui.colored_label(Color32::RED, e);
+        }
+        if self.loading > 0 {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label("reading…");
+            });
+        }
+        ui.separator();
+        self.gallery_ui(ui);
+    }
+
+    fn pick(&mut self, beside: bool) {
+        self.loading += 1;
+        self.deliver(async move {
+            let files = platform::pick_files().await.unwrap_or_default();
+            Loaded::Files {
+                source: "picked files".into(),
+                served: None,
+                beside,
+                files: if files.is_empty() {
+                    Err("no files picked".into())
+                } else {
+                    Ok(files)
+                },
+            }
+        });
+    }
+
+    fn open_dir(&mut self) {
+        let dir = std::path::PathBuf::from(self.path.trim());
+        match RecordedRun::from_dir(&dir) {
+            Ok(run) => {
+                self.error = None;
+                self.runs.truncate(0);
+                self.served.truncate(0);
+                let mut v = ViewedRun::new(dir.display().to_string(), run);
+                v.seek(self.step);
+                self.runs.push(v);
+                self.served.push(None);
+            }
+            Err(e) => self.error = Some(format!("could not open {}: {e}", dir.display())),
+        }
+    }
+
+    fn gallery_ui(&mut self, ui: &mut Ui) {
+        ui.label(RichText::new("Committed runs").strong());
+        let entries = match &self.gallery {
+            None => {
+                ui.small("reading runs/index.json…");
+                return;
+            }
+            Some(Err(e)) => {
+                ui.small(format!("no gallery: {e}"));
+                return;
+            }
+            Some(Ok(g)) => g.runs.clone(),
+        };
+        ui.horizontal(|ui| {
+            let label = ui.label("filter");
+            ui.text_edit_singleline(&mut self.filter)
+                .labelled_by(label.id);
+        });
+        let mut open = None;
+        egui::ScrollArea::vertical()
+            .max_height(420.0)
+            .show(ui, |ui| {
+                for e in entries
+                    .iter()
+                    .filter(|e| e.path.contains(self.filter.trim()))
+                {
+                    ui.horizontal(|ui| {
+                        if ui.small_button("open").clicked() {
+                            open = Some((e.path.clone(), false));
+                        }
+                        if ui.small_button("beside").clicked() {
+                            open = Some((e.path.clone(), true));
+                        }
+                        let snaps = match e.snapshots() {
+                            0 => String::new(),
+                            n => format!(" · {n} snapshots"),
+                        };
+                        ui.small(format!("{}{snaps}", e.path));
+                    });
+                }
+            });
+        if let Some((path, beside)) = open {
+            self.open_served(&path, beside);
+        }
+    }
+
+    /// The timeline and the open runs.
+    pub fn main_ui(&mut self, ui: &mut Ui) {
+        if self.runs.is_empty() {
+            ui.heading("Watch a run");
+            ui.label(
+                "Open a run from the list on the left, or drop its files here: the timeline \
+                 then scrubs through its training, and at every step the nearest policy \
+                 snapshot runs live.",
+            );
+            return;
+        }
+        self.timeline_ui(ui);
+        ui.separator();
+        let (step, x_max) = (self.step, self.x_max());
+        if self.runs.len() == 1 {
+            self.runs[0].ui(ui, step, x_max, false);
+        } else {
+            ui.columns(self.runs.len(), |cols| {
+                for (ui, r) in cols.iter_mut().zip(&self.runs) {
+                    r.ui(ui, step, x_max, true);
+                }
+            });
+        }
+    }
+
+    fn timeline_ui(&mut self, ui: &mut Ui) {
+        let x_max = self.x_max();
+        let mut step = self.step;
+        ui.horizontal(|ui| {
+            let label = if self.playing { "pause" } else { "play" };
+            if ui.button(label).clicked() {
+                self.playing = !self.playing;
+                if self.playing && self.step >= x_max {
+                    step = 0;
+                }
+            }
+            let label = ui.label("train step");
+            let width = (ui.available_width() - 330.0).max(200.0);
+            ui.spacing_mut().slider_width = width;
+            ui.add(egui::Slider::new(&mut step, 0..=x_max).integer())
+                .labelled_by(label.id);
+            let label = ui.label("policy steps/frame");
+            ui.add(egui::DragValue::new(&mut self.speed).range(1..=50))
+                .labelled_by(label.id);
+        });
+        let snaps: Vec<String> = self
+            .runs
+            .iter()
+            .map(|r| match r.snapshot_step() {
+                Some(s) => format!("{}: snapshot {}k", r.run.name, s / 1000),
+                None => format!("{}: no snapshots", r.run.name),
+            })
+            .collect();
+        ui.small(snaps.join(" · "));
+        if step != self.step {
+            self.seek(step);
+        }
+    }
+
+    /// The viewer's status for the test hook.
+    pub fn status(&self) -> serde_json::Value {
+        serde_json::json!({
+            "step": self.step,
+            "loading": self.loading(),
+            "gallery": self.gallery.as_ref().map(|g| g.as_ref().map_or(0, |g| g.runs.len())),
+            "error": self.error,
+            "runs": self.runs.iter().map(ViewedRun::status).collect::<Vec<_>>(),
+        })
+    }
+}
