@@ -13,13 +13,9 @@
 // run trains (through the URL hash; default: the page's default, a web worker) and the test
 // asserts that the page reports it. --env opens a continuous task with its paper preset;
 // then the checks are that the scene is drawn and the success-critic slice refreshes.
-import http from 'node:http';
 import fs from 'node:fs';
 import path from 'node:path';
-import { createRequire } from 'node:module';
-
-const require = createRequire(import.meta.url);
-const { chromium } = require('playwright-core');
+import { serve, launch, hook, distinctColours } from './e2e-common.mjs';
 
 const args = process.argv.slice(2);
 const opt = (name, def) => {
@@ -36,23 +32,9 @@ const trainIn = opt('train-in', 'worker');
 const device = opt('device', null);
 const env = opt('env', null);
 
-const types = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.png': 'image/png' };
-const server = http.createServer((req, res) => {
-  const url = new URL(req.url, 'http://127.0.0.1');
-  const file = path.join(dist, url.pathname === '/' ? 'index.html' : decodeURIComponent(url.pathname));
-  if (!file.startsWith(dist) || !fs.existsSync(file)) { res.writeHead(404); res.end(); return; }
-  res.writeHead(200, { 'Content-Type': types[path.extname(file)] || 'application/octet-stream' });
-  fs.createReadStream(file).pipe(res);
-});
-await new Promise(r => server.listen(0, '127.0.0.1', r));
-const base = `http://127.0.0.1:${server.address().port}/`;
-
-const flags = ['--no-sandbox', '--disable-background-networking', '--disable-component-update',
-  '--disable-sync', '--no-first-run'];  // playwright gives every launch a fresh profile
-if (flag('webgpu')) {
-  flags.push('--enable-unsafe-webgpu', '--enable-features=Vulkan', '--use-vulkan=swiftshader', '--use-angle=swiftshader');
-}
-const browser = await chromium.launch({ executablePath: '/usr/bin/chromium', headless: true, args: flags });
+const server = await serve(dist);
+const base = server.base;
+const browser = await launch(flag('webgpu'));
 const failures = [];
 const fail = m => { failures.push(m); console.log('FAIL', m); };
 try {
@@ -69,11 +51,7 @@ try {
   if (env) { controls.env = env; controls.preset = 'paper'; }
   const hash = Object.keys(controls).length ? '#' + encodeURIComponent(JSON.stringify(controls)) : '';
   await page.goto(base + hash);
-  await page.waitForFunction(() => {
-    const h = window.risc || window.wasmBindings;
-    return h && h.risc_test_status && h.risc_test_status() !== '';
-  }, null, { timeout: 120000 });
-  const status = () => page.evaluate(() => JSON.parse((window.risc || window.wasmBindings).risc_test_status()));
+  const status = await hook(page);
   const s0 = await status();
   console.log('before play:', JSON.stringify(s0));
   const panel = await page.evaluate(() => getComputedStyle(document.getElementById('error_panel')).display);
@@ -108,22 +86,7 @@ try {
     else console.log(`ACCEPTANCE: eval success >= ${untilSuccess} after ${reached} s of wall time, step ${s.step}`);
   }
   await page.screenshot({ path: shot });
-  // Not blank: count distinct colours of the screenshot in a 2D canvas.
-  const b64 = fs.readFileSync(shot).toString('base64');
-  const check = await browser.newPage();
-  const colours = await check.evaluate(async src => {
-    const img = new Image();
-    img.src = src;
-    await img.decode();
-    const c = document.createElement('canvas');
-    c.width = img.width; c.height = img.height;
-    const g = c.getContext('2d');
-    g.drawImage(img, 0, 0);
-    const d = g.getImageData(0, 0, c.width, c.height).data;
-    const seen = new Set();
-    for (let i = 0; i < d.length; i += 4 * 97) seen.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
-    return seen.size;
-  }, `data:image/png;base64,${b64}`);
+  const colours = await distinctColours(browser, shot);
   console.log(`screenshot ${shot}: ${colours} distinct colours (sampled)`);
   if (colours < 20) fail(`the screenshot looks blank (${colours} colours)`);
   console.log('final:', JSON.stringify(s));
