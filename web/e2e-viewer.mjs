@@ -70,7 +70,10 @@ try {
   await call('risc_test_open', TABLETOP, false);
   const loadStart = Date.now();
   let v = await until('the tabletop run opens', v => v.runs.length === 1 && v.runs[0].snapshots.length > 0);
-  console.log(`opened ${TABLETOP} in ${((Date.now() - loadStart) / 1000).toFixed(2)} s (fetch + parse, ${v.runs[0].snapshots.length} snapshots) at ${since()}`);
+  const ms = v.runs[0].load_ms;
+  console.log(`opened ${TABLETOP} in ${((Date.now() - loadStart) / 1000).toFixed(2)} s as the test polls ` +
+    `(fetch ${ms.read.toFixed(0)} ms, parse ${ms.parse.toFixed(0)} ms, first deployed episode ${ms.deploy.toFixed(0)} ms; ` +
+    `${v.runs[0].snapshots.length} snapshots)`);
   for (const [step, expect] of [[150000, true], [50000, false]]) {
     const said = evalAt(step);
     if ((said === 1) !== expect && (said === 0) === expect) fail(`eval.csv at ${step} says ${said}`);

@@ -486,6 +486,28 @@ mod tests {
     }
 
     #[test]
+    fn a_hash_naming_runs_opens_the_viewer_and_does_not_change_the_run() {
+        let h = encode(
+            r#"{"view":["tabletop/viewer/tabletop-risc-s0","door/runs/door-risc-s0"],"view_step":150000}"#,
+        );
+        let c = Controls::from_hash(&h).expect("parses");
+        assert_eq!(c.tab, Tab::Watch, "runs to view open the viewer's tab");
+        assert_eq!(c.view.len(), 2);
+        assert_eq!(c.view_step, 150_000);
+        assert!(
+            c.same_run(&Controls::default()),
+            "viewing does not rebuild the live run"
+        );
+        assert_eq!(Controls::from_hash(&c.to_hash()).expect("parses"), c);
+        let told = Controls::from_hash(&encode(r#"{"view":["a"],"tab":"train"}"#)).expect("parses");
+        assert_eq!(told.tab, Tab::Train, "an explicit tab wins");
+        assert!(
+            Controls::from_hash(&encode(r#"{"view":"a"}"#)).is_err(),
+            "view is a list"
+        );
+    }
+
+    #[test]
     fn bad_hashes_are_errors_not_panics() {
         for h in [
             "%zz",

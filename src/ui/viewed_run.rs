@@ -15,8 +15,9 @@ use crate::metrics::RecordedRun;
 use crate::run::{Deployment, Run};
 use egui::{Color32, RichText, Ui, vec2};
 
-/// Frames an ended episode stays on screen before the next one starts.
-const HOLD_FRAMES: u32 = 90;
+/// An ended episode stays on screen for as long as this many policy steps take, then the
+/// next one starts.
+const HOLD_STEPS: usize = 90;
 /// The success-critic slice is recomputed every this many deployed steps.
 const SLICE_EVERY: usize = 10;
 
@@ -31,6 +32,17 @@ pub struct EpisodeResult {
     pub reached_at: Option<usize>,
 }
 
+/// How long opening a run took, in milliseconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LoadTiming {
+    /// Reading its files (fetching them beside the page).
+    pub read_ms: f64,
+    /// Parsing them ([`RecordedRun::from_files`]).
+    pub parse_ms: f64,
+    /// Building the first deployed episode (a run of its config, the snapshot loaded).
+    pub deploy_ms: f64,
+}
+
 /// A run open in the viewer.
 pub struct ViewedRun {
     /// Where it came from (a gallery path, or "dropped files").
@@ -41,7 +53,7 @@ pub struct ViewedRun {
     step: u64,
     deployment: Option<Deployment>,
     episode: u64,
-    held: u32,
+    held: usize,
     /// Episodes finished since the snapshot was loaded.
     pub results: Vec<EpisodeResult>,
     scene: SceneView,
@@ -51,12 +63,14 @@ pub struct ViewedRun {
     layout: FourRoomsLayout,
     /// Why the deployed policy cannot run (another build's networks, a bad config).
     pub error: Option<String>,
+    /// How long it took to open.
+    pub timing: LoadTiming,
 }
 
 impl ViewedRun {
-    /// Opens `run` at step 0.
+    /// Opens `run`; nothing is deployed until the first [`ViewedRun::seek`].
     pub fn new(source: String, run: RecordedRun) -> Self {
-        let mut v = Self {
+        Self {
             source,
             run,
             step: 0,
@@ -70,9 +84,8 @@ impl ViewedRun {
             maps: None,
             layout: FourRoomsLayout::paper(),
             error: None,
-        };
-        v.seek(0);
-        v
+            timing: LoadTiming::default(),
+        }
     }
 
     /// The snapshot step of the deployed policy, if one runs.
@@ -124,15 +137,15 @@ impl ViewedRun {
         self.refresh_view();
     }
 
-    /// Runs the deployed policy `steps` env steps on; after an episode ends it stays
-    /// [`HOLD_FRAMES`] frames, then the next episode of the same snapshot starts.
+    /// Runs the deployed policy `steps` env steps on; after an episode ends it stays for
+    /// [`HOLD_STEPS`] steps' time, then the next episode of the same snapshot starts.
     pub fn advance(&mut self, steps: usize) {
         let Some(done) = self.deployment.as_ref().map(Deployment::done) else {
             return;
         };
         if done {
-            self.held += 1;
-            if self.held >= HOLD_FRAMES {
+            self.held += steps;
+            if self.held >= HOLD_STEPS {
                 self.episode += 1;
                 self.start_episode();
             }
@@ -247,6 +260,11 @@ impl ViewedRun {
             "maps_step": self.maps.as_ref().map(|m| m.step),
             "scene_shapes": self.scene.scene.as_ref().map(|s| s.shapes.len()),
             "error": self.error,
+            "load_ms": {
+                "read": self.timing.read_ms,
+                "parse": self.timing.parse_ms,
+                "deploy": self.timing.deploy_ms,
+            },
         })
     }
 

@@ -7,9 +7,9 @@
 //! lost.
 
 use super::gallery::{Gallery, GalleryEntry};
-use super::viewed_run::ViewedRun;
+use super::viewed_run::{LoadTiming, ViewedRun};
 use crate::metrics::{RecordedRun, RunFile};
-use crate::platform::{self, ViewerRequest};
+use crate::platform::{self, Instant, ViewerRequest};
 use egui::{Color32, RichText, Ui};
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -18,15 +18,21 @@ use std::rc::Rc;
 pub const MAX_RUNS: usize = 2;
 /// Seconds the timeline takes to play from 0 to the end.
 const PLAY_SECONDS: f64 = 30.0;
+/// The longest frame time the deployed policy catches up on (s).
+const MAX_FRAME_S: f64 = 0.25;
 
 /// What an asynchronous read delivered.
 enum Loaded {
+    /// A cancelled file dialog.
+    Nothing,
     Gallery(Result<Gallery, String>),
     Files {
         source: String,
         served: Option<String>,
         beside: bool,
         files: Result<Vec<(String, Vec<u8>)>, String>,
+        /// Milliseconds the read took.
+        read_ms: f64,
     },
 }
 
@@ -37,7 +43,10 @@ pub struct Viewer {
     served: Vec<Option<String>>,
     step: u64,
     playing: bool,
-    speed: usize,
+    /// Deployed-policy env steps per second.
+    speed: f64,
+    /// Steps owed to the deployed episodes (the fraction of a step carried over frames).
+    owed: f64,
     error: Option<String>,
     gallery: Option<Result<Gallery, String>>,
     gallery_asked: bool,
@@ -63,7 +72,8 @@ impl Viewer {
             served: Vec::new(),
             step: 0,
             playing: false,
-            speed: 2,
+            speed: 60.0,
+            owed: 0.0,
             error: None,
             gallery: None,
             gallery_asked: false,
@@ -160,32 +170,45 @@ impl Viewer {
         self.fetch(entry, beside);
     }
 
+    /// Reads the entry's files concurrently (each read waits for the page's event loop,
+    /// which a slow renderer holds for a frame at a time), delivering them once all are in.
     fn fetch(&mut self, entry: GalleryEntry, beside: bool) {
+        type Slot = Option<Result<(String, Vec<u8>), String>>;
+        if entry.files.is_empty() {
+            self.error = Some(format!("{}: the gallery lists no files of it", entry.path));
+            return;
+        }
         self.loading += 1;
-        self.deliver(async move {
-            let mut files = Vec::with_capacity(entry.files.len());
-            let mut failed = None;
-            for f in &entry.files {
-                match platform::read_served(format!("{}/{f}", entry.path)).await {
-                    Ok(bytes) => files.push((f.clone(), bytes)),
-                    Err(e) => {
-                        failed = Some(e);
-                        break;
-                    }
+        let start = Instant::now();
+        let slots: Rc<RefCell<Vec<Slot>>> =
+            Rc::new(RefCell::new((0..entry.files.len()).map(|_| None).collect()));
+        for (i, name) in entry.files.iter().cloned().enumerate() {
+            let (slots, inbox, path) = (
+                Rc::clone(&slots),
+                Rc::clone(&self.inbox),
+                entry.path.clone(),
+            );
+            platform::spawn(async move {
+                let read = platform::read_served(format!("{path}/{name}")).await;
+                let mut s = slots.borrow_mut();
+                s[i] = Some(read.map(|bytes| (name, bytes)));
+                if s.iter().all(Option::is_some) {
+                    let files = s.drain(..).flatten().collect::<Result<Vec<_>, _>>();
+                    inbox.borrow_mut().push(Loaded::Files {
+                        source: path.clone(),
+                        served: Some(path),
+                        beside,
+                        files,
+                        read_ms: start.elapsed().as_secs_f64() * 1000.0,
+                    });
                 }
-            }
-            Loaded::Files {
-                source: entry.path.clone(),
-                served: Some(entry.path.clone()),
-                beside,
-                files: failed.map_or(Ok(files), Err),
-            }
-        });
+            });
+        }
     }
 
     /// Opens files the user gave (picked, dropped, or a native directory's).
     pub fn open_files(&mut self, source: &str, files: Vec<(String, Vec<u8>)>, beside: bool) {
-        self.add(source.to_string(), None, beside, Ok(files));
+        self.add(source.to_string(), None, beside, Ok(files), 0.0);
     }
 
     /// Parses delivered files into a run and shows it; an error is kept in the message and
@@ -196,7 +219,9 @@ impl Viewer {
         served: Option<String>,
         beside: bool,
         files: Result<Vec<(String, Vec<u8>)>, String>,
+        read_ms: f64,
     ) {
+        let start = Instant::now();
         let files: Vec<RunFile> = match files {
             Ok(f) => f
                 .into_iter()
@@ -219,14 +244,29 @@ impl Viewer {
                 return;
             }
         };
+        let parse_ms = start.elapsed().as_secs_f64() * 1000.0;
+        let timing = LoadTiming {
+            read_ms,
+            parse_ms,
+            deploy_ms: 0.0,
+        };
+        self.show(ViewedRun::new(source, run), served, beside, timing);
+    }
+
+    /// Shows `v` beside the open run or in its place (the older of two goes).
+    fn show(&mut self, mut v: ViewedRun, served: Option<String>, beside: bool, timing: LoadTiming) {
+        let start = Instant::now();
         self.error = None;
         if !beside || self.runs.len() >= MAX_RUNS {
             let keep = usize::from(beside);
             self.runs.truncate(keep);
             self.served.truncate(keep);
         }
-        let mut v = ViewedRun::new(source, run);
         v.seek(self.step);
+        v.timing = LoadTiming {
+            deploy_ms: timing.deploy_ms + start.elapsed().as_secs_f64() * 1000.0,
+            ..timing
+        };
         self.runs.push(v);
         self.served.push(served);
     }
@@ -254,6 +294,7 @@ impl Viewer {
         for l in delivered {
             self.loading = self.loading.saturating_sub(1);
             match l {
+                Loaded::Nothing => {}
                 Loaded::Gallery(g) => {
                     self.gallery = Some(g);
                     for (path, beside) in std::mem::take(&mut self.wanted) {
@@ -265,7 +306,8 @@ impl Viewer {
                     served,
                     beside,
                     files,
-                } => self.add(source, served, beside, files),
+                    read_ms,
+                } => self.add(source, served, beside, files, read_ms),
             }
         }
         for r in requests {
@@ -290,6 +332,7 @@ impl Viewer {
                 served: None,
                 beside: false,
                 files: platform::read_dropped(dropped).await,
+                read_ms: 0.0,
             }
         });
         true
@@ -300,15 +343,18 @@ impl Viewer {
     pub fn update(&mut self, ui: &Ui, requests: Vec<ViewerRequest>) {
         self.ask_gallery();
         self.poll(requests);
+        let dt = f64::from(ui.input(|i| i.stable_dt)).min(MAX_FRAME_S);
         if self.playing {
-            let dt = f64::from(ui.input(|i| i.stable_dt)).min(0.1);
             let next = self.step + ((self.x_max() as f64 * dt / PLAY_SECONDS).ceil() as u64).max(1);
             if next >= self.x_max() {
                 self.playing = false;
             }
             self.seek(next);
         }
-        self.advance(self.speed);
+        self.owed += self.speed * dt;
+        let steps = self.owed.floor();
+        self.owed -= steps;
+        self.advance(steps as usize);
     }
 
     /// Runs every open run's deployed policy `steps` env steps on (one frame's worth).
@@ -360,15 +406,14 @@ impl Viewer {
     fn pick(&mut self, beside: bool) {
         self.loading += 1;
         self.deliver(async move {
-            let files = platform::pick_files().await.unwrap_or_default();
-            Loaded::Files {
-                source: "picked files".into(),
-                served: None,
-                beside,
-                files: if files.is_empty() {
-                    Err("no files picked".into())
-                } else {
-                    Ok(files)
+            match platform::pick_files().await {
+                None => Loaded::Nothing,
+                Some(files) => Loaded::Files {
+                    source: "picked files".into(),
+                    served: None,
+                    beside,
+                    files: Ok(files),
+                    read_ms: 0.0,
                 },
             }
         });
@@ -376,15 +421,15 @@ impl Viewer {
 
     fn open_dir(&mut self) {
         let dir = std::path::PathBuf::from(self.path.trim());
+        let start = Instant::now();
         match RecordedRun::from_dir(&dir) {
             Ok(run) => {
-                self.error = None;
-                self.runs.truncate(0);
-                self.served.truncate(0);
-                let mut v = ViewedRun::new(dir.display().to_string(), run);
-                v.seek(self.step);
-                self.runs.push(v);
-                self.served.push(None);
+                let timing = LoadTiming {
+                    parse_ms: start.elapsed().as_secs_f64() * 1000.0,
+                    ..LoadTiming::default()
+                };
+                let v = ViewedRun::new(dir.display().to_string(), run);
+                self.show(v, None, false, timing);
             }
             Err(e) => self.error = Some(format!("could not open {}: {e}", dir.display())),
         }
@@ -477,8 +522,8 @@ impl Viewer {
             ui.spacing_mut().slider_width = width;
             ui.add(egui::Slider::new(&mut step, 0..=x_max).integer())
                 .labelled_by(label.id);
-            let label = ui.label("policy steps/frame");
-            ui.add(egui::DragValue::new(&mut self.speed).range(1..=50))
+            let label = ui.label("policy steps/s");
+            ui.add(egui::DragValue::new(&mut self.speed).range(1.0..=1000.0))
                 .labelled_by(label.id);
         });
         let snaps: Vec<String> = self
