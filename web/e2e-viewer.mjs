@@ -6,7 +6,8 @@
 // (dist/runs/), moves the timeline to 150k and to 50k through the test hook, and asserts
 // that the deployed policy of the nearest snapshot succeeds at 150k and fails at 50k, as
 // the run's eval.csv says; opens the 4rooms RC and RISC runs side by side on one timeline
-// and checks both follow it; opens the door; then drops a truncated snapshot on the page
+// and checks both follow it; deploys the door's 100k snapshot (it succeeds, as its eval.csv
+// says); then drops a truncated snapshot on the page
 // and checks that the error names the file while the open runs stay. Screenshots of each
 // view go to --shots (default target/e2e-viewer).
 import fs from 'node:fs';
@@ -24,11 +25,11 @@ fs.mkdirSync(shots, { recursive: true });
 const TABLETOP = 'tabletop/viewer/tabletop-risc-s0';
 const RC = 'four-rooms/viewer/four-rooms-rc-s0';
 const RISC = 'four-rooms/viewer/four-rooms-risc-s0';
-const DOOR = 'door/runs/door-risc-s0';
+const DOOR = 'door/viewer/door-risc-s0';
 
 // What eval.csv says at the two steps.
-const evalAt = step => {
-  const rows = fs.readFileSync(path.join(dist, 'runs', TABLETOP, 'eval.csv'), 'utf8').trim().split('\n').slice(1);
+const evalAt = (run, step) => {
+  const rows = fs.readFileSync(path.join(dist, 'runs', run, 'eval.csv'), 'utf8').trim().split('\n').slice(1);
   const row = rows.map(r => r.split(',')).find(r => Number(r[0]) === step);
   return Number(row[1]);
 };
@@ -75,7 +76,7 @@ try {
     `(fetch ${ms.read.toFixed(0)} ms, parse ${ms.parse.toFixed(0)} ms, first deployed episode ${ms.deploy.toFixed(0)} ms; ` +
     `${v.runs[0].snapshots.length} snapshots)`);
   for (const [step, expect] of [[150000, true], [50000, false]]) {
-    const said = evalAt(step);
+    const said = evalAt(TABLETOP, step);
     if ((said === 1) !== expect && (said === 0) === expect) fail(`eval.csv at ${step} says ${said}`);
     await call('risc_test_seek', step);
     v = await until(`the deployed episode at ${step}`, v => v.runs[0].results.some(r => r.snapshot_step === step));
@@ -97,9 +98,13 @@ try {
 
   await call('risc_test_open', DOOR, false);
   v = await until('the door run opens', v => v.runs.length === 1 && v.runs[0].env === 'door');
-  await call('risc_test_seek', 200000);
-  await until('the door timeline', v => v.step === 200000);
-  await shot('viewer-door-200k');
+  await call('risc_test_seek', 100000);
+  v = await until('the door episode at 100k', v => v.runs[0].results.some(r => r.snapshot_step === 100000));
+  const door = v.runs[0].results.find(r => r.snapshot_step === 100000);
+  console.log(`door at 100k: eval.csv success ${evalAt(DOOR, 100000)}; the deployed policy ${door.success ? 'succeeded' : 'failed'}`);
+  if (door.success !== (evalAt(DOOR, 100000) === 1)) fail('the door policy at 100k disagrees with eval.csv');
+  await call('risc_test_seek', 100000);
+  await shot('viewer-door-100k');
 
   // Drop a run's files with a truncated snapshot: the error names it, the door stays open.
   const before = (await status()).viewer;

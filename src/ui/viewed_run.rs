@@ -138,7 +138,7 @@ impl ViewedRun {
     }
 
     /// Runs the deployed policy `steps` env steps on; after an episode ends it stays for
-    /// [`HOLD_STEPS`] steps' time, then the next episode of the same snapshot starts.
+    /// as long as 90 steps take, then the next episode of the same snapshot starts.
     pub fn advance(&mut self, steps: usize) {
         let Some(done) = self.deployment.as_ref().map(Deployment::done) else {
             return;
