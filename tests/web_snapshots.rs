@@ -68,7 +68,7 @@ fn record() -> Golden {
     let goal = goal.to_vec();
     let mut states = vec![env.state()];
     while d.step() {
-        if d.t() % 12 == 0 && states.len() < 16 {
+        if d.t().is_multiple_of(12) && states.len() < 16 {
             states.push(d.continuous().expect("continuous").0.state());
         }
     }
