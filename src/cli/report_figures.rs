@@ -100,30 +100,12 @@ fn colours(groups: &[GroupRuns]) -> BTreeMap<String, plotters::style::RGBColor> 
 
 /// The paper's name of our method, on the EARL tasks.
 fn paper_method(method: &str) -> Option<&'static str> {
-    use risc::report::paper::methods;
-    match method.parse::<Method>().ok()? {
-        Method::Risc => Some(methods::RISC),
-        Method::RiscNoSwitching => Some(methods::RISC_NO_SWITCHING),
-        Method::RiscNoBootstrap => Some(methods::RISC_NO_BOOTSTRAP),
-        Method::Episodic => Some(methods::EPISODIC),
-        Method::Fbrl => Some(methods::FBRL),
-        Method::Naive => Some(methods::NAIVE),
-        Method::Medal => Some(methods::MEDAL),
-        Method::Vaprl => Some(methods::VAPRL),
-        Method::R3l => Some(methods::R3L),
-        Method::Rc => None,
-    }
+    risc::report::paper::methods::of(method.parse::<Method>().ok()?)
 }
 
 /// The paper's environment that is the same task as ours (only the tasks ported as such).
 fn paper_env(task: EnvName) -> Option<PaperEnv> {
-    match task {
-        EnvName::Tabletop => Some(PaperEnv::Tabletop),
-        EnvName::Door => Some(PaperEnv::SawyerDoor),
-        EnvName::Peg => Some(PaperEnv::SawyerPeg),
-        EnvName::Minitaur => Some(PaperEnv::Minitaur),
-        EnvName::FourRooms | EnvName::TabletopPhysics | EnvName::PointMass => None,
-    }
+    PaperEnv::of_task(task)
 }
 
 /// The paper's 4rooms gap-curve name of our method.

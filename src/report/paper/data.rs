@@ -28,6 +28,23 @@ pub mod methods {
     pub const R3L: &str = "R3L";
     /// Naive reset-free SAC.
     pub const NAIVE: &str = "Naive";
+    /// The paper's name of our method on the EARL tasks (none for RC, a 4rooms method).
+    pub fn of(method: crate::config::Method) -> Option<&'static str> {
+        use crate::config::Method;
+        match method {
+            Method::Risc => Some(RISC),
+            Method::RiscNoSwitching => Some(RISC_NO_SWITCHING),
+            Method::RiscNoBootstrap => Some(RISC_NO_BOOTSTRAP),
+            Method::Episodic => Some(EPISODIC),
+            Method::Fbrl => Some(FBRL),
+            Method::Naive => Some(NAIVE),
+            Method::Medal => Some(MEDAL),
+            Method::Vaprl => Some(VAPRL),
+            Method::R3l => Some(R3L),
+            Method::Rc => None,
+        }
+    }
+
     /// Display order of the per-environment table (`assets/results/paper/paper.md`).
     pub const ORDER: [&str; 9] = [
         RISC,
@@ -89,6 +106,19 @@ impl PaperEnv {
         match self {
             PaperEnv::Tabletop => "Tabletop",
             other => other.csv_name(),
+        }
+    }
+
+    /// The paper's environment that is the same task as ours (only the tasks ported as
+    /// such; our 2D analogs of the others have none).
+    pub fn of_task(task: crate::config::EnvName) -> Option<Self> {
+        use crate::config::EnvName;
+        match task {
+            EnvName::Tabletop => Some(PaperEnv::Tabletop),
+            EnvName::Door => Some(PaperEnv::SawyerDoor),
+            EnvName::Peg => Some(PaperEnv::SawyerPeg),
+            EnvName::Minitaur => Some(PaperEnv::Minitaur),
+            EnvName::FourRooms | EnvName::TabletopPhysics | EnvName::PointMass => None,
         }
     }
 
@@ -310,12 +340,40 @@ impl PaperData {
         Ok(runs)
     }
 
+    /// The runs of EARL result CSVs given as `(name, bytes)` (the playground's viewer,
+    /// which fetches `risc.csv` and `baselines.csv` beside the page), as
+    /// [`PaperData::load_runs_csv`] reads files.
+    ///
+    /// # Errors
+    /// As [`PaperData::load_runs_csv`], naming the file.
+    pub fn runs_from_csv_bytes(files: Vec<(String, Vec<u8>)>) -> Result<Vec<Run>, ReportError> {
+        let (mut runs, mut index) = (Vec::new(), HashMap::new());
+        for (name, bytes) in files {
+            let path = PathBuf::from(name);
+            let csv = CsvFile::from_bytes(&path, bytes)?;
+            Self::append_runs(csv, &path, &mut runs, &mut index)?;
+        }
+        for run in &mut runs {
+            run.points
+                .sort_by(|a, b| a.train_step.total_cmp(&b.train_step));
+        }
+        Ok(runs)
+    }
+
     pub(super) fn append_runs_csv(
         path: &Path,
         runs: &mut Vec<Run>,
         index: &mut HashMap<(PaperEnv, String, u32), usize>,
     ) -> Result<(), ReportError> {
-        let mut csv = CsvFile::open(path)?;
+        Self::append_runs(CsvFile::open(path)?, path, runs, index)
+    }
+
+    fn append_runs(
+        mut csv: CsvFile,
+        path: &Path,
+        runs: &mut Vec<Run>,
+        index: &mut HashMap<(PaperEnv, String, u32), usize>,
+    ) -> Result<(), ReportError> {
         let step_col = csv.column("train_step")?;
         let returns_col = csv.column("returns")?;
         let method_col = csv.column("method")?;
@@ -445,7 +503,7 @@ impl PaperData {
 pub(super) struct CsvFile {
     path: PathBuf,
     headers: csv::StringRecord,
-    reader: csv::Reader<std::fs::File>,
+    reader: csv::Reader<Box<dyn std::io::Read>>,
     record: csv::StringRecord,
 }
 
@@ -455,9 +513,18 @@ impl CsvFile {
             path: path.to_path_buf(),
             source,
         })?;
+        Self::from_reader(path, Box::new(file))
+    }
+
+    /// The CSV in `bytes`, named `path` in errors.
+    pub(super) fn from_bytes(path: &Path, bytes: Vec<u8>) -> Result<Self, ReportError> {
+        Self::from_reader(path, Box::new(std::io::Cursor::new(bytes)))
+    }
+
+    fn from_reader(path: &Path, source: Box<dyn std::io::Read>) -> Result<Self, ReportError> {
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(true)
-            .from_reader(file);
+            .from_reader(source);
         let headers = reader
             .headers()
             .map_err(|source| ReportError::Csv {
