@@ -218,17 +218,23 @@ fn viewer_harness(mut viewer: risc::ui::viewer::Viewer, size: egui::Vec2) -> Har
 }
 
 /// The viewer's timeline on the committed tabletop RISC run at 150k: the marker on every
-/// chart, the deployed policy of the 150k snapshot after its 200-step episode (the goal
-/// reached), and the success-critic slice at its last state.
+/// chart, the paper's 5-seed RISC curve beside ours, the deployed policy of the 150k
+/// snapshot after its 200-step episode (the goal reached), and the success-critic slice at
+/// its last state.
 #[test]
 fn viewer_timeline_snapshot() {
     let mut viewer = risc::ui::viewer::Viewer::new();
     let files = run_files("assets/results/tabletop/viewer/tabletop-risc-s0");
     viewer.open_files("tabletop-risc-s0", files, false);
+    viewer.receive();
     viewer.seek(150_000);
     viewer.advance(200);
     let status = viewer.status();
     assert_eq!(status["runs"][0]["results"][0]["success"], true, "{status}");
+    assert!(
+        status["runs"][0]["paper_points"].as_u64() > Some(40),
+        "the paper's RISC curve: {status}"
+    );
     let mut harness = viewer_harness(viewer, egui::vec2(1000.0, 820.0));
     harness.run();
     harness.snapshot("viewer_timeline");

@@ -75,6 +75,8 @@ try {
   console.log(`opened ${TABLETOP} in ${((Date.now() - loadStart) / 1000).toFixed(2)} s as the test polls ` +
     `(fetch ${ms.read.toFixed(0)} ms, parse ${ms.parse.toFixed(0)} ms, first deployed episode ${ms.deploy.toFixed(0)} ms; ` +
     `${v.runs[0].snapshots.length} snapshots)`);
+  v = await until("the paper's curve", v => v.runs[0].paper_points > 0);
+  console.log(`the paper's RISC tabletop curve: ${v.runs[0].paper_points} points (${v.paper})`);
   for (const [step, expect] of [[150000, true], [50000, false]]) {
     const said = evalAt(TABLETOP, step);
     if ((said === 1) !== expect && (said === 0) === expect) fail(`eval.csv at ${step} says ${said}`);

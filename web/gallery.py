@@ -4,7 +4,8 @@
 Only the files the viewer reads are copied (config.toml, eval.csv, phases.csv or
 phases.csv.gz, fig3.jsonl, snapshots/index.csv and snapshots/step-*.bin; the same list as
 `src/ui/gallery.rs`), and runs/index.json lists them:
-{"runs": [{"path", "env", "method", "seed", "train_steps", "files"}]}.
+{"runs": [{"path", "env", "method", "seed", "train_steps", "files"}]}; and the paper's EARL
+curves (assets/paper/risc.csv, baselines.csv) into DIST/paper/ for the viewer's charts.
 
 Usage: web/gallery.py DIST            (trunk runs it as a post-build hook on its staging dir)
 """
@@ -54,6 +55,11 @@ def main():
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, "index.json"), "w") as f:
         json.dump({"runs": runs}, f, indent=1)
+    # The paper's EARL curves, drawn beside a run of the same task and method.
+    paper = os.path.join(dist, "paper")
+    os.makedirs(paper, exist_ok=True)
+    for name in ["risc.csv", "baselines.csv"]:
+        shutil.copyfile(os.path.join(ROOT, "..", "paper", name), os.path.join(paper, name))
     size = sum(os.path.getsize(os.path.join(d, n)) for d, _, ns in os.walk(out) for n in ns)
     print(f"gallery: {len(runs)} runs, {size / 1e6:.1f} MB in {out}")
 

@@ -693,6 +693,7 @@ impl PlaygroundApp {
             phases: self.phases.iter().collect(),
             marker: None,
             x_max: None,
+            paper: None,
         }
         .ui(ui, vec2(330.0, 180.0), 2);
     }

@@ -9,6 +9,14 @@ use crate::env::{Direction, EpisodeEnd, Truncation};
 use crate::metrics::PhaseRecord;
 use egui::{Color32, Ui, Vec2};
 
+/// The paper's curve of the same task and method, drawn on the eval chart.
+pub struct PaperSeries {
+    /// On the return chart (the walker, scored by return) rather than the success chart.
+    pub on_return: bool,
+    /// The curve.
+    pub series: Series,
+}
+
 /// The charts of one run.
 pub struct RunCharts<'a> {
     /// `(step, success, return)` per evaluation.
@@ -19,6 +27,8 @@ pub struct RunCharts<'a> {
     pub marker: Option<u64>,
     /// A common x range `0 … x_max` (runs side by side); `None`: from the data.
     pub x_max: Option<u64>,
+    /// The paper's curve, where there is one.
+    pub paper: Option<PaperSeries>,
 }
 
 impl RunCharts<'_> {
@@ -81,8 +91,12 @@ impl RunCharts<'_> {
         let evals = |f: fn(&(u64, f64, f64)) -> f64| -> Vec<(f64, f64)> {
             self.evals.iter().map(|e| (e.0 as f64, f(e))).collect()
         };
-        let success = [Self::series("success", FORWARD, evals(|e| e.1))];
-        let ret = [Self::series("return", FORWARD, evals(|e| e.2))];
+        let mut success = vec![Self::series("success", FORWARD, evals(|e| e.1))];
+        let mut ret = vec![Self::series("return", FORWARD, evals(|e| e.2))];
+        if let Some(p) = &self.paper {
+            let chart = if p.on_return { &mut ret } else { &mut success };
+            chart.push(p.series.clone());
+        }
         let lengths = [
             Self::series("forward", FORWARD, self.phase_lengths(Direction::Forward)),
             Self::series(

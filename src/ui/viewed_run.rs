@@ -2,16 +2,19 @@
 //! step the deployed policy of the nearest snapshot running live in the task's scene (with
 //! its success-critic slice), or on 4rooms the grid with the Figure 3 maps of that step.
 
+use super::curves::Series;
 use super::env_view::EnvView;
 use super::grid_maps::{GridMaps, SIDE};
 use super::heatmap::{HeatmapPanel, ValueRange};
-use super::run_charts::RunCharts;
+use super::run_charts::{PaperSeries, RunCharts};
 use super::scene_view::SceneView;
 use super::slice_map::SliceMap;
 use super::trail::Trail;
 use crate::env::scene::Scene;
 use crate::env::{Direction, EpisodeEnd, FourRoomsLayout, Truncation};
 use crate::metrics::RecordedRun;
+use crate::report::curves::{CurveMetric, MeanCurve};
+use crate::report::paper::{PaperEnv, Run as PaperRun, methods};
 use crate::run::{Deployment, Run};
 use egui::{Color32, RichText, Ui, vec2};
 
@@ -65,6 +68,8 @@ pub struct ViewedRun {
     pub error: Option<String>,
     /// How long it took to open.
     pub timing: LoadTiming,
+    /// The paper's mean curve of the same task and method: `(seeds, (step, value))`.
+    paper: Option<(usize, Vec<(f64, f64)>)>,
 }
 
 impl ViewedRun {
@@ -85,6 +90,38 @@ impl ViewedRun {
             layout: FourRoomsLayout::paper(),
             error: None,
             timing: LoadTiming::default(),
+            paper: None,
+        }
+    }
+
+    /// The paper's environment and method name of this run, if the paper ran both.
+    pub fn paper_key(&self) -> Option<(PaperEnv, &'static str)> {
+        let c = &self.run.config;
+        Some((PaperEnv::of_task(c.env)?, methods::of(c.method)?))
+    }
+
+    /// Takes the paper's mean curve over its seeds for this run's task and method (the
+    /// raw evaluations, unsmoothed, as `risc report --compare-paper` draws them).
+    pub fn set_paper(&mut self, paper: &[PaperRun]) {
+        let Some((env, method)) = self.paper_key() else {
+            return;
+        };
+        let curves: Vec<Vec<(f64, f64)>> = paper
+            .iter()
+            .filter(|r| r.env == env && r.method == method)
+            .map(|r| r.points.iter().map(|p| (p.train_step, p.value)).collect())
+            .collect();
+        if curves.is_empty() {
+            return;
+        }
+        if let Ok(mean) = MeanCurve::from_seeds(&curves, None) {
+            let points = mean
+                .steps
+                .iter()
+                .copied()
+                .zip(mean.mean.iter().copied())
+                .collect();
+            self.paper = Some((curves.len(), points));
         }
     }
 
@@ -260,6 +297,7 @@ impl ViewedRun {
             "maps_step": self.maps.as_ref().map(|m| m.step),
             "scene_shapes": self.scene.scene.as_ref().map(|s| s.shapes.len()),
             "error": self.error,
+            "paper_points": self.paper.as_ref().map(|p| p.1.len()),
             "load_ms": {
                 "read": self.timing.read_ms,
                 "parse": self.timing.parse_ms,
@@ -315,11 +353,24 @@ impl ViewedRun {
         } else {
             vec2(330.0, 170.0)
         };
+        let paper = self.paper.as_ref().map(|(seeds, points)| PaperSeries {
+            on_return: CurveMetric::for_env(c.env) == CurveMetric::Return,
+            series: Series {
+                label: format!("paper ({seeds}-seed mean)"),
+                colour: Color32::from_gray(140),
+                points: points
+                    .iter()
+                    .copied()
+                    .filter(|p| p.0 <= x_max as f64)
+                    .collect(),
+            },
+        });
         RunCharts {
             evals: &evals,
             phases: self.run.phases.iter().collect(),
             marker: Some(step),
             x_max: Some(x_max),
+            paper,
         }
         .ui(ui, size, if narrow { 1 } else { 2 });
     }

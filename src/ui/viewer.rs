@@ -10,6 +10,7 @@ use super::gallery::{Gallery, GalleryEntry};
 use super::viewed_run::{LoadTiming, ViewedRun};
 use crate::metrics::{RecordedRun, RunFile};
 use crate::platform::{self, Instant, ViewerRequest};
+use crate::report::paper::{PaperData, Run as PaperRun};
 use egui::{Color32, RichText, Ui};
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -25,6 +26,8 @@ const MAX_FRAME_S: f64 = 0.25;
 enum Loaded {
     /// A cancelled file dialog.
     Nothing,
+    /// The paper's EARL result CSVs (`risc.csv`, `baselines.csv`).
+    Paper(Result<Vec<(String, Vec<u8>)>, String>),
     Gallery(Result<Gallery, String>),
     Files {
         source: String,
@@ -35,6 +38,17 @@ enum Loaded {
         read_ms: f64,
     },
 }
+
+/// The paper's curves, as far as they are read.
+enum PaperState {
+    NotAsked,
+    Reading,
+    Ready(Vec<PaperRun>),
+    Failed(String),
+}
+
+/// Where the paper's EARL result CSVs are served (beside `runs/`; natively `assets/paper/`).
+const PAPER_CSVS: [&str; 2] = ["../paper/risc.csv", "../paper/baselines.csv"];
 
 /// The viewer's state.
 pub struct Viewer {
@@ -54,6 +68,8 @@ pub struct Viewer {
     wanted: Vec<(String, bool)>,
     inbox: Rc<RefCell<Vec<Loaded>>>,
     loading: usize,
+    /// The paper's learning curves, read once a run of one of its tasks is shown.
+    paper: PaperState,
     path: String,
     filter: String,
 }
@@ -80,6 +96,7 @@ impl Viewer {
             wanted: Vec::new(),
             inbox: Rc::new(RefCell::new(Vec::new())),
             loading: 0,
+            paper: PaperState::NotAsked,
             path: String::new(),
             filter: String::new(),
         }
@@ -170,39 +187,87 @@ impl Viewer {
         self.fetch(entry, beside);
     }
 
-    /// Reads the entry's files concurrently (each read waits for the page's event loop,
-    /// which a slow renderer holds for a frame at a time), delivering them once all are in.
-    fn fetch(&mut self, entry: GalleryEntry, beside: bool) {
+    /// Reads `paths` (under the gallery root) concurrently — each read waits for the
+    /// page's event loop, which a slow renderer holds a frame at a time — and delivers
+    /// `done(files, read_ms)` once all are in, each file named by `names`.
+    fn read_all(
+        &mut self,
+        paths: Vec<(String, String)>,
+        done: impl FnOnce(Result<Vec<(String, Vec<u8>)>, String>, f64) -> Loaded + 'static,
+    ) {
         type Slot = Option<Result<(String, Vec<u8>), String>>;
+        self.loading += 1;
+        let start = Instant::now();
+        let slots: Rc<RefCell<Vec<Slot>>> =
+            Rc::new(RefCell::new((0..paths.len()).map(|_| None).collect()));
+        let done: Rc<RefCell<Option<_>>> = Rc::new(RefCell::new(Some(done)));
+        for (i, (path, name)) in paths.into_iter().enumerate() {
+            let (slots, inbox, done) =
+                (Rc::clone(&slots), Rc::clone(&self.inbox), Rc::clone(&done));
+            platform::spawn(async move {
+                let read = platform::read_served(path).await;
+                let mut s = slots.borrow_mut();
+                s[i] = Some(read.map(|bytes| (name, bytes)));
+                if s.iter().all(Option::is_some)
+                    && let Some(done) = done.borrow_mut().take()
+                {
+                    let files = s.drain(..).flatten().collect::<Result<Vec<_>, _>>();
+                    let ms = start.elapsed().as_secs_f64() * 1000.0;
+                    inbox.borrow_mut().push(done(files, ms));
+                }
+            });
+        }
+    }
+
+    fn fetch(&mut self, entry: GalleryEntry, beside: bool) {
         if entry.files.is_empty() {
             self.error = Some(format!("{}: the gallery lists no files of it", entry.path));
             return;
         }
-        self.loading += 1;
-        let start = Instant::now();
-        let slots: Rc<RefCell<Vec<Slot>>> =
-            Rc::new(RefCell::new((0..entry.files.len()).map(|_| None).collect()));
-        for (i, name) in entry.files.iter().cloned().enumerate() {
-            let (slots, inbox, path) = (
-                Rc::clone(&slots),
-                Rc::clone(&self.inbox),
-                entry.path.clone(),
-            );
-            platform::spawn(async move {
-                let read = platform::read_served(format!("{path}/{name}")).await;
-                let mut s = slots.borrow_mut();
-                s[i] = Some(read.map(|bytes| (name, bytes)));
-                if s.iter().all(Option::is_some) {
-                    let files = s.drain(..).flatten().collect::<Result<Vec<_>, _>>();
-                    inbox.borrow_mut().push(Loaded::Files {
-                        source: path.clone(),
-                        served: Some(path),
-                        beside,
-                        files,
-                        read_ms: start.elapsed().as_secs_f64() * 1000.0,
-                    });
-                }
-            });
+        let paths = entry
+            .files
+            .iter()
+            .map(|f| (format!("{}/{f}", entry.path), f.clone()))
+            .collect();
+        let path = entry.path.clone();
+        self.read_all(paths, move |files, read_ms| Loaded::Files {
+            source: path.clone(),
+            served: Some(path),
+            beside,
+            files,
+            read_ms,
+        });
+    }
+
+    /// Reads the paper's curves the first time a run of one of its tasks is shown.
+    fn ask_paper(&mut self) {
+        let wanted = self.runs.iter().any(|r| r.paper_key().is_some());
+        if !wanted || !matches!(self.paper, PaperState::NotAsked) {
+            return;
+        }
+        self.paper = PaperState::Reading;
+        let paths = PAPER_CSVS
+            .iter()
+            .map(|p| ((*p).to_string(), p.trim_start_matches("../").to_string()))
+            .collect();
+        self.read_all(paths, |files, _| Loaded::Paper(files));
+    }
+
+    /// Parses the paper's CSVs and gives every open run its curve.
+    fn paper_arrived(&mut self, files: Result<Vec<(String, Vec<u8>)>, String>) {
+        let runs = files.and_then(|f| PaperData::runs_from_csv_bytes(f).map_err(|e| e.to_string()));
+        self.paper = match runs {
+            Ok(runs) => PaperState::Ready(runs),
+            Err(e) => PaperState::Failed(e),
+        };
+        self.give_paper_curves();
+    }
+
+    fn give_paper_curves(&mut self) {
+        if let PaperState::Ready(paper) = &self.paper {
+            for r in &mut self.runs {
+                r.set_paper(paper);
+            }
         }
     }
 
@@ -269,6 +334,8 @@ impl Viewer {
         };
         self.runs.push(v);
         self.served.push(served);
+        self.give_paper_curves();
+        self.ask_paper();
     }
 
     /// Moves the timeline to `step` (clamped to the longest open run).
@@ -288,6 +355,11 @@ impl Viewer {
             .max(1)
     }
 
+    /// Takes what the asynchronous reads delivered (natively they complete at once).
+    pub fn receive(&mut self) {
+        self.poll(Vec::new());
+    }
+
     /// Takes what the asynchronous reads delivered, and the test hook's requests.
     fn poll(&mut self, requests: Vec<ViewerRequest>) {
         let delivered: Vec<Loaded> = self.inbox.borrow_mut().drain(..).collect();
@@ -295,6 +367,7 @@ impl Viewer {
             self.loading = self.loading.saturating_sub(1);
             match l {
                 Loaded::Nothing => {}
+                Loaded::Paper(files) => self.paper_arrived(files),
                 Loaded::Gallery(g) => {
                     self.gallery = Some(g);
                     for (path, beside) in std::mem::take(&mut self.wanted) {
@@ -547,6 +620,12 @@ impl Viewer {
             "loading": self.loading(),
             "gallery": self.gallery.as_ref().map(|g| g.as_ref().map_or(0, |g| g.runs.len())),
             "error": self.error,
+            "paper": match &self.paper {
+                PaperState::NotAsked => serde_json::json!("not asked"),
+                PaperState::Reading => serde_json::json!("reading"),
+                PaperState::Ready(r) => serde_json::json!(format!("{} curves", r.len())),
+                PaperState::Failed(e) => serde_json::json!(format!("failed: {e}")),
+            },
             "runs": self.runs.iter().map(ViewedRun::status).collect::<Vec<_>>(),
         })
     }
