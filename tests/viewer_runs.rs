@@ -96,6 +96,13 @@ fn the_deployed_policy_succeeds_at_150k_and_fails_at_50k_as_eval_csv_says() {
     a.finish();
     b.finish();
     assert_eq!((a.reached_at(), a.ret()), (b.reached_at(), b.ret()));
+    // The viewer's next episode reuses the loaded networks: the same as a fresh build.
+    let mut fresh = Deployment::new(&run.config, snap, 8).unwrap();
+    a.restart(8);
+    assert_eq!(a.t(), 0);
+    a.finish();
+    fresh.finish();
+    assert_eq!((a.reached_at(), a.ret()), (fresh.reached_at(), fresh.ret()));
 }
 
 fn error_of(files: &[RunFile]) -> String {

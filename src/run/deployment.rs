@@ -24,6 +24,8 @@ enum Episode {
 pub struct Deployment {
     run: Run,
     snapshot_step: u64,
+    /// The run's master seed (episode `k`'s stream derives from it).
+    seed: u64,
     episode: Episode,
     rng: Rng,
     t: usize,
@@ -40,9 +42,33 @@ impl Deployment {
     pub fn new(config: &ExperimentConfig, snapshot: &Snapshot, index: u64) -> Result<Self> {
         let mut run = Run::new(config.clone())?;
         run.load_snapshot(snapshot)?;
-        let seeds = SeedStream::new(config.seed);
-        let mut rng = seeds.rng(&format!("viewer/episode-{index}"));
-        let episode = match &run {
+        let (episode, rng) = Self::episode_of(&run, config.seed, index);
+        Ok(Self {
+            run,
+            snapshot_step: snapshot.step,
+            seed: config.seed,
+            episode,
+            rng,
+            t: 0,
+            max_steps: config.test_max_steps,
+            reached_at: None,
+            ret: 0.0,
+        })
+    }
+
+    /// Starts episode `index` of the same snapshot afresh, keeping its loaded networks
+    /// (the same episode as [`Deployment::new`] with `index` gives).
+    pub fn restart(&mut self, index: u64) {
+        (self.episode, self.rng) = Self::episode_of(&self.run, self.seed, index);
+        self.t = 0;
+        self.reached_at = None;
+        self.ret = 0.0;
+    }
+
+    /// The env and goal of episode `index`, and the stream it goes on drawing from.
+    fn episode_of(run: &Run, seed: u64, index: u64) -> (Episode, Rng) {
+        let mut rng = SeedStream::new(seed).rng(&format!("viewer/episode-{index}"));
+        let episode = match run {
             Run::Grid(t) => {
                 let layout = t.layout().clone();
                 let mut env = FourRooms::new(layout.clone());
@@ -60,16 +86,7 @@ impl Deployment {
                 Episode::Continuous { env, goal }
             }
         };
-        Ok(Self {
-            run,
-            snapshot_step: snapshot.step,
-            episode,
-            rng,
-            t: 0,
-            max_steps: config.test_max_steps,
-            reached_at: None,
-            ret: 0.0,
-        })
+        (episode, rng)
     }
 
     /// One env step of the deployed policy; `false` (and nothing done) once the episode's

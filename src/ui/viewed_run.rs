@@ -52,8 +52,8 @@ pub struct ViewedRun {
     pub source: String,
     /// Its files.
     pub run: RecordedRun,
-    /// The timeline's step.
-    step: u64,
+    /// The step of the snapshot last deployed or tried.
+    tried: Option<u64>,
     deployment: Option<Deployment>,
     episode: u64,
     held: usize,
@@ -78,7 +78,7 @@ impl ViewedRun {
         Self {
             source,
             run,
-            step: 0,
+            tried: None,
             deployment: None,
             episode: 0,
             held: 0,
@@ -131,9 +131,9 @@ impl ViewedRun {
     }
 
     /// Moves to `step`: the Figure 3 maps of that step and, if the nearest snapshot is
-    /// another than the one deployed, a fresh episode of its policy.
+    /// another than the one last deployed (or tried: a snapshot that cannot run is not
+    /// rebuilt at every step of a playing timeline), a fresh episode of its policy.
     pub fn seek(&mut self, step: u64) {
-        self.step = step;
         self.maps = self
             .run
             .fig3_at(step)
@@ -141,19 +141,12 @@ impl ViewedRun {
         let Some(snap) = self.run.snapshot_near(step) else {
             return;
         };
-        if self.snapshot_step() == Some(snap.step) && self.error.is_none() {
+        if self.tried == Some(snap.step) {
             return;
         }
+        self.tried = Some(snap.step);
         self.results.clear();
         self.episode = 0;
-        self.start_episode();
-    }
-
-    /// Starts episode `self.episode` of the snapshot nearest to the timeline's step.
-    fn start_episode(&mut self) {
-        let Some(snap) = self.run.snapshot_near(self.step) else {
-            return;
-        };
         match Deployment::new(&self.run.config, snap, self.episode) {
             Ok(d) => {
                 self.deployment = Some(d);
@@ -167,6 +160,11 @@ impl ViewedRun {
                 ));
             }
         }
+        self.episode_started();
+    }
+
+    /// Clears the views of the last episode and draws the new one's start.
+    fn episode_started(&mut self) {
         self.held = 0;
         self.scene.trail = Trail::new(400, 8);
         self.grid.clear();
@@ -184,7 +182,10 @@ impl ViewedRun {
             self.held += steps;
             if self.held >= HOLD_STEPS {
                 self.episode += 1;
-                self.start_episode();
+                if let Some(d) = self.deployment.as_mut() {
+                    d.restart(self.episode);
+                }
+                self.episode_started();
             }
             return;
         }
