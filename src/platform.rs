@@ -73,8 +73,6 @@ pub enum ViewerRequest {
     },
     /// Move the timeline to this train step.
     Seek(u64),
-    /// Read these files as if the user had dropped them: `(name, bytes)`.
-    Drop(Vec<(String, Vec<u8>)>),
 }
 
 /// Queues a viewer request (the browser test's hook).
@@ -122,36 +120,18 @@ pub async fn read_served(path: String) -> Result<Vec<u8>, String> {
     }
 }
 
-/// The files of a directory and of its `snapshots/` (natively dropped run directories).
-#[cfg(not(target_arch = "wasm32"))]
-fn dir_files(dir: &std::path::Path) -> Result<Vec<(String, Vec<u8>)>, String> {
-    let mut out = Vec::new();
-    for (sub, d) in [
-        ("", dir.to_path_buf()),
-        ("snapshots/", dir.join("snapshots")),
-    ] {
-        let Ok(entries) = std::fs::read_dir(&d) else {
-            continue;
-        };
-        let mut paths: Vec<_> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
-        paths.sort();
-        for p in paths.into_iter().filter(|p| p.is_file()) {
-            let name = p
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let bytes = std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))?;
-            out.push((format!("{sub}{name}"), bytes));
-        }
-    }
-    Ok(out)
+/// A file dropped on the window or the page.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Dropped {
+    /// A file: its name and contents.
+    File(String, Vec<u8>),
+    /// A directory (natively only; the browser gives no directories).
+    Dir(std::path::PathBuf),
 }
 
-/// Reads dropped files as `(name, bytes)`; natively a dropped directory gives its files
-/// and those of its `snapshots/`. The error names the file.
-pub async fn read_dropped(
-    files: Vec<egui::DroppedFileHandle>,
-) -> Result<Vec<(String, Vec<u8>)>, String> {
+/// Reads dropped files; a dropped directory (natively) is passed on as a path. The error
+/// names the file.
+pub async fn read_dropped(files: Vec<egui::DroppedFileHandle>) -> Result<Vec<Dropped>, String> {
     let mut out = Vec::new();
     for f in files {
         let p = f.path();
@@ -160,15 +140,18 @@ pub async fn read_dropped(
             |n| n.to_string_lossy().into_owned(),
         );
         #[cfg(target_arch = "wasm32")]
-        out.push((
+        out.push(Dropped::File(
             name.clone(),
             f.bytes_async().await.map_err(|e| format!("{name}: {e}"))?,
         ));
         #[cfg(not(target_arch = "wasm32"))]
         if p.is_dir() {
-            out.extend(dir_files(p)?);
+            out.push(Dropped::Dir(p.to_path_buf()));
         } else {
-            out.push((name.clone(), f.bytes().map_err(|e| format!("{name}: {e}"))?));
+            out.push(Dropped::File(
+                name.clone(),
+                f.bytes().map_err(|e| format!("{name}: {e}"))?,
+            ));
         }
     }
     Ok(out)

@@ -332,12 +332,36 @@ impl RecordedRun {
     /// # Errors
     /// [`Error::Io`] for an unreadable file, else as [`RecordedRun::from_files`].
     pub fn from_dir(dir: &std::path::Path) -> Result<Self> {
-        let files = read_dir_files(dir)?;
+        let files = Self::read_dir(dir)?;
         let name = dir.file_name().map_or_else(
             || dir.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
         );
         Self::from_files(&name, &files)
+    }
+
+    /// The files of the run in `dir` that [`RecordedRun::from_files`] reads (from `dir`
+    /// and `dir/snapshots`), named relative to `dir`.
+    ///
+    /// # Errors
+    /// [`Error::Io`] for an unreadable directory.
+    pub fn file_names(dir: &std::path::Path) -> Result<Vec<String>> {
+        file_names(dir)
+    }
+
+    /// Those files, read.
+    ///
+    /// # Errors
+    /// [`Error::Io`] for an unreadable directory or file.
+    pub fn read_dir(dir: &std::path::Path) -> Result<Vec<RunFile>> {
+        file_names(dir)?
+            .into_iter()
+            .map(|name| {
+                let p = dir.join(&name);
+                let bytes = std::fs::read(&p).map_err(|e| Error::io(&p, e))?;
+                Ok(RunFile { name, bytes })
+            })
+            .collect()
     }
 
     /// The last step the run recorded anything at (its length so far).
@@ -372,32 +396,28 @@ impl RecordedRun {
     }
 }
 
-/// The run files in `dir` and `dir/snapshots`, those the viewer does not read left out.
-fn read_dir_files(dir: &std::path::Path) -> Result<Vec<RunFile>> {
-    let mut files = Vec::new();
+/// The names, relative to `dir`, of the files in `dir` and `dir/snapshots` that the viewer
+/// reads, in name order (the rest of a run directory left out).
+fn file_names(dir: &std::path::Path) -> Result<Vec<String>> {
+    let mut names = Vec::new();
     for sub in [None, Some("snapshots")] {
         let d = sub.map_or_else(|| dir.to_path_buf(), |s| dir.join(s));
         if sub.is_some() && !d.is_dir() {
             continue;
         }
-        let mut entries: Vec<_> = std::fs::read_dir(&d)
+        let mut bases: Vec<String> = std::fs::read_dir(&d)
             .map_err(|e| Error::io(&d, e))?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.is_file())
+            .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .filter(|b| !NOT_READ.contains(&b.as_str()) && role(b).is_ok())
             .collect();
-        entries.sort();
-        for p in entries {
-            let base = p
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            if NOT_READ.contains(&base.as_str()) || role(&base).is_err() {
-                continue;
-            }
-            let bytes = std::fs::read(&p).map_err(|e| Error::io(&p, e))?;
-            let name = sub.map_or(base.clone(), |s| format!("{s}/{base}"));
-            files.push(RunFile { name, bytes });
-        }
+        bases.sort();
+        names.extend(
+            bases
+                .into_iter()
+                .map(|b| sub.map_or(b.clone(), |s| format!("{s}/{b}"))),
+        );
     }
-    Ok(files)
+    Ok(names)
 }

@@ -3,6 +3,7 @@
 //! (only the files the viewer reads), or natively the same list scanned from that directory.
 
 use crate::config::ExperimentConfig;
+use crate::metrics::RecordedRun;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -37,32 +38,6 @@ impl GalleryEntry {
 pub struct Gallery {
     /// Every run.
     pub runs: Vec<GalleryEntry>,
-}
-
-/// The files of a run directory the viewer reads (`web/gallery.py` copies the same).
-fn viewer_files(dir: &Path) -> Vec<String> {
-    let mut files: Vec<String> = [
-        "config.toml",
-        "eval.csv",
-        "phases.csv",
-        "phases.csv.gz",
-        "fig3.jsonl",
-    ]
-    .into_iter()
-    .filter(|f| dir.join(f).is_file())
-    .map(String::from)
-    .collect();
-    if let Ok(entries) = std::fs::read_dir(dir.join("snapshots")) {
-        let mut snaps: Vec<String> = entries
-            .filter_map(|e| e.ok())
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .filter(|n| n == "index.csv" || (n.starts_with("step-") && n.ends_with(".bin")))
-            .map(|n| format!("snapshots/{n}"))
-            .collect();
-        snaps.sort();
-        files.extend(snaps);
-    }
-    files
 }
 
 impl Gallery {
@@ -100,7 +75,8 @@ impl Gallery {
                 method: config.method.as_str().to_string(),
                 seed: config.seed,
                 train_steps: config.train_steps,
-                files: viewer_files(&dir),
+                // The files the viewer reads (`web/gallery.py` copies the same).
+                files: RecordedRun::file_names(&dir).unwrap_or_default(),
             });
         }
         runs.sort_by(|a, b| a.path.cmp(&b.path));

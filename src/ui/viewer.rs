@@ -9,7 +9,7 @@
 use super::gallery::{Gallery, GalleryEntry};
 use super::viewed_run::{LoadTiming, ViewedRun};
 use crate::metrics::{RecordedRun, RunFile};
-use crate::platform::{self, Instant, ViewerRequest};
+use crate::platform::{self, Dropped, Instant, ViewerRequest};
 use crate::report::paper::{PaperData, Run as PaperRun};
 use egui::{Color32, RichText, Ui};
 use std::cell::RefCell;
@@ -49,6 +49,22 @@ enum PaperState {
 
 /// Where the paper's EARL result CSVs are served (beside `runs/`; natively `assets/paper/`).
 const PAPER_CSVS: [&str; 2] = ["../paper/risc.csv", "../paper/baselines.csv"];
+
+/// Dropped files as named bytes, a dropped run directory as the files of it the viewer
+/// reads (natively).
+fn dropped_files(dropped: Vec<Dropped>) -> Result<Vec<(String, Vec<u8>)>, String> {
+    let mut out = Vec::new();
+    for d in dropped {
+        match d {
+            Dropped::File(name, bytes) => out.push((name, bytes)),
+            Dropped::Dir(dir) => {
+                let files = RecordedRun::read_dir(&dir).map_err(|e| e.to_string())?;
+                out.extend(files.into_iter().map(|f| (f.name, f.bytes)));
+            }
+        }
+    }
+    Ok(out)
+}
 
 /// The viewer's state.
 pub struct Viewer {
@@ -318,7 +334,8 @@ impl Viewer {
         self.show(ViewedRun::new(source, run), served, beside, timing);
     }
 
-    /// Shows `v` beside the open run or in its place (the older of two goes).
+    /// Shows `v` beside the open run or in its place (the older of two goes), `timing`
+    /// completed with the time its first deployed episode takes to build.
     fn show(&mut self, mut v: ViewedRun, served: Option<String>, beside: bool, timing: LoadTiming) {
         let start = Instant::now();
         self.error = None;
@@ -329,12 +346,14 @@ impl Viewer {
         }
         v.seek(self.step);
         v.timing = LoadTiming {
-            deploy_ms: timing.deploy_ms + start.elapsed().as_secs_f64() * 1000.0,
+            deploy_ms: start.elapsed().as_secs_f64() * 1000.0,
             ..timing
         };
+        if let PaperState::Ready(paper) = &self.paper {
+            v.set_paper(paper);
+        }
         self.runs.push(v);
         self.served.push(served);
-        self.give_paper_curves();
         self.ask_paper();
     }
 
@@ -387,7 +406,6 @@ impl Viewer {
             match r {
                 ViewerRequest::Open { path, beside } => self.open_served(&path, beside),
                 ViewerRequest::Seek(step) => self.seek(step),
-                ViewerRequest::Drop(files) => self.open_files("dropped files", files, false),
             }
         }
     }
@@ -404,7 +422,9 @@ impl Viewer {
                 source: "dropped files".into(),
                 served: None,
                 beside: false,
-                files: platform::read_dropped(dropped).await,
+                files: platform::read_dropped(dropped)
+                    .await
+                    .and_then(dropped_files),
                 read_ms: 0.0,
             }
         });
