@@ -143,7 +143,7 @@ fn linear_with_every_activation() {
                 70,
                 67,
                 |x, y| Op::Linear {
-                    src: x,
+                    src: Slice::all(x),
                     dst: Slice::all(y),
                     layer: layer.clone(),
                     act,
@@ -233,6 +233,51 @@ fn conv2d_and_grid_encoding() {
     });
 }
 
+/// Convolutions wider than one staged block of weights: 17 input channels × 3×3 = 153 taps
+/// (the kernel stages 144 at a time, so a block ends inside a channel), 2×2 and 4×4 kernels,
+/// and 11 output channels (one full and one partial block of 8).
+#[test]
+fn conv2d_across_weight_stages_and_channel_blocks() {
+    with_gpu(|gpu| {
+        let mut rng = Lcg(4);
+        for (in_c, k, side) in [(17, 3, 6), (10, 4, 7), (5, 2, 9)] {
+            let conv = Conv2d {
+                in_channels: in_c,
+                out_channels: 11,
+                kernel: k,
+                in_h: side,
+                in_w: side + 1,
+                offset: 0,
+            };
+            let w = rng.vec(conv.num_params(), 0.3);
+            let p = single(
+                "conv stages",
+                conv.in_len(),
+                conv.out_len(),
+                |x, y| Op::Conv2d {
+                    src: x,
+                    dst: y,
+                    layer: conv.clone(),
+                    act: Act::Tanh,
+                },
+                conv.num_params(),
+            );
+            for n in [1, 3, 70] {
+                let x = rng.vec(n * conv.in_len(), 1.0);
+                compare(
+                    gpu,
+                    &format!("conv {in_c}ch k={k} n={n}"),
+                    &[Job {
+                        program: &p,
+                        weights: &[&w],
+                        input: Input::Dense(&x),
+                    }],
+                );
+            }
+        }
+    });
+}
+
 #[test]
 fn layer_norm_map_heads() {
     with_gpu(|gpu| {
@@ -248,7 +293,7 @@ fn layer_norm_map_heads() {
             50,
             |x, y| Op::LayerNorm {
                 src: x,
-                dst: y,
+                dst: Slice::all(y),
                 layer: norm.clone(),
                 act: Act::Tanh,
             },
@@ -474,7 +519,7 @@ fn weights_are_reuploaded_when_they_change() {
             4,
             2,
             |x, y| Op::Linear {
-                src: x,
+                src: Slice::all(x),
                 dst: Slice::all(y),
                 layer: layer.clone(),
                 act: Act::None,

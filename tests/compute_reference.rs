@@ -8,7 +8,8 @@ use risc::agent::sac::{
     ActorCache, CriticCache, GaussianActor, HeadOutput, TrunkPlacement, TwinCritic,
 };
 use risc::agent::{ConvQNet, ConvQNetConfig, DenseCache, GridInput, Head, QOutput};
-use risc::compute::{CpuEvaluator, Input, Job};
+use risc::compute::program::Op;
+use risc::compute::{CpuEvaluator, Input, Job, Program};
 use risc::env::FourRoomsLayout;
 use risc::seed::SeedStream;
 
@@ -151,6 +152,15 @@ fn sac_programs_match_the_networks() {
         let mut cache = CriticCache::default();
         critic.forward(&params, &x, &mean, n, &mut cache);
         close(&got, critic.min_values(n, &mut cache), 1e-6);
+
+        // One operation (one GPU dispatch) per layer and per unavoidable copy: the trunks
+        // read their input in place and write into the heads' input, and the chain's policy
+        // writes its action there too, so the critic copies only its action and the chain
+        // copies nothing. Critic: load, action copy, trunk linear + norm, 2 heads × 3 linear,
+        // twin-min, store; the chain adds the actor's trunk (2) and its 3 linear layers.
+        let copies = |p: &Program| p.ops.iter().filter(|o| matches!(o, Op::Map { .. })).count();
+        assert_eq!((p_min.ops.len(), copies(&p_min)), (12, 1));
+        assert_eq!((chain.ops.len(), copies(&chain)), (16, 0));
     }
 }
 

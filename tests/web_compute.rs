@@ -120,6 +120,12 @@ async fn webgpu_matches_the_cpu_reference() {
             weights: &[&ap, &cp],
             input: Input::Dense(&x),
         },
+        // Three samples: the linear layers take the one-output-per-invocation kernel.
+        Job {
+            program: &chain,
+            weights: &[&ap, &cp],
+            input: Input::Dense(&x[..3 * og]),
+        },
     ];
     let want = CpuEvaluator::new().evaluate(&jobs).unwrap();
     let got = evaluate(&mut gpu, &jobs).await;

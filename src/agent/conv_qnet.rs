@@ -274,7 +274,7 @@ impl ConvQNet {
         for l in &self.mlp {
             let y = b.region(l.out_dim);
             b.push(Op::Linear {
-                src: x,
+                src: Slice::all(x),
                 dst: Slice::all(y),
                 layer: program::shifted_linear(l, base),
                 act: Act::Relu,
@@ -288,7 +288,7 @@ impl ConvQNet {
             Head::ShiftedSigmoid(c) => Act::ShiftedSigmoid(c),
         };
         b.push(Op::Linear {
-            src: x,
+            src: Slice::all(x),
             dst: Slice::all(q),
             layer: program::shifted_linear(&self.head, base),
             act,

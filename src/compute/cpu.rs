@@ -16,6 +16,7 @@ pub struct CpuEvaluator {
     arena: Vec<f32>,
     scratch: Vec<f32>,
     tmp: Vec<f32>,
+    gathered: Vec<f32>,
     xhat: Vec<f32>,
     rstd: Vec<f32>,
     ready: Option<Result<Vec<Vec<f32>>, ComputeError>>,
@@ -104,7 +105,12 @@ impl CpuEvaluator {
                 layer,
                 act,
             } => {
-                let x = &self.arena[base(*src)..base(*src) + b * width(*src)];
+                let (s0, sw) = p.locate(*src, b);
+                let x = if sw == layer.in_dim {
+                    &self.arena[s0..s0 + b * sw]
+                } else {
+                    gather(&mut self.gathered, &self.arena[s0..], sw, layer.in_dim, b)
+                };
                 self.tmp.resize(b * layer.out_dim, 0.0);
                 layer.forward(w, x, b, &mut self.tmp);
                 apply(&mut self.tmp, *act);
@@ -122,12 +128,14 @@ impl CpuEvaluator {
                 let d = layer.dim;
                 self.xhat.resize(b * d, 0.0);
                 self.rstd.resize(b, 0.0);
-                // `validate` guarantees src < dst.
-                let (lo, hi) = self.arena.split_at_mut(base(*dst));
-                let (x, y) = (&lo[base(*src)..base(*src) + b * d], &mut hi[..b * d]);
-                layer.forward(w, x, b, y, &mut self.xhat, &mut self.rstd);
-                let hi = y;
-                apply(hi, *act);
+                self.tmp.resize(b * d, 0.0);
+                let x = &self.arena[base(*src)..base(*src) + b * d];
+                layer.forward(w, x, b, &mut self.tmp, &mut self.xhat, &mut self.rstd);
+                apply(&mut self.tmp, *act);
+                let (d0, dw) = p.locate(*dst, b);
+                for (i, row) in self.tmp.chunks_exact(d).enumerate() {
+                    self.arena[d0 + i * dw..d0 + i * dw + d].copy_from_slice(row);
+                }
             }
             Op::Map {
                 src,
@@ -184,6 +192,15 @@ impl CpuEvaluator {
             }
         }
     }
+}
+
+/// The first `cols` columns of `b` rows `stride` apart, made contiguous in `buf`.
+fn gather<'a>(buf: &'a mut Vec<f32>, x: &[f32], stride: usize, cols: usize, b: usize) -> &'a [f32] {
+    buf.clear();
+    for i in 0..b {
+        buf.extend_from_slice(&x[i * stride..i * stride + cols]);
+    }
+    buf
 }
 
 /// Applies `act` in place with the `nn` activation functions.

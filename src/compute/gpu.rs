@@ -8,7 +8,9 @@
 //! its parameters from a 256-byte-aligned slot of one uniform buffer (dynamic offsets).
 
 use super::program::{InputKind, Op, Program, Slice};
-use super::shaders::{self, Kernel, OpParams, WORKGROUP};
+use super::shaders::{
+    self, CONV_CHANNELS, Kernel, LINEAR_ROWS_MAX, LINEAR_TILE, OpParams, WORKGROUP,
+};
 use super::{ComputeError, Input, Job, QEvaluator};
 use std::collections::HashMap;
 use std::hash::{Hash, Hasher};
@@ -602,7 +604,7 @@ fn lower(p: &Program, op: &Op, b: usize) -> (Kernel, OpParams, [u32; 3]) {
             q.f0 = act.constant();
             let grid = [
                 groups(layer.out_h() * layer.out_w()),
-                layer.out_channels as u32,
+                (layer.out_channels as u32).div_ceil(CONV_CHANNELS),
                 b32,
             ];
             (Kernel::Conv2d, q, grid)
@@ -613,15 +615,19 @@ fn lower(p: &Program, op: &Op, b: usize) -> (Kernel, OpParams, [u32; 3]) {
             layer,
             act,
         } => {
-            q.src = base(*src);
-            q.src_stride = width(*src);
+            (q.src, q.src_stride) = at(*src);
             (q.dst, q.dst_stride) = at(*dst);
             q.in_dim = layer.in_dim as u32;
             q.out_dim = layer.out_dim as u32;
             q.w_off = layer.offset as u32;
             q.act = act.code();
             q.f0 = act.constant();
-            (Kernel::Linear, q, [groups(layer.out_dim), b32, 1])
+            if b32 <= LINEAR_ROWS_MAX {
+                (Kernel::LinearRows, q, [groups(layer.out_dim), b32, 1])
+            } else {
+                let tiles = |n: usize| (n as u32).div_ceil(LINEAR_TILE);
+                (Kernel::Linear, q, [tiles(layer.out_dim), tiles(b), 1])
+            }
         }
         Op::LayerNorm {
             src,
@@ -631,8 +637,7 @@ fn lower(p: &Program, op: &Op, b: usize) -> (Kernel, OpParams, [u32; 3]) {
         } => {
             q.src = base(*src);
             q.src_stride = width(*src);
-            q.dst = base(*dst);
-            q.dst_stride = width(*dst);
+            (q.dst, q.dst_stride) = at(*dst);
             q.in_dim = layer.dim as u32;
             q.w_off = layer.offset as u32;
             q.act = act.code();

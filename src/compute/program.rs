@@ -105,10 +105,10 @@ pub enum Op {
         /// Fused activation.
         act: Act,
     },
-    /// `x·Wᵀ + b` from the whole of region `src` into `dst`, then `act`.
+    /// `x·Wᵀ + b` from the `in_dim` columns at `src` into `dst`, then `act`.
     Linear {
-        /// Input region (`in_dim` wide).
-        src: usize,
+        /// Input columns (`in_dim` of them), in another region than `dst`.
+        src: Slice,
         /// Output columns.
         dst: Slice,
         /// The layer.
@@ -116,12 +116,12 @@ pub enum Op {
         /// Fused activation.
         act: Act,
     },
-    /// LayerNorm from region `src` to region `dst`, then `act`.
+    /// LayerNorm from region `src` to the `dim` columns at `dst`, then `act`.
     LayerNorm {
         /// Input region (`dim` wide).
         src: usize,
-        /// Output region.
-        dst: usize,
+        /// Output columns, in another region than `src`.
+        dst: Slice,
         /// The layer.
         layer: LayerNorm,
         /// Fused activation.
@@ -266,16 +266,17 @@ impl Program {
                 Op::Linear {
                     src, dst, layer, ..
                 } => {
-                    width(*src) == Some(layer.in_dim)
+                    src.region != dst.region
+                        && fits(*src, layer.in_dim)
                         && fits(*dst, layer.out_dim)
                         && layer.offset + layer.num_params() <= w
                 }
                 Op::LayerNorm {
                     src, dst, layer, ..
                 } => {
-                    src < dst
+                    *src != dst.region
                         && width(*src) == Some(layer.dim)
-                        && width(*dst) == Some(layer.dim)
+                        && fits(*dst, layer.dim)
                         && layer.offset + layer.num_params() <= w
                 }
                 Op::Map {

@@ -17,8 +17,8 @@ pub enum CriticOutput {
     Min,
 }
 
-/// `trunk(x)` into a new region: `Linear → LayerNorm → tanh`.
-fn trunk(b: &mut ProgramBuilder, base: usize, t: &Trunk, x: usize) -> usize {
+/// `trunk(x)` into the columns `out`: `Linear → LayerNorm → tanh`.
+fn trunk(b: &mut ProgramBuilder, base: usize, t: &Trunk, x: Slice, out: Slice) {
     let z = b.region(t.dim());
     b.push(Op::Linear {
         src: x,
@@ -26,14 +26,12 @@ fn trunk(b: &mut ProgramBuilder, base: usize, t: &Trunk, x: usize) -> usize {
         layer: program::shifted_linear(&t.linear, base),
         act: Act::None,
     });
-    let h = b.region(t.dim());
     b.push(Op::LayerNorm {
         src: z,
-        dst: h,
+        dst: out,
         layer: program::shifted_norm(&t.norm(), base),
         act: Act::Tanh,
     });
-    h
 }
 
 /// `mlp(x)` with ReLUs between layers (and after the last if the MLP says so), the last
@@ -57,7 +55,7 @@ fn mlp(
             ),
         };
         b.push(Op::Linear {
-            src: x,
+            src: Slice::all(x),
             dst,
             layer: program::shifted_linear(l, base),
             act,
@@ -67,29 +65,21 @@ fn mlp(
     x
 }
 
-/// The critic heads on `trunk(x) ⊕ action`; returns the region of the head values.
+/// The concatenation region `trunk ⊕ action` of `critic` (the heads' input).
+fn concat_region(b: &mut ProgramBuilder, critic: &TwinCritic) -> usize {
+    b.region(critic.trunk.dim() + critic.act_dim())
+}
+
+/// The critic heads on `c = trunk(x) ⊕ action`, the action already in `c`'s last columns;
+/// returns the region of the head values.
 fn critic_heads(
     b: &mut ProgramBuilder,
     base: usize,
     critic: &TwinCritic,
-    x: usize,
-    action: Slice,
+    x: Slice,
+    c: usize,
 ) -> usize {
-    let h = trunk(b, base, &critic.trunk, x);
-    let (t, k) = (critic.trunk.dim(), critic.act_dim());
-    let c = b.region(t + k);
-    b.push(Op::Map {
-        src: Slice::all(h),
-        dst: Slice::all(c),
-        width: t,
-        act: Act::None,
-    });
-    b.push(Op::Map {
-        src: action,
-        dst: Slice { region: c, col: t },
-        width: k,
-        act: Act::None,
-    });
+    trunk(b, base, &critic.trunk, x, Slice::all(c));
     let v = b.region(critic.heads.len());
     let act = match critic.output {
         HeadOutput::Linear => Act::None,
@@ -153,34 +143,36 @@ impl TwinCritic {
         let base = b.part(self.num_params());
         let x = b.region(i + k);
         b.push(Op::LoadDense { dst: x });
-        let obs = b.region(i);
+        let c = concat_region(&mut b, self);
         b.push(Op::Map {
-            src: Slice::all(x),
-            dst: Slice::all(obs),
-            width: i,
+            src: Slice { region: x, col: i },
+            dst: Slice {
+                region: c,
+                col: self.trunk.dim(),
+            },
+            width: k,
             act: Act::None,
         });
-        let v = critic_heads(&mut b, base, self, obs, Slice { region: x, col: i });
+        let v = critic_heads(&mut b, base, self, Slice::all(x), c);
         finish_values(b, self, v, output)
     }
 }
 
-/// `tanh(mean)` of the actor on `x` into a new region.
-fn policy_mean(b: &mut ProgramBuilder, base: usize, actor: &GaussianActor, x: usize) -> usize {
-    let h = trunk(b, base, &actor.trunk, x);
+/// `tanh(mean)` of the actor on region `x` into the columns `out`.
+fn policy_mean(b: &mut ProgramBuilder, base: usize, actor: &GaussianActor, x: usize, out: Slice) {
+    let h = b.region(actor.trunk.dim());
+    trunk(b, base, &actor.trunk, Slice::all(x), Slice::all(h));
     let f = if actor.mlp.layers.is_empty() {
         h
     } else {
         mlp(b, base, &actor.mlp, h, None)
     };
-    let a = b.region(actor.act_dim());
     b.push(Op::Linear {
-        src: f,
-        dst: Slice::all(a),
+        src: Slice::all(f),
+        dst: out,
         layer: program::shifted_linear(&actor.mean, base),
         act: Act::Tanh,
     });
-    a
 }
 
 impl GaussianActor {
@@ -195,7 +187,8 @@ impl GaussianActor {
         let base = b.part(self.num_params());
         let x = b.region(i);
         b.push(Op::LoadDense { dst: x });
-        let a = policy_mean(&mut b, base, self, x);
+        let a = b.region(self.act_dim());
+        policy_mean(&mut b, base, self, x, Slice::all(a));
         b.push(Op::Store {
             src: Slice::all(a),
             width: self.act_dim(),
@@ -229,7 +222,13 @@ pub fn policy_value_program(
     let critic_base = b.part(critic.num_params());
     let x = b.region(i);
     b.push(Op::LoadDense { dst: x });
-    let a = policy_mean(&mut b, actor_base, actor, x);
-    let v = critic_heads(&mut b, critic_base, critic, x, Slice::all(a));
+    // The policy's action goes straight into the critic heads' input, after the trunk.
+    let c = concat_region(&mut b, critic);
+    let action = Slice {
+        region: c,
+        col: critic.trunk.dim(),
+    };
+    policy_mean(&mut b, actor_base, actor, x, action);
+    let v = critic_heads(&mut b, critic_base, critic, Slice::all(x), c);
     finish_values(b, critic, v, output)
 }
