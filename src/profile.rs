@@ -14,6 +14,7 @@
 //! The clock is `web_time::Instant`: `std`'s on native, `performance.now()` in the browser,
 //! so the same zones work in the playground's worker.
 
+use serde::{Deserialize, Serialize};
 use std::cell::{Cell, RefCell};
 use web_time::Instant;
 
@@ -126,8 +127,9 @@ impl Zone {
     }
 }
 
-/// What one thread measured between [`Profiler::start`] and [`Profiler::finish`].
-#[derive(Clone, Debug, Default, PartialEq)]
+/// What one thread measured between [`Profiler::start`] and [`Profiler::finish`] (or up to
+/// a [`Profiler::snapshot`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Profile {
     /// Self time in seconds, indexed like [`Zone::ALL`].
     seconds: [f64; Zone::ALL.len()],
@@ -193,6 +195,20 @@ impl Profiler {
             let mut s = s.borrow_mut();
             s.charge_top(Instant::now());
             std::mem::take(&mut *s).profile
+        })
+    }
+
+    /// What this thread measured since [`Profiler::start`], timing going on (zones still
+    /// open are charged up to now and keep running).
+    pub fn snapshot() -> Profile {
+        STATE.with(|s| {
+            let mut s = s.borrow_mut();
+            let now = Instant::now();
+            s.charge_top(now);
+            if s.mark.is_some() {
+                s.mark = Some(now);
+            }
+            s.profile.clone()
         })
     }
 
@@ -285,6 +301,25 @@ mod tests {
         assert!(
             (p.total_seconds() - p.seconds(Zone::Update) - p.seconds(Zone::Critic)).abs() < 1e-12
         );
+    }
+
+    #[test]
+    fn a_snapshot_keeps_timing_and_charges_each_interval_once() {
+        Profiler::start();
+        let t = Instant::now();
+        let outer = zone(Zone::Critic);
+        spin(0.004);
+        let a = Profiler::snapshot();
+        spin(0.004);
+        drop(outer);
+        let wall = t.elapsed().as_secs_f64();
+        let b = Profiler::finish();
+        assert!(a.seconds(Zone::Critic) >= 0.004, "{a:?}");
+        assert_eq!(a.calls(Zone::Critic), 0, "still open at the snapshot");
+        assert!(b.seconds(Zone::Critic) >= 0.008, "{b:?}");
+        // Charged twice, the time before the snapshot would push the total past the wall.
+        assert!(b.seconds(Zone::Critic) <= wall, "{b:?} over {wall} s");
+        assert_eq!(b.calls(Zone::Critic), 1);
     }
 
     #[test]

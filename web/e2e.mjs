@@ -3,7 +3,7 @@
 //
 //   node web/e2e.mjs [--dist target/dist] [--seconds 20] [--until-success 0.9 --timeout 300]
 //                    [--screenshot e2e.png] [--webgpu] [--train-in worker|page] [--device auto|cpu|gpu]
-//                    [--env door|peg|minitaur|tabletop|…]
+//                    [--env door|peg|minitaur|tabletop|…] [--profile]
 //
 // Serves dist/ on 127.0.0.1, opens the page, presses play through the page's test hook
 // (risc_test_play), waits, and asserts: the step counter advanced, the forward-Q heatmap
@@ -13,6 +13,9 @@
 // run trains (through the URL hash; default: the page's default, a web worker) and the test
 // asserts that the page reports it. --env opens a continuous task with its paper preset;
 // then the checks are that the scene is drawn and the success-critic slice refreshes.
+// --profile prints where the training thread spent its time once learning has begun: the
+// status's zone totals (the zones of `risc bench train`) differenced between the first poll
+// with a critic update and the last, as CPU-ms per env step, beside the wall time per step.
 import fs from 'node:fs';
 import path from 'node:path';
 import { serve, launch, hook, distinctColours } from './e2e-common.mjs';
@@ -62,16 +65,22 @@ try {
   const t0 = Date.now();
   let s = s0;
   let reached = null;
+  let learning = null;
   const limit = untilSuccess ? timeout : seconds;
   while ((Date.now() - t0) / 1000 < limit) {
     await page.waitForTimeout(5000);
     s = await status();
+    s.at = Date.now();
+    if (learning === null && s.profile.zones['update: critic'].calls > 0) learning = s;
     const t = ((Date.now() - t0) / 1000).toFixed(0);
     console.log(`t=${t}s step=${s.step} eval=${s.last_eval_success} best=${s.best_eval_success} ` +
       `fps=${s.fps.toFixed(1)} env_steps/s=${s.env_steps_per_s.toFixed(0)} updates/s=${s.updates_per_s.toFixed(0)}`);
     if (untilSuccess && s.best_eval_success >= Number(untilSuccess)) { reached = t; break; }
   }
   if (!(s.step > 0)) fail(`the step counter did not advance: ${s.step}`);
+  // The training thread's zones reach the page: one env-step entry per step trained.
+  const envSteps = s.profile.zones['env step'].calls;
+  if (envSteps !== s.step) fail(`the status's profile counts ${envSteps} env steps, not ${s.step}`);
   if (env) {
     if (s.task !== env) fail(`the page runs ${s.task}, not ${env}`);
     if (!(s.scene_shapes > 0)) fail(`no scene drawn: ${s.scene_shapes}`);
@@ -79,6 +88,7 @@ try {
     if (s.slice_step === null || s.slice_step === s0.slice_step) fail(`the success-critic slice did not refresh: ${s0.slice_step} -> ${s.slice_step}`);
   } else if (s.q_forward_sum === s0.q_forward_sum) fail('the forward-Q heatmap did not change');
   if (s.error) fail(`app error: ${s.error}`);
+  if (flag('profile')) printProfile(learning, s);
   console.log(s.maps_source);
   if (device === 'gpu' && flag('webgpu') && /CPU/.test(s.maps_source)) fail(`maps not on the GPU: ${s.maps_source}`);
   if (untilSuccess) {
@@ -96,3 +106,19 @@ try {
 }
 if (failures.length) { console.log(`e2e: ${failures.length} failure(s)`); process.exit(1); }
 console.log('e2e: ok');
+
+// The zone table between two statuses: CPU-ms per env step and share, largest first.
+function printProfile(a, b) {
+  if (a === null || b.step <= a.step) { fail('--profile: no learning steps between two polls'); return; }
+  const steps = b.step - a.step;
+  const rows = Object.keys(b.profile.zones).map(z => [z, b.profile.zones[z].s - a.profile.zones[z].s])
+    .filter(([, dt]) => dt > 0).sort((x, y) => y[1] - x[1]);
+  const total = rows.reduce((acc, [, dt]) => acc + dt, 0);
+  const wall = (b.at - a.at) / 1000;
+  console.log(`PROFILE steps ${a.step}..${b.step} (${steps}): wall ${(1000 * wall / steps).toFixed(2)} ms/step ` +
+    `(${(steps / wall).toFixed(1)} env steps/s), inside zones ${(1000 * total / steps).toFixed(2)} ms/step, ` +
+    `GEMM ${(1000 * (b.profile.gemm_s - a.profile.gemm_s) / steps).toFixed(2)} ms/step`);
+  for (const [z, dt] of rows) {
+    console.log(`PROFILE | ${z} | ${(1000 * dt / steps).toFixed(3)} | ${(100 * dt / total).toFixed(1)} % |`);
+  }
+}

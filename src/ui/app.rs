@@ -20,6 +20,7 @@ use crate::env::scene::Role;
 use crate::env::{Cell, Direction, FourRoomsLayout};
 use crate::metrics::PhaseRecord;
 use crate::platform::{self, Instant, TrainingWorker, WorkerMessage};
+use crate::profile::{Profile, Zone};
 use crate::run::{Counters, Phase};
 use egui::{Color32, RichText, Ui, vec2};
 use std::cell::RefCell;
@@ -130,6 +131,8 @@ pub struct PlaygroundApp {
     last_frame: Option<Instant>,
     fps: Rate,
     steps_rate: Rate,
+    /// The training thread's zones since the run was made (the last update's).
+    profile: Profile,
     updates_rate: Rate,
     layout: FourRoomsLayout,
     hash_error: Option<String>,
@@ -187,6 +190,7 @@ impl PlaygroundApp {
             last_frame: None,
             fps: Rate::default(),
             steps_rate: Rate::default(),
+            profile: Profile::default(),
             updates_rate: Rate::default(),
             layout: FourRoomsLayout::paper(),
             hash_error,
@@ -299,6 +303,7 @@ impl PlaygroundApp {
             self.slice = u.slice;
         }
         self.error = u.error;
+        self.profile = u.profile;
         self.steps_rate.add(u.steps_taken as f64);
         self.updates_rate.add(u.updates_taken as f64);
     }
@@ -483,6 +488,7 @@ impl PlaygroundApp {
             "slice_step": self.slice.as_ref().map(|s| s.step),
             "tab": if self.controls.tab == Tab::Watch { "watch" } else { "train" },
             "viewer": self.viewer.status(),
+            "profile": profile_json(&self.profile),
         })
         .to_string()
     }
@@ -777,4 +783,17 @@ impl eframe::App for PlaygroundApp {
     fn ui(&mut self, ui: &mut Ui, _frame: &mut eframe::Frame) {
         self.frame(ui);
     }
+}
+
+/// The training thread's running zone totals for the status: seconds and entries per zone
+/// (the labels of `risc bench train`), and the seconds inside matrix products.
+fn profile_json(p: &Profile) -> serde_json::Value {
+    let zones: serde_json::Map<String, serde_json::Value> = Zone::ALL
+        .iter()
+        .map(|&z| {
+            let v = serde_json::json!({ "s": p.seconds(z), "calls": p.calls(z) });
+            (z.label().to_string(), v)
+        })
+        .collect();
+    serde_json::json!({ "zones": zones, "gemm_s": p.gemm_seconds })
 }

@@ -19,6 +19,7 @@ use crate::env::Cell;
 use crate::env::scene::Scene;
 use crate::metrics::PhaseRecord;
 use crate::platform::Instant;
+use crate::profile::{Profile, Profiler, Zone, zone};
 use crate::run::{ContinuousTrainer, Counters, Phase, Run, StepReport, Trainer};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -27,6 +28,12 @@ use std::collections::VecDeque;
 pub const PHASES_PER_UPDATE: usize = 4000;
 /// The maps are refreshed at most this often while training (ms).
 pub const MAPS_EVERY_MS: f64 = 500.0;
+/// The share of the training thread's time the maps may take: after a refresh that took
+/// `t` ms the next waits at least `t / MAPS_SHARE` ms. In the browser the door's success
+/// slice (1 024 policy and critic evaluations) takes ≈ 90 ms, so at [`MAPS_EVERY_MS`] alone
+/// it took 16 % of the worker (`web/e2e.mjs --profile`); natively a refresh takes a few ms
+/// and the floor of [`MAPS_EVERY_MS`] decides.
+pub const MAPS_SHARE: f64 = 0.05;
 /// Steps of a continuous task's trail (a phase is 200–1000 steps).
 pub const SCENE_TRAIL_STEPS: usize = 300;
 /// Phase ends marked on a continuous task's scene.
@@ -109,6 +116,9 @@ pub struct Update {
     pub slice: Option<SliceMap>,
     /// Why there is no run (a config the controls cannot make).
     pub error: Option<String>,
+    /// Where the session's thread spent its time since the run was made, zone by zone
+    /// (running totals, the same zones as `risc bench train`).
+    pub profile: Profile,
 }
 
 impl Update {
@@ -156,6 +166,8 @@ pub struct Session {
     maps: Option<GridMaps>,
     slice: Option<SliceMap>,
     maps_at: Option<Instant>,
+    /// How long the last refresh of the maps took (ms).
+    maps_ms: f64,
     sent_at: Option<Instant>,
     /// Something changed that the page has not been told.
     dirty: bool,
@@ -189,6 +201,7 @@ impl Session {
             maps: None,
             slice: None,
             maps_at: None,
+            maps_ms: 0.0,
             sent_at: None,
             dirty: false,
             last_tick: (0.0, false),
@@ -213,9 +226,12 @@ impl Session {
                 self.steps_taken = 0;
                 self.updates_taken = 0;
                 self.maps_at = None;
+                self.maps_ms = 0.0;
                 self.sent_at = None;
                 self.maps = None;
                 self.slice = None;
+                // The new run's zones from its first step (for the page's status).
+                Profiler::start();
                 let run = controls.to_config().and_then(|cfg| {
                     let mut run = Run::new(cfg)?;
                     match &mut run {
@@ -340,15 +356,19 @@ impl Session {
         }
         self.steps_taken += done;
         self.updates_taken += run.counters().updates - updates0;
+        let wait = MAPS_EVERY_MS.max(self.maps_ms / MAPS_SHARE);
         let stale = self
             .maps_at
-            .is_none_or(|at| at.elapsed().as_secs_f64() * 1000.0 > MAPS_EVERY_MS);
+            .is_none_or(|at| at.elapsed().as_secs_f64() * 1000.0 > wait);
         if done > 0 && self.maps_on_cpu && stale {
-            self.maps_at = Some(Instant::now());
+            let at = Instant::now();
+            let _maps = zone(Zone::Fig3);
             match run {
                 Run::Grid(t) => self.maps = Some(GridMaps::from_trainer(t)),
                 Run::Continuous(t) => self.slice = SliceMap::from_trainer(t),
             }
+            self.maps_at = Some(at);
+            self.maps_ms = at.elapsed().as_secs_f64() * 1000.0;
         }
         self.dirty |= done > 0;
         done
@@ -405,6 +425,7 @@ impl Session {
                 .map(|t| Scene::of(t.env(), t.phase().goal.as_deref())),
             slice: self.slice.take(),
             error: self.error.clone(),
+            profile: Profiler::snapshot(),
         })
     }
 
@@ -531,6 +552,11 @@ mod tests {
             let last = u.scene_trail.steps().last().map(|&(p, _)| p);
             let now = s.continuous().map(|t| Scene::tracked_point(t.env()));
             assert_eq!(last, now, "{env:?}");
+            // The update carries the thread's zones since the reset: 30 env steps and the
+            // slice refreshed after them.
+            assert_eq!(u.profile.calls(Zone::EnvStep), 30, "{env:?}");
+            assert_eq!(u.profile.calls(Zone::Fig3), 1, "{env:?}");
+            assert!(u.profile.seconds(Zone::EnvStep) > 0.0, "{env:?}");
         }
         // The trail keeps its last SCENE_TRAIL_STEPS steps, and marks a phase end where
         // it happened: the door's first phase ends at its limit (M = 300) at the latest.
