@@ -10,7 +10,9 @@ use anyhow::{Context, Result};
 use risc::agent::sac::program::CriticOutput;
 use risc::agent::sac::{HeadOutput, TrunkPlacement, TwinCritic};
 use risc::agent::{ConvQNet, ConvQNetConfig, DqnConfig, GridDqn, GridInput, Head, QOutput};
-use risc::compute::{CpuEvaluator, DevicePref, GpuEvaluator, Input, Job, Program, QEvaluator};
+use risc::compute::{
+    CpuEvaluator, DevicePref, GpuEvaluator, GpuOptions, Input, Job, Program, QEvaluator,
+};
 use risc::env::{Cell, FourRoomsLayout};
 use risc::seed::SeedStream;
 use std::time::Instant;
@@ -192,15 +194,27 @@ fn table(
     Ok(crossover)
 }
 
-/// Runs the benchmark on the adapter `device` selects (`gpu` accepts software adapters).
+/// Runs the benchmark on the adapter `device` selects: `auto` hardware adapters only (a
+/// machine without one fails, naming what it found), `gpu` software ones too.
 pub fn run(device: DevicePref, max_batch: usize, budget: f64) -> Result<()> {
-    let gpu =
-        pollster::block_on(risc::compute::gpu_for(device)).context("no usable GPU adapter")?;
-    let Some(mut gpu) = gpu else {
-        anyhow::bail!(
-            "--device {device:?} selected the CPU; use --device gpu for software adapters"
-        );
+    let allow_software = match device {
+        DevicePref::Auto => false,
+        DevicePref::Gpu => true,
+        DevicePref::Cpu => anyhow::bail!(
+            "`risc bench gpu --device cpu` has no GPU to measure: use --device auto (hardware \
+             adapters) or --device gpu (software ones too)"
+        ),
     };
+    let mut gpu = pollster::block_on(GpuEvaluator::new(GpuOptions {
+        allow_software,
+        chunk_limit: None,
+    }))
+    .with_context(|| {
+        format!(
+            "--device {}: no usable GPU adapter",
+            if allow_software { "gpu" } else { "auto" }
+        )
+    })?;
     let info = gpu.adapter_info().clone();
     println!("## Batched network evaluation, CPU vs GPU");
     println!(
