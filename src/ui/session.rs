@@ -30,9 +30,9 @@ pub const PHASES_PER_UPDATE: usize = 4000;
 pub const MAPS_EVERY_MS: f64 = 500.0;
 /// The share of the training thread's time the maps may take: after a refresh that took
 /// `t` ms the next waits at least `t / MAPS_SHARE` ms. In the browser the door's success
-/// slice (1 024 policy and critic evaluations) takes ≈ 90 ms, so at [`MAPS_EVERY_MS`] alone
-/// it took 16 % of the worker (`web/e2e.mjs --profile`); natively a refresh takes a few ms
-/// and the floor of [`MAPS_EVERY_MS`] decides.
+/// slice (1 024 policy and critic evaluations) takes 35–90 ms, so at [`MAPS_EVERY_MS`] alone
+/// it took 7–16 % of the worker, the more the busier the machine (`web/e2e.mjs --profile`);
+/// natively a refresh takes a few ms and the floor of [`MAPS_EVERY_MS`] decides.
 pub const MAPS_SHARE: f64 = 0.05;
 /// Steps of a continuous task's trail (a phase is 200–1000 steps).
 pub const SCENE_TRAIL_STEPS: usize = 300;
