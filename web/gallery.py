@@ -3,7 +3,7 @@
 
 Only the files the viewer reads are copied (config.toml, eval.csv, phases.csv or
 phases.csv.gz, fig3.jsonl, snapshots/index.csv and snapshots/step-*.bin; the same list as
-`src/ui/gallery.rs`), and runs/index.json lists them:
+`RecordedRun::file_names` in `src/metrics/recorded_run.rs`), and runs/index.json lists them:
 {"runs": [{"path", "env", "method", "seed", "train_steps", "files"}]}; and the paper's EARL
 curves (assets/paper/risc.csv, baselines.csv) into DIST/paper/ for the viewer's charts.
 

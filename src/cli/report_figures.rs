@@ -103,11 +103,6 @@ fn paper_method(method: &str) -> Option<&'static str> {
     risc::report::paper::methods::of(method.parse::<Method>().ok()?)
 }
 
-/// The paper's environment that is the same task as ours (only the tasks ported as such).
-fn paper_env(task: EnvName) -> Option<PaperEnv> {
-    PaperEnv::of_task(task)
-}
-
 /// The paper's 4rooms gap-curve name of our method.
 fn paper_gap_method(method: &str) -> Option<&'static str> {
     match method.parse::<Method>().ok()? {
@@ -288,7 +283,7 @@ fn paper_curves(
     bands: &mut Vec<Band>,
     notes: &mut Vec<String>,
 ) -> Result<()> {
-    let Some(env) = paper_env(task) else {
+    let Some(env) = PaperEnv::of_task(task) else {
         if task == EnvName::FourRooms {
             notes.push(
                 "The paper's data holds no 4rooms success curves (only the optimal-Q gap, \
@@ -623,7 +618,9 @@ fn compare_paper(
     // evaluations up to the same step.
     let mut earl = String::new();
     for &task in tasks {
-        let Some(env) = paper_env(task) else { continue };
+        let Some(env) = PaperEnv::of_task(task) else {
+            continue;
+        };
         for g in groups.iter().filter(|g| g.task == task) {
             let Some(name) = paper_method(&g.method) else {
                 continue;

@@ -24,8 +24,6 @@ enum Episode {
 pub struct Deployment {
     run: Run,
     snapshot_step: u64,
-    /// The run's master seed (episode `k`'s stream derives from it).
-    seed: u64,
     episode: Episode,
     rng: Rng,
     t: usize,
@@ -42,11 +40,10 @@ impl Deployment {
     pub fn new(config: &ExperimentConfig, snapshot: &Snapshot, index: u64) -> Result<Self> {
         let mut run = Run::new(config.clone())?;
         run.load_snapshot(snapshot)?;
-        let (episode, rng) = Self::episode_of(&run, config.seed, index);
+        let (episode, rng) = Self::episode_of(&run, index);
         Ok(Self {
             run,
             snapshot_step: snapshot.step,
-            seed: config.seed,
             episode,
             rng,
             t: 0,
@@ -59,15 +56,15 @@ impl Deployment {
     /// Starts episode `index` of the same snapshot afresh, keeping its loaded networks
     /// (the same episode as [`Deployment::new`] with `index` gives).
     pub fn restart(&mut self, index: u64) {
-        (self.episode, self.rng) = Self::episode_of(&self.run, self.seed, index);
+        (self.episode, self.rng) = Self::episode_of(&self.run, index);
         self.t = 0;
         self.reached_at = None;
         self.ret = 0.0;
     }
 
     /// The env and goal of episode `index`, and the stream it goes on drawing from.
-    fn episode_of(run: &Run, seed: u64, index: u64) -> (Episode, Rng) {
-        let mut rng = SeedStream::new(seed).rng(&format!("viewer/episode-{index}"));
+    fn episode_of(run: &Run, index: u64) -> (Episode, Rng) {
+        let mut rng = SeedStream::new(run.config().seed).rng(&format!("viewer/episode-{index}"));
         let episode = match run {
             Run::Grid(t) => {
                 let layout = t.layout().clone();

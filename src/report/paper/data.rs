@@ -315,10 +315,7 @@ impl PaperData {
         for name in [Self::BASELINES_CSV, Self::RISC_CSV] {
             Self::append_runs_csv(&dir.join(name), &mut runs, &mut index)?;
         }
-        for run in &mut runs {
-            run.points
-                .sort_by(|a, b| a.train_step.total_cmp(&b.train_step));
-        }
+        Self::sort_points(&mut runs);
         let four_rooms = Self::load_four_rooms_csv(dir.join(Self::FOUR_ROOMS_CSV))?;
         Ok(Self { runs, four_rooms })
     }
@@ -333,10 +330,7 @@ impl PaperData {
     pub fn load_runs_csv(path: impl AsRef<Path>) -> Result<Vec<Run>, ReportError> {
         let mut runs = Vec::new();
         Self::append_runs_csv(path.as_ref(), &mut runs, &mut HashMap::new())?;
-        for run in &mut runs {
-            run.points
-                .sort_by(|a, b| a.train_step.total_cmp(&b.train_step));
-        }
+        Self::sort_points(&mut runs);
         Ok(runs)
     }
 
@@ -353,11 +347,16 @@ impl PaperData {
             let csv = CsvFile::from_bytes(&path, bytes)?;
             Self::append_runs(csv, &path, &mut runs, &mut index)?;
         }
-        for run in &mut runs {
+        Self::sort_points(&mut runs);
+        Ok(runs)
+    }
+
+    /// Puts every run's points in train-step order (the CSVs interleave them).
+    fn sort_points(runs: &mut [Run]) {
+        for run in runs {
             run.points
                 .sort_by(|a, b| a.train_step.total_cmp(&b.train_step));
         }
-        Ok(runs)
     }
 
     pub(super) fn append_runs_csv(
