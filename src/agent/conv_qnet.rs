@@ -152,8 +152,9 @@ impl Window {
     fn len(&self) -> usize {
         (self.y1 - self.y0) * (self.x1 - self.x0)
     }
-    fn contains(&self, y: usize, x: usize) -> bool {
-        (self.y0..self.y1).contains(&y) && (self.x0..self.x1).contains(&x)
+    /// Index of `(c, y, x)` in a stored region laid out `[c][y − y0][x − x0]` from `row`.
+    fn at(&self, c: usize, y: usize, x: usize) -> usize {
+        self.row + (c * (self.y1 - self.y0) + (y - self.y0)) * (self.x1 - self.x0) + (x - self.x0)
     }
     fn positions(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
         (self.y0..self.y1).flat_map(move |y| (self.x0..self.x1).map(move |x| (y, x)))
@@ -174,7 +175,9 @@ pub struct LocalCache {
     /// Per layer, per sample: the stored region (`row` = its offset into `maps`).
     regions: Vec<Vec<Window>>,
     windows: Vec<Vec<Window>>,
-    cols: Vec<Vec<f32>>,
+    /// im2col rows of one chunk of windows (forward), or of every window less the
+    /// background's (backward).
+    cols: Vec<f32>,
     pre: Vec<f32>,
     scratch: Vec<f32>,
     tail: TailCache,
@@ -185,6 +188,8 @@ pub struct LocalCache {
     sum_g: Vec<Vec<f32>>,
     sum_g_next: Vec<Vec<f32>>,
     tmp_map: Vec<f32>,
+    /// The current layer's weight in tap-major column order (see `propagate_windows`).
+    w_taps: Vec<f32>,
 }
 
 impl ConvQNet {
@@ -624,113 +629,182 @@ impl ConvQNet {
         cache.maps.resize(nc, Vec::new());
         cache.regions.resize(nc, Vec::new());
         cache.windows.resize(nc, Vec::new());
-        cache.cols.resize(nc, Vec::new());
         for l in 0..nc {
-            let conv = &self.convs[l];
-            let side = conv.out_h();
-            let npos = side * side;
-            let mut windows = std::mem::take(&mut cache.windows[l]);
-            windows.clear();
-            let mut rows = 0;
-            for &a in &cache.agents {
-                let mut w = self.window(l, a);
-                w.row = rows;
-                rows += w.len();
-                windows.push(w);
-            }
-            let oc = conv.out_channels;
-            let mut regions = std::mem::take(&mut cache.regions[l]);
-            regions.clear();
-            let mut len = 0;
-            for &a in &cache.agents {
-                let mut r = self.region(l, a);
-                r.row = len;
-                len += oc * r.len();
-                regions.push(r);
-            }
+            self.lay_out_windows(l, cache);
             let mut maps = std::mem::take(&mut cache.maps[l]);
-            maps.resize(len, 0.0);
-            for (i, reg) in regions.iter().enumerate() {
-                let bg = &cache.backgrounds[cache.sample_bg[i]].acts[l];
-                let rw = reg.x1 - reg.x0;
-                for c in 0..oc {
-                    for y in reg.y0..reg.y1 {
-                        let dst = reg.row + (c * (reg.y1 - reg.y0) + (y - reg.y0)) * rw;
-                        let src = c * npos + y * side + reg.x0;
-                        maps[dst..dst + rw].copy_from_slice(&bg[src..src + rw]);
-                    }
-                }
-            }
-            let at = |reg: &Window, c: usize, y: usize, x: usize| {
-                reg.row + (c * (reg.y1 - reg.y0) + (y - reg.y0)) * (reg.x1 - reg.x0) + (x - reg.x0)
-            };
+            self.copy_backgrounds(l, cache, &mut maps);
             if l == 0 {
-                // Conv 1: background pre-activation plus the agent's single tap.
-                let w = conv.weight(params);
-                let pl = conv.patch_len();
-                for (i, win) in windows.iter().enumerate() {
-                    let bg = &cache.backgrounds[cache.sample_bg[i]];
-                    let a = cache.agents[i];
-                    let (ay, ax) = (usize::from(a.y), usize::from(a.x));
-                    for (y, x) in win.positions() {
-                        let tap = (ay - y) * 3 + (ax - x); // channel 0 (agent map)
-                        for o in 0..conv.out_channels {
-                            let pre = bg.pre1[o * npos + y * side + x] + w[o * pl + tap];
-                            maps[at(&regions[i], o, y, x)] = pre.max(0.0);
-                        }
-                    }
-                }
+                self.first_layer_windows(params, cache, &mut maps);
             } else {
-                let pl = conv.patch_len();
-                let prev = &cache.maps[l - 1];
-                let cols = &mut cache.cols[l];
-                cols.resize(rows * pl, 0.0);
-                for (i, win) in windows.iter().enumerate() {
-                    // Read the lower layer's stored region through a descriptor of its shape.
-                    let reg = cache.regions[l - 1][i];
-                    let view = Conv2d {
-                        in_h: reg.y1 - reg.y0,
-                        in_w: reg.x1 - reg.x0,
-                        ..conv.clone()
-                    };
-                    let src = &prev[reg.row..reg.row + conv.in_channels * reg.len()];
-                    for (k, (y, x)) in win.positions().enumerate() {
-                        let r = win.row + k;
-                        view.patch_row(
-                            src,
-                            y - reg.y0,
-                            x - reg.x0,
-                            &mut cols[r * pl..(r + 1) * pl],
-                        );
-                    }
-                }
-                cache.pre.resize(rows * oc, 0.0);
-                gemm(
-                    1.0,
-                    MatRef::row_major(cols, rows, pl),
-                    MatRef::row_major(conv.weight(params), oc, pl).t(),
-                    0.0,
-                    MatMut::row_major(&mut cache.pre, rows, oc),
-                );
-                let bias = conv.bias(params);
-                for (i, win) in windows.iter().enumerate() {
-                    for (k, (y, x)) in win.positions().enumerate() {
-                        let r = win.row + k;
-                        for o in 0..oc {
-                            let v = cache.pre[r * oc + o] + bias[o];
-                            maps[at(&regions[i], o, y, x)] = v.max(0.0);
-                        }
-                    }
-                }
+                self.window_conv(params, l, cache, &mut maps);
             }
             cache.maps[l] = maps;
-            cache.regions[l] = regions;
-            cache.windows[l] = windows;
         }
         let flat = std::mem::take(&mut cache.maps[nc - 1]);
         self.tail_forward(params, &flat, b, &mut cache.tail);
         cache.maps[nc - 1] = flat;
         &cache.tail.out
+    }
+
+    /// Layer `l`'s output windows and stored regions of every sample, with their row
+    /// offsets (windows: into the per-row buffers; regions: into `maps[l]`).
+    fn lay_out_windows(&self, l: usize, cache: &mut LocalCache) {
+        let oc = self.convs[l].out_channels;
+        let (mut rows, mut len) = (0, 0);
+        cache.windows[l].clear();
+        cache.regions[l].clear();
+        for &a in &cache.agents {
+            let mut w = self.window(l, a);
+            w.row = rows;
+            rows += w.len();
+            cache.windows[l].push(w);
+            let mut r = self.region(l, a);
+            r.row = len;
+            len += oc * r.len();
+            cache.regions[l].push(r);
+        }
+    }
+
+    /// Fills every sample's stored region of layer `l` with its background's activations.
+    fn copy_backgrounds(&self, l: usize, cache: &LocalCache, maps: &mut Vec<f32>) {
+        let conv = &self.convs[l];
+        let side = conv.out_h();
+        let npos = side * side;
+        let regions = &cache.regions[l];
+        let len = regions
+            .last()
+            .map_or(0, |r| r.row + conv.out_channels * r.len());
+        maps.resize(len, 0.0);
+        for (i, reg) in regions.iter().enumerate() {
+            let bg = &cache.backgrounds[cache.sample_bg[i]].acts[l];
+            let rw = reg.x1 - reg.x0;
+            for c in 0..conv.out_channels {
+                for y in reg.y0..reg.y1 {
+                    let dst = reg.row + (c * (reg.y1 - reg.y0) + (y - reg.y0)) * rw;
+                    let src = c * npos + y * side + reg.x0;
+                    maps[dst..dst + rw].copy_from_slice(&bg[src..src + rw]);
+                }
+            }
+        }
+    }
+
+    /// Conv 1 inside the windows: the background's pre-activation plus the agent's single
+    /// tap (the agent map is one-hot), through the ReLU.
+    fn first_layer_windows(&self, params: &[f32], cache: &LocalCache, maps: &mut [f32]) {
+        let conv = &self.convs[0];
+        let side = conv.out_h();
+        let npos = side * side;
+        let w = conv.weight(params);
+        let pl = conv.patch_len();
+        for (i, win) in cache.windows[0].iter().enumerate() {
+            let bg = &cache.backgrounds[cache.sample_bg[i]];
+            let reg = &cache.regions[0][i];
+            let a = cache.agents[i];
+            let (ay, ax) = (usize::from(a.y), usize::from(a.x));
+            for (y, x) in win.positions() {
+                let tap = (ay - y) * 3 + (ax - x); // channel 0 (agent map)
+                for o in 0..conv.out_channels {
+                    let pre = bg.pre1[o * npos + y * side + x] + w[o * pl + tap];
+                    maps[reg.at(o, y, x)] = pre.max(0.0);
+                }
+            }
+        }
+    }
+
+    /// Conv layer `l ≥ 1` inside the windows: im2col of the lower layer's stored regions,
+    /// one GEMM with the weight, bias and ReLU, written into the stored regions of `maps`.
+    ///
+    /// The im2col rows are built and multiplied a few samples at a time
+    /// ([`WINDOW_CHUNK_ROWS`]), so they stay in cache; every output row is its own dot
+    /// products, so the chunking leaves each value as one GEMM over all rows gives it.
+    fn window_conv(&self, params: &[f32], l: usize, cache: &mut LocalCache, maps: &mut [f32]) {
+        let conv = &self.convs[l];
+        let (oc, pl) = (conv.out_channels, conv.patch_len());
+        let bias = conv.bias(params);
+        let (mut cols, mut pre) = (
+            std::mem::take(&mut cache.cols),
+            std::mem::take(&mut cache.pre),
+        );
+        let windows = &cache.windows[l];
+        let mut first = 0;
+        while first < windows.len() {
+            let row0 = windows[first].row;
+            let end = chunk_end(windows, first);
+            let rows = windows[end - 1].row + windows[end - 1].len() - row0;
+            cols.resize(rows * pl, 0.0);
+            for (i, win) in windows.iter().enumerate().take(end).skip(first) {
+                for (k, (y, x)) in win.positions().enumerate() {
+                    let r = win.row - row0 + k;
+                    self.region_patch(l, cache, i, y, x, &mut cols[r * pl..(r + 1) * pl]);
+                }
+            }
+            pre.resize(rows * oc, 0.0);
+            gemm(
+                1.0,
+                MatRef::row_major(&cols, rows, pl),
+                MatRef::row_major(conv.weight(params), oc, pl).t(),
+                0.0,
+                MatMut::row_major(&mut pre, rows, oc),
+            );
+            for (i, win) in windows.iter().enumerate().take(end).skip(first) {
+                let reg = &cache.regions[l][i];
+                for (k, (y, x)) in win.positions().enumerate() {
+                    let r = win.row - row0 + k;
+                    for o in 0..oc {
+                        maps[reg.at(o, y, x)] = (pre[r * oc + o] + bias[o]).max(0.0);
+                    }
+                }
+            }
+            first = end;
+        }
+        cache.cols = cols;
+        cache.pre = pre;
+    }
+
+    /// The im2col row of conv layer `l ≥ 1` at output `(y, x)` of sample `i` less the
+    /// background's: `s − b` at the taps inside the sample's lower window, and `0` at the
+    /// others, where the sample's stored activations are copies of the background's (so
+    /// `s − b` is `+0.0` there too).
+    fn delta_patch(&self, l: usize, c: &LocalCache, i: usize, y: usize, x: usize, row: &mut [f32]) {
+        let lower = &self.convs[l - 1];
+        let side = lower.out_h();
+        let npos = side * side;
+        let (lwin, reg) = (c.windows[l - 1][i], c.regions[l - 1][i]);
+        let (act, bg) = (&c.maps[l - 1], &c.backgrounds[c.sample_bg[i]].acts[l - 1]);
+        row.fill(0.0);
+        let (ky0, ky1) = (lwin.y0.saturating_sub(y), lwin.y1.saturating_sub(y).min(3));
+        let (kx0, kx1) = (lwin.x0.saturating_sub(x), lwin.x1.saturating_sub(x).min(3));
+        for (ch, taps) in row.chunks_exact_mut(9).enumerate() {
+            for ky in ky0..ky1 {
+                for kx in kx0..kx1 {
+                    let (qy, qx) = (y + ky, x + kx);
+                    taps[ky * 3 + kx] = act[reg.at(ch, qy, qx)] - bg[ch * npos + qy * side + qx];
+                }
+            }
+        }
+    }
+
+    /// The im2col row of conv layer `l ≥ 1` at output `(y, x)` of sample `i`, read from
+    /// the sample's stored region of layer `l − 1`.
+    fn region_patch(
+        &self,
+        l: usize,
+        c: &LocalCache,
+        i: usize,
+        y: usize,
+        x: usize,
+        row: &mut [f32],
+    ) {
+        let conv = &self.convs[l];
+        let reg = c.regions[l - 1][i];
+        // The lower layer's stored region, read through a descriptor of its shape.
+        let view = Conv2d {
+            in_h: reg.y1 - reg.y0,
+            in_w: reg.x1 - reg.x0,
+            ..conv.clone()
+        };
+        let src = &c.maps[l - 1][reg.row..reg.row + conv.in_channels * reg.len()];
+        view.patch_row(src, y - reg.y0, x - reg.x0, row);
     }
 
     /// Exact local backward pass: accumulates the parameter gradient of `Σ dout · out`
@@ -832,97 +906,107 @@ impl ConvQNet {
                 }
                 break;
             }
-            // Δcols = cols − background cols (in place; cols are not needed afterwards).
+            // Δcols = the windows' im2col rows less the background's at the same places.
             {
-                let cols = &mut cache.cols[l];
-                cache.tmp_map.resize(pl, 0.0);
+                let mut cols = std::mem::take(&mut cache.cols);
+                cols.resize(rows * pl, 0.0);
                 for (i, win) in cache.windows[l].iter().enumerate() {
-                    let bg = &cache.backgrounds[cache.sample_bg[i]];
                     for (k, (y, x)) in win.positions().enumerate() {
-                        conv.patch_row(&bg.acts[l - 1], y, x, &mut cache.tmp_map);
-                        let r = win.row + k;
-                        for (c, t) in cols[r * pl..(r + 1) * pl].iter_mut().zip(&cache.tmp_map) {
-                            *c -= t;
-                        }
+                        let row = &mut cols[(win.row + k) * pl..(win.row + k + 1) * pl];
+                        self.delta_patch(l, cache, i, y, x, row);
                     }
                 }
                 gemm(
                     1.0,
                     MatRef::row_major(&cache.g_rows, rows, oc).t(),
-                    MatRef::row_major(cols, rows, pl),
+                    MatRef::row_major(&cols, rows, pl),
                     1.0,
                     MatMut::row_major(&mut grads[wrange.clone()], oc, pl),
                 );
+                cache.cols = cols;
             }
             // (c) Propagate the window gradients to layer l−1.
-            cache.dcols.resize(rows * pl, 0.0);
-            gemm(
-                1.0,
-                MatRef::row_major(&cache.g_rows, rows, oc),
-                MatRef::row_major(conv.weight(params), oc, pl),
-                0.0,
-                MatMut::row_major(&mut cache.dcols, rows, pl),
-            );
-            let lower = &self.convs[l - 1];
-            let (lside, loc) = (lower.out_h(), lower.out_channels);
-            let lnpos = lside * lside;
-            let lol = lower.out_len();
-            // Dense part of the summed map below: background mask ⊙ convᵀ(Σ g).
-            for bgi in 0..nbg {
-                let bg_act = &cache.backgrounds[bgi].acts[l - 1];
-                let next = &mut cache.sum_g_next[bgi];
-                activation::relu_backward(bg_act, next);
-            }
-            let lrows: usize = cache.windows[l - 1].iter().map(Window::len).sum();
-            cache.g_rows_next.resize(lrows * loc, 0.0);
-            cache.tmp_map.resize(lol, 0.0);
-            for i in 0..b {
-                let win = cache.windows[l][i];
-                let lwin = cache.windows[l - 1][i];
-                // convᵀ of this sample's window gradient, restricted to the lower window.
-                let c_map = &mut cache.tmp_map;
-                for (y, x) in lwin.positions() {
-                    for c in 0..loc {
-                        c_map[c * lnpos + y * lside + x] = 0.0;
-                    }
-                }
-                for (k, (y, x)) in win.positions().enumerate() {
-                    let drow = &cache.dcols[(win.row + k) * pl..(win.row + k + 1) * pl];
-                    for c in 0..loc {
-                        for ky in 0..3 {
-                            let qy = y + ky;
-                            for kx in 0..3 {
-                                let qx = x + kx;
-                                if lwin.contains(qy, qx) {
-                                    c_map[c * lnpos + qy * lside + qx] += drow[c * 9 + ky * 3 + kx];
-                                }
-                            }
-                        }
-                    }
-                }
-                let bgi = cache.sample_bg[i];
-                let reg = cache.regions[l - 1][i];
-                let act = &cache.maps[l - 1];
-                let bg_act = &cache.backgrounds[bgi].acts[l - 1];
-                let next = &mut cache.sum_g_next[bgi];
-                let (rh, rw) = (reg.y1 - reg.y0, reg.x1 - reg.x0);
-                for (k, (y, x)) in lwin.positions().enumerate() {
-                    for c in 0..loc {
-                        let idx = c * lnpos + y * lside + x;
-                        let cv = c_map[idx];
-                        let m = act[reg.row + (c * rh + (y - reg.y0)) * rw + (x - reg.x0)] > 0.0;
-                        let mb = bg_act[idx] > 0.0;
-                        cache.g_rows_next[(lwin.row + k) * loc + c] = if m { cv } else { 0.0 };
-                        match (m, mb) {
-                            (true, false) => next[idx] += cv,
-                            (false, true) => next[idx] -= cv,
-                            _ => {}
-                        }
-                    }
-                }
-            }
+            self.propagate_windows(params, l, cache);
             std::mem::swap(&mut cache.sum_g, &mut cache.sum_g_next);
             std::mem::swap(&mut cache.g_rows, &mut cache.g_rows_next);
+        }
+    }
+
+    /// Step (c) of [`ConvQNet::backward_local`] for conv layer `l ≥ 1`: each sample's
+    /// window gradient rows (`g_rows`) through convᵀ into the lower layer's window, masked
+    /// by that sample's ReLU there (`g_rows_next`), and the background mask's corrections
+    /// added to the summed map below (`sum_g_next`, whose dense part is already in place).
+    ///
+    /// `dcols = g_rows · W` is computed with W's columns in tap-major order (`tap · C + c`
+    /// rather than PyTorch's `c · 9 + tap`): a permutation of the product's columns, each
+    /// element summed in the same order, so the values are those of the channel-major
+    /// product; it lets the scatter below add 16 contiguous channels at a time into a
+    /// channel-last map of the lower window. `dcols` is built a chunk of windows at a time,
+    /// as the forward's im2col is.
+    fn propagate_windows(&self, params: &[f32], l: usize, cache: &mut LocalCache) {
+        let conv = &self.convs[l];
+        let (oc, pl) = (conv.out_channels, conv.patch_len());
+        let loc = self.convs[l - 1].out_channels;
+        tap_major(conv.weight(params), oc, loc, &mut cache.w_taps);
+        // Dense part of the summed map below: background mask ⊙ convᵀ(Σ g).
+        for (bg, next) in cache.backgrounds.iter().zip(&mut cache.sum_g_next) {
+            activation::relu_backward(&bg.acts[l - 1], next);
+        }
+        let lrows: usize = cache.windows[l - 1].iter().map(Window::len).sum();
+        cache.g_rows_next.resize(lrows * loc, 0.0);
+        let mut dcols = std::mem::take(&mut cache.dcols);
+        let mut first = 0;
+        while first < cache.batch {
+            let end = chunk_end(&cache.windows[l], first);
+            let row0 = cache.windows[l][first].row;
+            let rows = cache.windows[l][end - 1].row + cache.windows[l][end - 1].len() - row0;
+            dcols.resize(rows * pl, 0.0);
+            gemm(
+                1.0,
+                MatRef::row_major(&cache.g_rows[row0 * oc..(row0 + rows) * oc], rows, oc),
+                MatRef::row_major(&cache.w_taps, oc, pl),
+                0.0,
+                MatMut::row_major(&mut dcols, rows, pl),
+            );
+            for i in first..end {
+                let win = cache.windows[l][i];
+                let drows = &dcols[(win.row - row0) * pl..(win.row - row0 + win.len()) * pl];
+                self.window_to_lower(l, i, drows, cache);
+            }
+            first = end;
+        }
+        cache.dcols = dcols;
+    }
+
+    /// One sample's part of [`ConvQNet::propagate_windows`]: `drows` (its window's rows of
+    /// `dcols`) through convᵀ into the lower window, masked by its ReLU into `g_rows_next`,
+    /// and where its mask differs from the background's, into the summed map below.
+    fn window_to_lower(&self, l: usize, i: usize, drows: &[f32], cache: &mut LocalCache) {
+        let lower = &self.convs[l - 1];
+        let (lside, loc) = (lower.out_h(), lower.out_channels);
+        let lnpos = lside * lside;
+        let lwin = cache.windows[l - 1][i];
+        let c_map = &mut cache.tmp_map;
+        scatter_taps(&cache.windows[l][i], drows, &lwin, loc, c_map);
+        let reg = cache.regions[l - 1][i];
+        let act = &cache.maps[l - 1];
+        let bgi = cache.sample_bg[i];
+        let bg_act = &cache.backgrounds[bgi].acts[l - 1];
+        let next = &mut cache.sum_g_next[bgi];
+        for (k, (y, x)) in lwin.positions().enumerate() {
+            let cm = &c_map[k * loc..(k + 1) * loc];
+            let g = &mut cache.g_rows_next[(lwin.row + k) * loc..(lwin.row + k + 1) * loc];
+            for (c, (&cv, g)) in cm.iter().zip(g).enumerate() {
+                let idx = c * lnpos + y * lside + x;
+                let m = act[reg.at(c, y, x)] > 0.0;
+                let mb = bg_act[idx] > 0.0;
+                *g = if m { cv } else { 0.0 };
+                match (m, mb) {
+                    (true, false) => next[idx] += cv,
+                    (false, true) => next[idx] -= cv,
+                    _ => {}
+                }
+            }
         }
     }
 
@@ -970,6 +1054,61 @@ impl NetCache {
         match evaluation {
             Evaluation::Local => NetCache::Local(Box::default()),
             Evaluation::Dense => NetCache::Dense(Box::default()),
+        }
+    }
+}
+
+/// Rows of im2col (and of its gradient) the local path builds per GEMM: about 300 KB of
+/// `f32` at 144 taps, which stays in L2 between being written and being packed.
+const WINDOW_CHUNK_ROWS: usize = 512;
+
+/// End (exclusive) of the chunk of windows that starts at `first`: windows are added
+/// while the chunk has fewer than [`WINDOW_CHUNK_ROWS`] rows (at least one window).
+fn chunk_end(windows: &[Window], first: usize) -> usize {
+    let row0 = windows[first].row;
+    let mut end = first + 1;
+    while end < windows.len() && windows[end].row - row0 < WINDOW_CHUNK_ROWS {
+        end += 1;
+    }
+    end
+}
+
+/// A 3×3 conv weight `[out, in · 9]` (PyTorch's `c · 9 + tap` columns) with its columns
+/// reordered to `tap · in + c`, into `out`.
+fn tap_major(w: &[f32], n_out: usize, n_in: usize, out: &mut Vec<f32>) {
+    out.resize(n_out * n_in * 9, 0.0);
+    for (src, dst) in w.chunks_exact(n_in * 9).zip(out.chunks_exact_mut(n_in * 9)) {
+        for c in 0..n_in {
+            for tap in 0..9 {
+                dst[tap * n_in + c] = src[c * 9 + tap];
+            }
+        }
+    }
+}
+
+/// convᵀ of one sample's window gradient, restricted to the lower window: `drows` holds
+/// `win`'s rows of `dcols` (tap-major columns, `n_in` channels), and `c_map` receives
+/// `[y − lwin.y0][x − lwin.x0][c]`. Each element sums its contributions in the order of
+/// `win`'s positions, as a channel-major scatter would.
+fn scatter_taps(win: &Window, drows: &[f32], lwin: &Window, n_in: usize, c_map: &mut Vec<f32>) {
+    let lw = lwin.x1 - lwin.x0;
+    c_map.clear();
+    c_map.resize(lwin.len() * n_in, 0.0);
+    let pl = 9 * n_in;
+    for (k, (y, x)) in win.positions().enumerate() {
+        let drow = &drows[k * pl..(k + 1) * pl];
+        // Taps landing inside the lower window: ky with y + ky in [y0, y1), kx likewise.
+        let (ky0, ky1) = (lwin.y0.saturating_sub(y), lwin.y1.saturating_sub(y).min(3));
+        let (kx0, kx1) = (lwin.x0.saturating_sub(x), lwin.x1.saturating_sub(x).min(3));
+        for ky in ky0..ky1 {
+            let qy = y + ky - lwin.y0;
+            for kx in kx0..kx1 {
+                let at = (qy * lw + x + kx - lwin.x0) * n_in;
+                let src = &drow[(ky * 3 + kx) * n_in..(ky * 3 + kx + 1) * n_in];
+                for (d, s) in c_map[at..at + n_in].iter_mut().zip(src) {
+                    *d += s;
+                }
+            }
         }
     }
 }
