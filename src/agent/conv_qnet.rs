@@ -28,6 +28,7 @@ use crate::compute::program::{self, Act, InputKind, Op, ProgramBuilder, Slice};
 use crate::compute::{ComputeError, Program};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
+use std::ops::Range;
 
 /// Architecture of the 4rooms networks (`representation_net` in `risc_4r.yaml`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -155,6 +156,13 @@ impl Window {
     /// Index of `(c, y, x)` in a stored region laid out `[c][y − y0][x − x0]` from `row`.
     fn at(&self, c: usize, y: usize, x: usize) -> usize {
         self.row + (c * (self.y1 - self.y0) + (y - self.y0)) * (self.x1 - self.x0) + (x - self.x0)
+    }
+    /// The taps `(ky, kx)` of a 3×3 kernel at output `(y, x)` of the layer above that land
+    /// inside this window: `ky` with `y + ky` in `[y0, y1)`, `kx` likewise.
+    fn taps_inside(&self, y: usize, x: usize) -> (Range<usize>, Range<usize>) {
+        let ky = self.y0.saturating_sub(y)..self.y1.saturating_sub(y).min(3);
+        let kx = self.x0.saturating_sub(x)..self.x1.saturating_sub(x).min(3);
+        (ky, kx)
     }
     fn positions(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
         (self.y0..self.y1).flat_map(move |y| (self.x0..self.x1).map(move |x| (y, x)))
@@ -680,7 +688,7 @@ impl ConvQNet {
             let rw = reg.x1 - reg.x0;
             for c in 0..conv.out_channels {
                 for y in reg.y0..reg.y1 {
-                    let dst = reg.row + (c * (reg.y1 - reg.y0) + (y - reg.y0)) * rw;
+                    let dst = reg.at(c, y, reg.x0);
                     let src = c * npos + y * side + reg.x0;
                     maps[dst..dst + rw].copy_from_slice(&bg[src..src + rw]);
                 }
@@ -726,16 +734,16 @@ impl ConvQNet {
             std::mem::take(&mut cache.pre),
         );
         let windows = &cache.windows[l];
-        let mut first = 0;
-        while first < windows.len() {
-            let row0 = windows[first].row;
-            let end = chunk_end(windows, first);
-            let rows = windows[end - 1].row + windows[end - 1].len() - row0;
+        for (samples, span) in window_chunks(windows) {
+            let (row0, rows) = (span.start, span.len());
             cols.resize(rows * pl, 0.0);
-            for (i, win) in windows.iter().enumerate().take(end).skip(first) {
+            for i in samples.clone() {
+                let win = &windows[i];
+                let (view, src, reg) = self.lower_region(l, cache, i);
                 for (k, (y, x)) in win.positions().enumerate() {
                     let r = win.row - row0 + k;
-                    self.region_patch(l, cache, i, y, x, &mut cols[r * pl..(r + 1) * pl]);
+                    let row = &mut cols[r * pl..(r + 1) * pl];
+                    view.patch_row(src, y - reg.y0, x - reg.x0, row);
                 }
             }
             pre.resize(rows * oc, 0.0);
@@ -746,8 +754,8 @@ impl ConvQNet {
                 0.0,
                 MatMut::row_major(&mut pre, rows, oc),
             );
-            for (i, win) in windows.iter().enumerate().take(end).skip(first) {
-                let reg = &cache.regions[l][i];
+            for i in samples {
+                let (win, reg) = (&windows[i], &cache.regions[l][i]);
                 for (k, (y, x)) in win.positions().enumerate() {
                     let r = win.row - row0 + k;
                     for o in 0..oc {
@@ -755,7 +763,6 @@ impl ConvQNet {
                     }
                 }
             }
-            first = end;
         }
         cache.cols = cols;
         cache.pre = pre;
@@ -772,11 +779,10 @@ impl ConvQNet {
         let (lwin, reg) = (c.windows[l - 1][i], c.regions[l - 1][i]);
         let (act, bg) = (&c.maps[l - 1], &c.backgrounds[c.sample_bg[i]].acts[l - 1]);
         row.fill(0.0);
-        let (ky0, ky1) = (lwin.y0.saturating_sub(y), lwin.y1.saturating_sub(y).min(3));
-        let (kx0, kx1) = (lwin.x0.saturating_sub(x), lwin.x1.saturating_sub(x).min(3));
+        let (kys, kxs) = lwin.taps_inside(y, x);
         for (ch, taps) in row.chunks_exact_mut(9).enumerate() {
-            for ky in ky0..ky1 {
-                for kx in kx0..kx1 {
+            for ky in kys.clone() {
+                for kx in kxs.clone() {
                     let (qy, qx) = (y + ky, x + kx);
                     taps[ky * 3 + kx] = act[reg.at(ch, qy, qx)] - bg[ch * npos + qy * side + qx];
                 }
@@ -784,27 +790,24 @@ impl ConvQNet {
         }
     }
 
-    /// The im2col row of conv layer `l ≥ 1` at output `(y, x)` of sample `i`, read from
-    /// the sample's stored region of layer `l − 1`.
-    fn region_patch(
+    /// What conv layer `l ≥ 1` reads of sample `i`: a descriptor of the conv over the
+    /// sample's stored region of layer `l − 1` (its shape as the input), that region's
+    /// activations, and the region (im2col row `(y, x)` is the view's `(y − y0, x − x0)`).
+    fn lower_region<'c>(
         &self,
         l: usize,
-        c: &LocalCache,
+        c: &'c LocalCache,
         i: usize,
-        y: usize,
-        x: usize,
-        row: &mut [f32],
-    ) {
+    ) -> (Conv2d, &'c [f32], Window) {
         let conv = &self.convs[l];
         let reg = c.regions[l - 1][i];
-        // The lower layer's stored region, read through a descriptor of its shape.
         let view = Conv2d {
             in_h: reg.y1 - reg.y0,
             in_w: reg.x1 - reg.x0,
             ..conv.clone()
         };
         let src = &c.maps[l - 1][reg.row..reg.row + conv.in_channels * reg.len()];
-        view.patch_row(src, y - reg.y0, x - reg.x0, row);
+        (view, src, reg)
     }
 
     /// Exact local backward pass: accumulates the parameter gradient of `Σ dout · out`
@@ -955,25 +958,21 @@ impl ConvQNet {
         let lrows: usize = cache.windows[l - 1].iter().map(Window::len).sum();
         cache.g_rows_next.resize(lrows * loc, 0.0);
         let mut dcols = std::mem::take(&mut cache.dcols);
-        let mut first = 0;
-        while first < cache.batch {
-            let end = chunk_end(&cache.windows[l], first);
-            let row0 = cache.windows[l][first].row;
-            let rows = cache.windows[l][end - 1].row + cache.windows[l][end - 1].len() - row0;
+        for (samples, span) in window_chunks(&cache.windows[l]) {
+            let (row0, rows) = (span.start, span.len());
             dcols.resize(rows * pl, 0.0);
             gemm(
                 1.0,
-                MatRef::row_major(&cache.g_rows[row0 * oc..(row0 + rows) * oc], rows, oc),
+                MatRef::row_major(&cache.g_rows[span.start * oc..span.end * oc], rows, oc),
                 MatRef::row_major(&cache.w_taps, oc, pl),
                 0.0,
                 MatMut::row_major(&mut dcols, rows, pl),
             );
-            for i in first..end {
+            for i in samples {
                 let win = cache.windows[l][i];
                 let drows = &dcols[(win.row - row0) * pl..(win.row - row0 + win.len()) * pl];
                 self.window_to_lower(l, i, drows, cache);
             }
-            first = end;
         }
         cache.dcols = dcols;
     }
@@ -1062,15 +1061,22 @@ impl NetCache {
 /// `f32` at 144 taps, which stays in L2 between being written and being packed.
 const WINDOW_CHUNK_ROWS: usize = 512;
 
-/// End (exclusive) of the chunk of windows that starts at `first`: windows are added
-/// while the chunk has fewer than [`WINDOW_CHUNK_ROWS`] rows (at least one window).
-fn chunk_end(windows: &[Window], first: usize) -> usize {
-    let row0 = windows[first].row;
-    let mut end = first + 1;
-    while end < windows.len() && windows[end].row - row0 < WINDOW_CHUNK_ROWS {
-        end += 1;
+/// The windows in chunks of about [`WINDOW_CHUNK_ROWS`] rows: each chunk's windows (at
+/// least one) and the rows they cover.
+fn window_chunks(windows: &[Window]) -> Vec<(Range<usize>, Range<usize>)> {
+    let mut chunks = Vec::new();
+    let mut first = 0;
+    while first < windows.len() {
+        let row0 = windows[first].row;
+        let mut end = first + 1;
+        while end < windows.len() && windows[end].row - row0 < WINDOW_CHUNK_ROWS {
+            end += 1;
+        }
+        let last = &windows[end - 1];
+        chunks.push((first..end, row0..last.row + last.len()));
+        first = end;
     }
-    end
+    chunks
 }
 
 /// A 3×3 conv weight `[out, in · 9]` (PyTorch's `c · 9 + tap` columns) with its columns
@@ -1097,12 +1103,10 @@ fn scatter_taps(win: &Window, drows: &[f32], lwin: &Window, n_in: usize, c_map: 
     let pl = 9 * n_in;
     for (k, (y, x)) in win.positions().enumerate() {
         let drow = &drows[k * pl..(k + 1) * pl];
-        // Taps landing inside the lower window: ky with y + ky in [y0, y1), kx likewise.
-        let (ky0, ky1) = (lwin.y0.saturating_sub(y), lwin.y1.saturating_sub(y).min(3));
-        let (kx0, kx1) = (lwin.x0.saturating_sub(x), lwin.x1.saturating_sub(x).min(3));
-        for ky in ky0..ky1 {
+        let (kys, kxs) = lwin.taps_inside(y, x);
+        for ky in kys {
             let qy = y + ky - lwin.y0;
-            for kx in kx0..kx1 {
+            for kx in kxs.clone() {
                 let at = (qy * lw + x + kx - lwin.x0) * n_in;
                 let src = &drow[(ky * 3 + kx) * n_in..(ky * 3 + kx + 1) * n_in];
                 for (d, s) in c_map[at..at + n_in].iter_mut().zip(src) {
