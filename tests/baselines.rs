@@ -12,7 +12,7 @@
 use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTransition};
 use risc::agent::{Discriminator, Intrinsic, MedalConfig, Novelty, R3lConfig};
 use risc::config::{ConfigSources, EnvName, ExperimentConfig, Method};
-use risc::env::{Direction, EpisodeEnd};
+use risc::env::{Direction, EpisodeEnd, tabletop};
 use risc::metrics::FileOffsets;
 use risc::run::{ContinuousTrainer, load_checkpoint_as, save_checkpoint};
 use risc::seed::SeedStream;
@@ -103,6 +103,58 @@ fn each_baseline_reports_itself_and_continues_bit_for_bit_across_a_checkpoint() 
         );
         assert_eq!(Some(diag), loaded.baseline(), "{method:?}");
     }
+}
+
+/// VaPRL relabels the demonstrations too: after the demos themselves, the replay holds
+/// `relabel_goals` copies of each, in order, every copy's goal a state reached at or after
+/// it in its own demo episode, with the reward and terminal of that goal. RISC (no
+/// hindsight) holds the demos alone.
+#[test]
+fn vaprl_relabels_each_demonstration_with_goals_from_its_own_episode() {
+    let cfg = small(Method::Vaprl, 100);
+    let k = cfg.vaprl.relabel_goals;
+    let t = ContinuousTrainer::new(cfg).unwrap();
+    let items = t.forward_agent().replay().items();
+    let demos = t.demo_transitions() as usize;
+    assert!(demos > 1000, "EARL's tabletop demos: {demos}");
+    assert_eq!(
+        items.len(),
+        demos * (1 + k),
+        "the demos and {k} relabels of each"
+    );
+    let (demo, relabels) = items.split_at(demos);
+    let mut mid_episode_goals = 0;
+    for (i, tr) in demo.iter().enumerate() {
+        let end = i + demo[i..].iter().position(|d| d.terminated).unwrap();
+        for copy in &relabels[i * k..(i + 1) * k] {
+            assert_eq!(
+                (&copy.obs, &copy.action, &copy.next_obs),
+                (&tr.obs, &tr.action, &tr.next_obs)
+            );
+            assert!(
+                (i..=end).any(|j| demo[j].next_obs == copy.goal),
+                "transition {i}: a goal reached later in the same episode"
+            );
+            let success = tabletop::success(&copy.next_obs, &copy.goal);
+            assert_eq!(copy.terminated, success, "transition {i}");
+            assert_eq!(
+                copy.reward,
+                f32::from(u8::from(success)),
+                "sparse reward, {i}"
+            );
+            assert!(!copy.truncated);
+            mid_episode_goals += usize::from(!success);
+        }
+    }
+    assert!(
+        mid_episode_goals > demos,
+        "most goals lie further along: {mid_episode_goals}"
+    );
+    let risc = ContinuousTrainer::new(small(Method::Risc, 100)).unwrap();
+    assert_eq!(
+        risc.forward_agent().replay().len() as u64,
+        risc.demo_transitions()
+    );
 }
 
 /// A 1-D segment `x ∈ [−1, 1]`, `x' = clip(x + 0.1·a)`; the goal input is a constant 0.

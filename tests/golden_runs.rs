@@ -8,10 +8,16 @@
 //! The goldens were written by commit 4685c79's binary, before the controller was rewritten
 //! as one type, and are the proof that the rewrite computes what the two trainers computed.
 //! They are never regenerated to fit a change: a change that moves a number on purpose says
-//! so in its commit (cee80af moved the VaPRL entries: every VaPRL `summary.json` gained
-//! `baseline.qualified_subgoal_share`, and the four-goal tabletops' evaluations moved because a
-//! goal's subgoals now come from that goal's demos; door and peg kept their `eval.csv` and
-//! `phases.csv`). `RISC_WRITE_GOLDENS=1 cargo test --test golden_runs` writes the file
+//! so in its commit:
+//! - cee80af moved the VaPRL entries: every VaPRL `summary.json` gained
+//!   `baseline.qualified_subgoal_share`, and the four-goal tabletops' evaluations moved
+//!   because a goal's subgoals now come from that goal's demos (door and peg kept their
+//!   `eval.csv` and `phases.csv`);
+//! - the commit that relabels VaPRL's demonstrations with hindsight goals moved every VaPRL
+//!   pair again (its replay holds `relabel_goals` more copies of each demo); no other pair
+//!   changed.
+//!
+//! `RISC_WRITE_GOLDENS=1 cargo test --test golden_runs` writes the file
 //! anew (for a new pair); a mismatch keeps the run directory under
 //! `target/golden-mismatch/` for a diff.
 #![allow(clippy::unwrap_used)]

@@ -16,7 +16,7 @@
 use super::controller::Controller;
 use super::evaluator::Evaluator;
 use super::snapshot::{Tensor, tensor_values};
-use super::task::{Agents, Learner, Task, Transition};
+use super::task::{Agents, DemoEpisode, Learner, Task, Transition};
 use crate::agent::sac::{SacAgent, SacConfig, SacTransition};
 use crate::agent::{Discriminator, Intrinsic, IntrinsicDiagnostics, Novelty};
 use crate::compute::{Input, Job, QEvaluator};
@@ -325,17 +325,28 @@ impl Task for SacTask {
         (dims.obs == dims.goal).then(|| s.clone())
     }
 
-    fn demo_episodes(&self) -> Result<Vec<Vec<Vec<f32>>>> {
+    fn demo_episodes(&self, d: Direction) -> Result<Vec<DemoEpisode<Self>>> {
         let Some(demos) = self.env.demos()? else {
             return Ok(Vec::new());
         };
         let o = self.env.dims().obs;
-        let states = |episode: &[DemoTransition]| {
-            let mut states: Vec<Vec<f32>> = episode.iter().map(|tr| tr.obs[..o].to_vec()).collect();
-            states.extend(episode.last().map(|tr| tr.next_obs[..o].to_vec()));
-            states
+        let demos = match d {
+            Direction::Forward => &demos.forward,
+            Direction::Backward => &demos.backward,
         };
-        Ok(demos.forward.episodes().into_iter().map(states).collect())
+        let transitions = |episode: &[DemoTransition]| {
+            episode
+                .iter()
+                .map(|tr| {
+                    (
+                        tr.obs[..o].to_vec(),
+                        tr.action.clone(),
+                        tr.next_obs[..o].to_vec(),
+                    )
+                })
+                .collect()
+        };
+        Ok(demos.episodes().into_iter().map(transitions).collect())
     }
 
     fn initial_states(&self) -> Vec<Vec<f32>> {

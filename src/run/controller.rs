@@ -28,7 +28,7 @@ use super::counters::Counters;
 use super::hindsight::Hindsight;
 use super::phase::Phase;
 use super::snapshot::{Snapshot, Tensor};
-use super::task::{Goal, Learner, State, Task, Transition};
+use super::task::{DemoEpisode, Goal, Learner, State, Task, Transition};
 use crate::config::ExperimentConfig;
 use crate::config::{GoalChoice, MethodParts, Relabel, Resets, SwitchRule};
 use crate::env::{Direction, EpisodeEnd, Truncation};
@@ -125,7 +125,7 @@ impl<T: Task> Controller<T> {
                 seeds.rng("relabel"),
             )),
         };
-        Ok(Self {
+        let mut run = Self {
             curriculum,
             next_forward_goal: None,
             hindsight,
@@ -143,13 +143,16 @@ impl<T: Task> Controller<T> {
             counters: Counters::default(),
             evals: Vec::new(),
             config,
-        })
+        };
+        run.relabel_demos(&seeds)?;
+        Ok(run)
     }
 
     /// VaPRL's curriculum over the task's forward demo states.
     fn curriculum_of(task: &T, config: &ExperimentConfig) -> Result<SubgoalCurriculum<State<T>>> {
         let episodes = if config.use_demo {
-            task.demo_episodes()?
+            let episodes = task.demo_episodes(Direction::Forward)?;
+            episodes.into_iter().map(states_of::<T>).collect()
         } else {
             Vec::new()
         };
@@ -223,6 +226,35 @@ impl<T: Task> Controller<T> {
     /// All evaluations so far as `(step, success, return)`.
     pub fn evals(&self) -> &[(u64, f64, f64)] {
         &self.evals
+    }
+
+    /// With hindsight relabelling (VaPRL), relabels every demonstration episode in the
+    /// replays as a phase is relabelled when it ends ([`Hindsight`], goals achieved later
+    /// in the same episode), into the agent that holds it, from the stream
+    /// `relabel/demos`. The agent's own phases never move the mug to where the
+    /// demonstrations carry it, so only the demos' relabels teach it to reach their states,
+    /// which are the curriculum's subgoals.
+    fn relabel_demos(&mut self, seeds: &SeedStream) -> Result<()> {
+        if self.hindsight.is_none() || !self.config.use_demo {
+            return Ok(());
+        }
+        let mut h = Hindsight::new(self.config.vaprl.relabel_goals, seeds.rng("relabel/demos"));
+        let directions: &[Direction] = if self.parts.has_backward() {
+            &[Direction::Forward, Direction::Backward]
+        } else {
+            &[Direction::Forward]
+        };
+        for &d in directions {
+            for episode in self.task.demo_episodes(d)? {
+                for (s, a, s2) in &episode {
+                    h.record(s, a, s2);
+                }
+                for tr in h.relabel(&self.task) {
+                    self.agent_mut(d).store(tr);
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The walker's falls and motor shutdowns so far (`None` for the other tasks).
@@ -527,4 +559,10 @@ impl<T: Task> Controller<T> {
             self.step,
         )
     }
+}
+
+/// A demonstration's states: every transition's `s`, then the last one's `s'`.
+fn states_of<T: Task>(episode: DemoEpisode<T>) -> Vec<State<T>> {
+    let last = episode.last().map(|(_, _, s2)| s2.clone());
+    episode.into_iter().map(|(s, _, _)| s).chain(last).collect()
 }

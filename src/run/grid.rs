@@ -5,7 +5,7 @@
 use super::controller::Controller;
 use super::evaluator::Evaluator;
 use super::snapshot::{Tensor, tensor_values};
-use super::task::{Agents, Learner, Task, Transition};
+use super::task::{Agents, DemoEpisode, Learner, Task, Transition};
 use crate::agent::{GridDqn, GridInput, GridTransition, IntrinsicDiagnostics, QOutput};
 use crate::compute::{ComputeError, Input, Job, QEvaluator};
 use crate::config::ExperimentConfig;
@@ -421,7 +421,7 @@ impl Task for GridTask {
     }
 
     /// 4rooms has no demonstrations.
-    fn demo_episodes(&self) -> Result<Vec<Vec<Cell>>> {
+    fn demo_episodes(&self, _d: Direction) -> Result<Vec<DemoEpisode<Self>>> {
         Ok(Vec::new())
     }
 

@@ -5,7 +5,8 @@
 //! "Hindsight Experience Replay", NeurIPS 2017, the `future` strategy): for transition `i`,
 //! `j ~ U{i, …, n − 1}` and `g = achieved(s'_j)`, with the task's `reward(s'_i, g)` and
 //! `terminated = success(s'_i, g)` (so `j = i` is always a success). Relabelled copies are
-//! never truncated and are not update calls.
+//! never truncated and are not update calls. The demonstrations are relabelled once, when
+//! the run is built, each episode as if it were a phase (`Controller::relabel_demos`).
 
 use super::task::{Action, Goal, State, Task, Transition};
 use crate::seed::Rng;

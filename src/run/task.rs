@@ -121,13 +121,14 @@ pub trait Task: Clone + Debug + Serialize + DeserializeOwned {
     /// The goal state `s` achieves (hindsight relabelling, curriculum subgoals); `None`
     /// when the task's goals are not states.
     fn achieved_goal(&self, s: &State<Self>) -> Option<Goal<Self>>;
-    /// The forward demonstrations, each as its states in order (every transition's
-    /// observation, then the last one's next observation): VaPRL's subgoal candidates,
-    /// a state's index being its timestep. Empty without demos.
+    /// The demonstrations of direction `d` as episodes of `(s, a, s')` in order, whatever
+    /// `use_demo` says: VaPRL's subgoal candidates (the forward ones' states, a state's
+    /// index being its timestep) and what its hindsight relabels. Empty when the task has
+    /// none.
     ///
     /// # Errors
     /// What loading the demos fails with.
-    fn demo_episodes(&self) -> Result<Vec<Vec<State<Self>>>>;
+    fn demo_episodes(&self, d: Direction) -> Result<Vec<DemoEpisode<Self>>>;
     /// The backward goals.
     fn initial_states(&self) -> Vec<Goal<Self>>;
     /// Per-step bookkeeping after the env stepped from `s` to `s2` in direction `d`
@@ -159,3 +160,5 @@ pub type State<T> = <<T as Task>::Agent as Learner>::State;
 pub type Goal<T> = <<T as Task>::Agent as Learner>::Goal;
 /// A task's action type.
 pub type Action<T> = <<T as Task>::Agent as Learner>::Action;
+/// One demonstration episode of a task: its transitions `(s, a, s')` in order.
+pub type DemoEpisode<T> = Vec<(State<T>, Action<T>, State<T>)>;

@@ -39,7 +39,8 @@ pub struct VaprlConfig {
     /// episodes of ≈ 106 steps, so the curriculum can reach ρ0).
     pub epsilon: f32,
     /// Hindsight goals per stored transition (default 4, the RISC authors' rerun): each is
-    /// a state reached later in the same phase (HER's `future` strategy).
+    /// a state reached later in the same phase (HER's `future` strategy). The
+    /// demonstrations in the replay are relabelled the same way, each within its episode.
     pub relabel_goals: usize,
 }
 
