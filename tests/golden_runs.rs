@@ -15,7 +15,9 @@
 //!   `eval.csv` and `phases.csv`);
 //! - the commit that relabels VaPRL's demonstrations with hindsight goals moved every VaPRL
 //!   pair again (its replay holds `relabel_goals` more copies of each demo); no other pair
-//!   changed.
+//!   changed;
+//! - the next one gave every VaPRL `summary.json` `baseline.subgoal_max_value` and
+//!   `mean_subgoal_max_value` (nothing else moved).
 //!
 //! `RISC_WRITE_GOLDENS=1 cargo test --test golden_runs` writes the file
 //! anew (for a new pair); a mismatch keeps the run directory under

@@ -173,6 +173,13 @@ pub struct BaselineDiagnostics {
     /// others fell back to a demonstration's end, at the goal).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub qualified_subgoal_share: Option<f64>,
+    /// VaPRL: the largest success value `V(s, g*)` among the last pick's candidate demo
+    /// states (below `ε` when nothing qualified).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub subgoal_max_value: Option<f64>,
+    /// VaPRL: the mean of that over every pick.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_subgoal_max_value: Option<f64>,
 }
 
 /// The walker's diagnostics (Minitaur2D): falls and overheat shutdowns are absorbing until

@@ -277,6 +277,8 @@ impl<T: Task> Controller<T> {
             subgoal_distance: curriculum.map(|c| c.last_distance),
             mean_subgoal_distance: curriculum.map(|c| c.mean_distance),
             qualified_subgoal_share: curriculum.map(|c| c.qualified_share),
+            subgoal_max_value: curriculum.map(|c| f64::from(c.last_max_value)),
+            mean_subgoal_max_value: curriculum.map(|c| c.mean_max_value),
         })
     }
 

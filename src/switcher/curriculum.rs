@@ -86,11 +86,13 @@ pub struct SubgoalCurriculum<S> {
     picks: u64,
     qualified: u64,
     distance_sum: u64,
-    last: Option<u32>,
+    value_sum: f64,
+    last: Option<(u32, f32)>,
 }
 
 /// What the curriculum reports: the last subgoal's distance to ρ0 (demo timesteps), the
-/// mean over all picks, and the share of picks where some demo state qualified.
+/// mean over all picks, the share of picks where some demo state qualified, and the
+/// largest value among the candidates (whether the critic rates any of them near `ε`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CurriculumStats {
     /// The last subgoal's timestep in its demonstration.
@@ -99,6 +101,10 @@ pub struct CurriculumStats {
     pub mean_distance: f64,
     /// The share of picks with a qualifying state (the rest fell back to a demo's end).
     pub qualified_share: f64,
+    /// The largest `V(s, g*)` among the last pick's candidates.
+    pub last_max_value: f32,
+    /// The mean of that over every pick.
+    pub mean_max_value: f64,
 }
 
 impl<S: Clone> SubgoalCurriculum<S> {
@@ -121,6 +127,7 @@ impl<S: Clone> SubgoalCurriculum<S> {
             picks: 0,
             qualified: 0,
             distance_sum: 0,
+            value_sum: 0.0,
             last: None,
         })
     }
@@ -154,9 +161,18 @@ impl<S: Clone> SubgoalCurriculum<S> {
                 .max_by_key(|&i| (distance[i], std::cmp::Reverse(i)))
                 .unwrap_or(0)
         });
+        let max_value = values[..states.len()].iter().copied().fold(0.0, f32::max);
+        tracing::debug!(
+            candidates = states.len(),
+            max_value,
+            qualified = qualifying.is_some(),
+            distance = distance[i],
+            "VaPRL subgoal"
+        );
         self.picks += 1;
         self.distance_sum += u64::from(distance[i]);
-        self.last = Some(distance[i]);
+        self.value_sum += f64::from(max_value);
+        self.last = Some((distance[i], max_value));
         states[i].clone()
     }
 
@@ -182,10 +198,12 @@ impl<S: Clone> SubgoalCurriculum<S> {
     /// The curriculum's diagnostics, once it has picked.
     pub fn stats(&self) -> Option<CurriculumStats> {
         let picks = self.picks.max(1) as f64;
-        self.last.map(|d| CurriculumStats {
+        self.last.map(|(d, v)| CurriculumStats {
             last_distance: d,
             mean_distance: self.distance_sum as f64 / picks,
             qualified_share: self.qualified as f64 / picks,
+            last_max_value: v,
+            mean_max_value: self.value_sum / picks,
         })
     }
 }
@@ -225,6 +243,9 @@ mod tests {
         assert_eq!(stats.last_distance, 3);
         assert!((stats.mean_distance - (9.0 + 7.0 + 4.0 + 3.0) / 4.0).abs() < 1e-12);
         assert!((stats.qualified_share - 0.75).abs() < 1e-12);
+        // The largest values: 0, then 1 (at the goal) three times.
+        assert_eq!(stats.last_max_value, 1.0);
+        assert!((stats.mean_max_value - 0.75).abs() < 1e-12);
     }
 
     #[test]
