@@ -11,7 +11,19 @@ fn git(args: &[&str]) -> Option<String> {
 }
 
 fn main() {
-    // A new commit moves HEAD's branch ref and rewrites the index.
+    // A new commit moves HEAD's branch ref and rewrites the index; an edit to the sources
+    // makes the tree dirty (without these, a build after an edit kept the last commit's
+    // clean name).
+    for path in [
+        "src",
+        "shaders",
+        "Cargo.toml",
+        "Cargo.lock",
+        "assets/configs",
+        "assets/demos",
+    ] {
+        println!("cargo:rerun-if-changed={path}");
+    }
     println!("cargo:rerun-if-changed=.git/HEAD");
     println!("cargo:rerun-if-changed=.git/index");
     if let Some(reference) = git(&["symbolic-ref", "-q", "HEAD"]) {
