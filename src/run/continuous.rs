@@ -325,15 +325,11 @@ impl Task for SacTask {
         (dims.obs == dims.goal).then(|| s.clone())
     }
 
-    fn demo_episodes(&self, d: Direction) -> Result<Vec<DemoEpisode<Self>>> {
+    fn demo_episodes(&self) -> Result<[Vec<DemoEpisode<Self>>; 2]> {
         let Some(demos) = self.env.demos()? else {
-            return Ok(Vec::new());
+            return Ok([Vec::new(), Vec::new()]);
         };
         let o = self.env.dims().obs;
-        let demos = match d {
-            Direction::Forward => &demos.forward,
-            Direction::Backward => &demos.backward,
-        };
         let transitions = |episode: &[DemoTransition]| {
             episode
                 .iter()
@@ -346,7 +342,8 @@ impl Task for SacTask {
                 })
                 .collect()
         };
-        Ok(demos.episodes().into_iter().map(transitions).collect())
+        let episodes = |d: &Demos| d.episodes().into_iter().map(transitions).collect();
+        Ok([episodes(&demos.forward), episodes(&demos.backward)])
     }
 
     fn initial_states(&self) -> Vec<Vec<f32>> {

@@ -114,9 +114,10 @@ impl<T: Task> Controller<T> {
             task.initial_states(),
             seeds.rng("goals"),
         );
+        let demos = Self::demos_for(&task, &config, &parts)?;
         let curriculum = match parts.goals {
             GoalChoice::TaskGoals => None,
-            GoalChoice::Curriculum => Some(Self::curriculum_of(&task, &config)?),
+            GoalChoice::Curriculum => Some(Self::curriculum_of(&task, &config, &demos[0])?),
         };
         let hindsight = match parts.relabel {
             Relabel::None => None,
@@ -144,18 +145,33 @@ impl<T: Task> Controller<T> {
             evals: Vec::new(),
             config,
         };
-        run.relabel_demos(&seeds)?;
+        run.relabel_demos(demos, &seeds);
         Ok(run)
     }
 
-    /// VaPRL's curriculum over the task's forward demo states.
-    fn curriculum_of(task: &T, config: &ExperimentConfig) -> Result<SubgoalCurriculum<State<T>>> {
-        let episodes = if config.use_demo {
-            let episodes = task.demo_episodes(Direction::Forward)?;
-            episodes.into_iter().map(states_of::<T>).collect()
+    /// The task's demonstrations, forward and backward, when VaPRL's curriculum or
+    /// hindsight reads them (loaded once: door's and peg's are scripted rollouts); empty
+    /// without `use_demo` or for the other methods.
+    fn demos_for(
+        task: &T,
+        config: &ExperimentConfig,
+        parts: &MethodParts,
+    ) -> Result<[Vec<DemoEpisode<T>>; 2]> {
+        let reads = parts.goals == GoalChoice::Curriculum || parts.relabel == Relabel::Hindsight;
+        if config.use_demo && reads {
+            task.demo_episodes()
         } else {
-            Vec::new()
-        };
+            Ok([Vec::new(), Vec::new()])
+        }
+    }
+
+    /// VaPRL's curriculum over the forward demos' states.
+    fn curriculum_of(
+        task: &T,
+        config: &ExperimentConfig,
+        demos: &[DemoEpisode<T>],
+    ) -> Result<SubgoalCurriculum<State<T>>> {
+        let episodes = demos.iter().map(states_of::<T>).collect();
         let curriculum = SubgoalCurriculum::new(episodes, config.vaprl.epsilon)?;
         if task.achieved_goal(curriculum.first_state()).is_none() {
             return Err(Error::config(
@@ -229,24 +245,29 @@ impl<T: Task> Controller<T> {
     }
 
     /// With hindsight relabelling (VaPRL), relabels every demonstration episode in the
-    /// replays as a phase is relabelled when it ends ([`Hindsight`], goals achieved later
-    /// in the same episode), into the agent that holds it, from the stream
-    /// `relabel/demos`. The agent's own phases never move the mug to where the
+    /// replays (`[forward, backward]`; the backward ones only where the method has backward
+    /// phases, as they were loaded) as a phase is relabelled when it ends ([`Hindsight`],
+    /// goals achieved later in the same episode), into the agent that holds it, from the
+    /// stream `relabel/demos`. The agent's own phases never move the mug to where the
     /// demonstrations carry it, so only the demos' relabels teach it to reach their states,
     /// which are the curriculum's subgoals.
-    fn relabel_demos(&mut self, seeds: &SeedStream) -> Result<()> {
-        if self.hindsight.is_none() || !self.config.use_demo {
-            return Ok(());
+    fn relabel_demos(&mut self, demos: [Vec<DemoEpisode<T>>; 2], seeds: &SeedStream) {
+        if self.hindsight.is_none() {
+            return;
         }
         let mut h = Hindsight::new(self.config.vaprl.relabel_goals, seeds.rng("relabel/demos"));
-        let directions: &[Direction] = if self.parts.has_backward() {
-            &[Direction::Forward, Direction::Backward]
+        let [forward, backward] = demos;
+        let backward = if self.parts.has_backward() {
+            backward
         } else {
-            &[Direction::Forward]
+            Vec::new()
         };
-        for &d in directions {
-            for episode in self.task.demo_episodes(d)? {
-                for (s, a, s2) in &episode {
+        for (d, episodes) in [
+            (Direction::Forward, forward),
+            (Direction::Backward, backward),
+        ] {
+            for episode in &episodes {
+                for (s, a, s2) in episode {
                     h.record(s, a, s2);
                 }
                 for tr in h.relabel(&self.task) {
@@ -254,7 +275,6 @@ impl<T: Task> Controller<T> {
                 }
             }
         }
-        Ok(())
     }
 
     /// The walker's falls and motor shutdowns so far (`None` for the other tasks).
@@ -564,7 +584,11 @@ impl<T: Task> Controller<T> {
 }
 
 /// A demonstration's states: every transition's `s`, then the last one's `s'`.
-fn states_of<T: Task>(episode: DemoEpisode<T>) -> Vec<State<T>> {
+fn states_of<T: Task>(episode: &DemoEpisode<T>) -> Vec<State<T>> {
     let last = episode.last().map(|(_, _, s2)| s2.clone());
-    episode.into_iter().map(|(s, _, _)| s).chain(last).collect()
+    episode
+        .iter()
+        .map(|(s, _, _)| s.clone())
+        .chain(last)
+        .collect()
 }

@@ -421,8 +421,8 @@ impl Task for GridTask {
     }
 
     /// 4rooms has no demonstrations.
-    fn demo_episodes(&self, _d: Direction) -> Result<Vec<DemoEpisode<Self>>> {
-        Ok(Vec::new())
+    fn demo_episodes(&self) -> Result<[Vec<DemoEpisode<Self>>; 2]> {
+        Ok([Vec::new(), Vec::new()])
     }
 
     fn observe(&mut self, d: Direction, s: &Cell, s2: &Cell) {

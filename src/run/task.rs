@@ -121,14 +121,14 @@ pub trait Task: Clone + Debug + Serialize + DeserializeOwned {
     /// The goal state `s` achieves (hindsight relabelling, curriculum subgoals); `None`
     /// when the task's goals are not states.
     fn achieved_goal(&self, s: &State<Self>) -> Option<Goal<Self>>;
-    /// The demonstrations of direction `d` as episodes of `(s, a, s')` in order, whatever
-    /// `use_demo` says: VaPRL's subgoal candidates (the forward ones' states, a state's
-    /// index being its timestep) and what its hindsight relabels. Empty when the task has
-    /// none.
+    /// The demonstrations as episodes of `(s, a, s')` in order, forward ones then backward
+    /// ones, whatever `use_demo` says: VaPRL's subgoal candidates (the forward ones' states,
+    /// a state's index being its timestep) and what its hindsight relabels. Empty when the
+    /// task has none.
     ///
     /// # Errors
     /// What loading the demos fails with.
-    fn demo_episodes(&self, d: Direction) -> Result<Vec<DemoEpisode<Self>>>;
+    fn demo_episodes(&self) -> Result<[Vec<DemoEpisode<Self>>; 2]>;
     /// The backward goals.
     fn initial_states(&self) -> Vec<Goal<Self>>;
     /// Per-step bookkeeping after the env stepped from `s` to `s2` in direction `d`
