@@ -23,7 +23,7 @@
 //! run in its directory, for `risc train` and for the Python package (`python/`, whose
 //! `risc.train` is the same driver); [`config::rlhive`] reads the original's YAML configs.
 //!
-//! `nn` (layers on flat parameter vectors, GEMM through `matrixmultiply`) and `compute`
+//! `nn` (layers on flat parameter vectors, GEMM through `rten-gemm` and `matrixmultiply`) and `compute`
 //! (the same networks as programs for batched evaluation: a CPU reference and WGSL kernels
 //! through wgpu) are leaves used by `agent` and `run`; `config` builds everything from typed,
 //! validated TOML; `seed` derives every random stream from one master seed; `report` holds

@@ -194,6 +194,11 @@ enum Command {
         /// Seconds of repetitions per measurement for `gpu`.
         #[arg(long, default_value_t = 0.5)]
         budget: f64,
+        /// sgemm engines: `auto` (per product the faster of rten-gemm and matrixmultiply)
+        /// or `matrixmultiply` alone. `sac` compares several, e.g. `--gemm
+        /// auto,matrixmultiply`; the others take one.
+        #[arg(long = "gemm", value_parser = cli::gemm_parser(), value_delimiter = ',', default_value = "auto")]
+        gemm_engines: Vec<risc::nn::gemm::Engines>,
     },
 }
 
@@ -303,6 +308,7 @@ fn main() -> Result<()> {
             device,
             max_batch,
             budget,
+            gemm_engines,
         } => {
             let train = cli::bench_train::TrainBench {
                 envs,
@@ -313,7 +319,7 @@ fn main() -> Result<()> {
                 csv,
                 sets,
             };
-            cli::bench::command(what, &train, device, max_batch, budget)
+            cli::bench::command(what, &train, (device, max_batch, budget), &gemm_engines)
         }
     }
 }

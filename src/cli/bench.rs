@@ -4,7 +4,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use risc::agent::{DqnConfig, GridDqn, GridTransition};
 use risc::env::{FourRooms, FourRoomsLayout};
-use risc::nn::gemm::{MatMut, MatRef, gemm, macs_done};
+use risc::nn::gemm::{Engines, MatMut, MatRef, engines, gemm, macs_done, set_engines};
 use risc::seed::SeedStream;
 use std::time::Instant;
 
@@ -35,7 +35,7 @@ pub fn gemm_gflops(m: usize, k: usize, n: usize) -> f64 {
 
 /// Prints the GEMM table and returns the large-square roofline (GFLOP/s).
 pub fn gemm_table() -> f64 {
-    println!("## sgemm (matrixmultiply, one thread)");
+    println!("## sgemm (engines: {}, one thread)", engines().as_str());
     println!("| shape (m×k·k×n) | what | GFLOP/s |");
     println!("|---|---|---|");
     let peak = gemm_gflops(512, 512, 512);
@@ -161,8 +161,12 @@ pub fn paths(peak: f64) {
 }
 
 /// SAC updates per second at the paper's size ([256, 256] nets, trunk 50, batch 256) for
-/// tabletop's dimensions (6 + 6 → 3), with the FLOPs per update and the roofline ratio.
-pub fn sac(peak: f64) -> anyhow::Result<()> {
+/// tabletop's dimensions (6 + 6 → 3), with the FLOPs per update and the roofline ratio, for
+/// each of `engines`. The machine's speed drifts between seconds, so the updates are timed in
+/// rounds that alternate the engines, each engine's block of updates beside its own roofline
+/// (the faster of the engines' 512³ products, measured just before it); the table gives the
+/// medians over rounds.
+pub fn sac(engines: &[Engines]) -> anyhow::Result<()> {
     use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTransition};
     let dims = SacDims {
         obs: 6,
@@ -188,31 +192,81 @@ pub fn sac(peak: f64) -> anyhow::Result<()> {
     for _ in 0..1_010 {
         agent.update(transition());
     }
-    let n = 200;
-    let trs: Vec<SacTransition> = (0..n).map(|_| transition()).collect();
-    let cpu0 = risc::metrics::process::cpu_seconds();
-    let t = Instant::now();
-    for tr in trs {
-        agent.update(tr);
-    }
-    let dt = t.elapsed().as_secs_f64();
-    let cpu = risc::metrics::process::cpu_seconds() - cpu0;
     let flops = 2.0 * agent.macs_per_update() as f64;
-    let ups = n as f64 / dt;
+    let (rounds, per_round) = (12, 25);
+    // Per engine: (seconds per update, ratio to the block's roofline) of every round. Wall
+    // time, as the roofline's: the process is one thread (CPU time here counts in 10 ms ticks).
+    let mut rows: Vec<Vec<(f64, f64)>> = vec![Vec::new(); engines.len()];
+    let mut peaks = Vec::new();
+    for _ in 0..rounds {
+        for (e, row) in engines.iter().zip(&mut rows) {
+            let peak = roofline(engines);
+            peaks.push(peak);
+            set_engines(*e);
+            let trs: Vec<SacTransition> = (0..per_round).map(|_| transition()).collect();
+            let t = Instant::now();
+            for tr in trs {
+                agent.update(tr);
+            }
+            let secs = t.elapsed().as_secs_f64() / per_round as f64;
+            row.push((secs, flops / secs / 1e9 / peak));
+        }
+    }
     println!(
         "## SAC update (critic → success critic → actor → α → Polyak), batch 256, [256, 256], 6+6 → 3"
     );
-    println!("| quantity | value |");
-    println!("|---|---|");
-    println!("| updates/s | {ups:.1} |");
-    println!("| CPU ms per update | {:.2} |", 1000.0 * cpu / n as f64);
-    println!("| GFLOP per update | {:.3} |", flops / 1e9);
-    println!("| GFLOP/s | {:.1} |", flops * ups / 1e9);
     println!(
-        "| ratio to the sgemm roofline ({peak:.1} GFLOP/s) | {:.0}% |",
-        100.0 * flops * ups / 1e9 / peak
+        "{rounds} rounds of {per_round} updates per engine, engines alternating; GFLOP per update {:.3}; \
+         roofline per block (best 512³ sgemm of the engines) median {:.1} GFLOP/s, range {:.1}–{:.1}",
+        flops / 1e9,
+        median(&peaks),
+        peaks.iter().copied().fold(f64::INFINITY, f64::min),
+        peaks.iter().copied().fold(0.0, f64::max),
     );
+    println!(
+        "| engines | ms per update | updates/s | GFLOP/s | ratio to the roofline | ratio range |"
+    );
+    println!("|---|---|---|---|---|---|");
+    for (e, row) in engines.iter().zip(&rows) {
+        let ms = median(&row.iter().map(|r| r.0).collect::<Vec<_>>()) * 1000.0;
+        let ratios: Vec<f64> = row.iter().map(|r| r.1).collect();
+        println!(
+            "| {} | {ms:.2} | {:.1} | {:.1} | {:.0} % | {:.0}–{:.0} % |",
+            e.as_str(),
+            1000.0 / ms,
+            flops / ms / 1e6,
+            100.0 * median(&ratios),
+            100.0 * ratios.iter().copied().fold(f64::INFINITY, f64::min),
+            100.0 * ratios.iter().copied().fold(0.0, f64::max),
+        );
+    }
+    set_engines(engines[0]);
     Ok(())
+}
+
+/// The best 512³ sgemm rate any of `engines` reaches now (GFLOP/s).
+fn roofline(engines: &[Engines]) -> f64 {
+    let before = risc::nn::gemm::engines();
+    let best = engines
+        .iter()
+        .map(|&e| {
+            set_engines(e);
+            gemm_gflops(512, 512, 512)
+        })
+        .fold(0.0, f64::max);
+    set_engines(before);
+    best
+}
+
+/// The median of `xs` (the mean of the middle two for an even count; 0 for none).
+fn median(xs: &[f64]) -> f64 {
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
 }
 
 /// What `risc bench` measures.
@@ -236,17 +290,25 @@ pub enum BenchWhat {
 pub fn command(
     what: BenchWhat,
     train: &super::bench_train::TrainBench,
-    device: risc::compute::DevicePref,
-    max_batch: usize,
-    budget: f64,
+    gpu: (risc::compute::DevicePref, usize, f64),
+    gemm_engines: &[Engines],
 ) -> anyhow::Result<()> {
+    let (device, max_batch, budget) = gpu;
+    match (what, gemm_engines) {
+        (_, []) => anyhow::bail!("--gemm: expected at least one engine"),
+        (BenchWhat::Sac, _) | (_, [_]) => {}
+        _ => anyhow::bail!(
+            "--gemm: several engines are compared by `risc bench sac` only; give `{}` one",
+            clap::ValueEnum::to_possible_value(&what)
+                .map(|v| v.get_name().to_owned())
+                .unwrap_or_default()
+        ),
+    }
+    set_engines(gemm_engines[0]);
     if matches!(what, BenchWhat::Gpu) {
         return super::bench_gpu::run(device, max_batch, budget);
     }
-    let needs_peak = matches!(
-        what,
-        BenchWhat::All | BenchWhat::Gemm | BenchWhat::Dqn | BenchWhat::Sac
-    );
+    let needs_peak = matches!(what, BenchWhat::All | BenchWhat::Gemm | BenchWhat::Dqn);
     let peak = if needs_peak { gemm_table() } else { 0.0 };
     if matches!(what, BenchWhat::All | BenchWhat::Env) {
         println!(
@@ -270,7 +332,7 @@ pub fn command(
         paths(peak);
     }
     if matches!(what, BenchWhat::All | BenchWhat::Sac) {
-        sac(peak)?;
+        sac(gemm_engines)?;
     }
     if matches!(what, BenchWhat::All | BenchWhat::Train) {
         super::bench_train::run(train)?;

@@ -34,6 +34,15 @@ pub fn method_parser() -> impl TypedValueParser<Value = Method> {
     PossibleValuesParser::new(names).try_map(|s| s.parse::<Method>())
 }
 
+/// `--gemm`: the sgemm engines [`risc::nn::gemm::Engines`] names.
+pub fn gemm_parser() -> impl TypedValueParser<Value = risc::nn::gemm::Engines> {
+    use risc::nn::gemm::Engines;
+    PossibleValuesParser::new(["auto", "matrixmultiply"]).map(|s| match s.as_str() {
+        "matrixmultiply" => Engines::Matrixmultiply,
+        _ => Engines::Auto,
+    })
+}
+
 /// `--device`.
 pub fn device_parser() -> impl TypedValueParser<Value = DevicePref> {
     PossibleValuesParser::new(["auto", "cpu", "gpu"]).try_map(|s| s.parse::<DevicePref>())

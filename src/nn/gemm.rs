@@ -1,6 +1,19 @@
-//! Matrix products through `matrixmultiply` (sgemm), with a bounds-checked safe wrapper,
-//! and a small GEMV path for batch-1 evaluation.
+//! Matrix products through two sgemm engines, `rten-gemm` and `matrixmultiply`, with a
+//! bounds-checked safe wrapper, and a small GEMV path for batch-1 evaluation.
+//!
+//! Both engines sum every element of `A·B` the same way (fused multiply–adds over `k` in
+//! order, in depth blocks of 256, then `α·AB + β·C`), so they give the same bits: the
+//! test `engines_agree_bit_for_bit` checks it over shapes, transposes, `α` and `β`, and
+//! [`gemm`] takes, for each product, the engine that is faster at its shape (see
+//! `rten_is_faster`). `rten-gemm` packs a row-major `A` faster; `matrixmultiply` is
+//! faster with a transposed `A` (the weight gradients `dYᵀ·X`) and with a short inner
+//! dimension. Neither engine gets threads from here: `rten-gemm`, which would spread a
+//! product over rayon's pool, is given a one-thread global pool (see `one_thread_rayon`);
+//! the two-thread split is [`with_threads`]'.
 #![allow(unsafe_code)]
+
+use rten_gemm::{GemmExecutor, GemmInputA, GemmInputB, GemmOptions};
+use rten_tensor::Matrix;
 
 /// A read-only strided matrix view.
 #[derive(Clone, Copy, Debug)]
@@ -164,24 +177,155 @@ fn gemm_untimed(alpha: f32, a: MatRef<'_>, b: MatRef<'_>, beta: f32, c: MatMut<'
         HELPER.with(|h| {
             let mut h = h.borrow_mut();
             let helper = h.get_or_insert_with(Helper::spawn);
-            helper.run_beside(bottom, || sgemm_checked(alpha, a_top, b, beta, c_top));
+            helper.run_beside(bottom, || product(alpha, a_top, b, beta, c_top));
         });
         return;
     }
-    sgemm_checked(alpha, a, b, beta, c);
+    product(alpha, a, b, beta, c);
 }
 
-/// One half of a split product, as the raw arguments of `sgemm`, for the helper thread.
+/// Which sgemm engines [`gemm`] may use (process-wide; see [`set_engines`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Engines {
+    /// Per product, the faster of `rten-gemm` and `matrixmultiply` (the default).
+    Auto,
+    /// `matrixmultiply` alone (how products ran before `rten-gemm` was added): for
+    /// benchmarks that compare the two, and to rule the engine out when chasing a
+    /// difference. The results are the same bits.
+    Matrixmultiply,
+}
+
+impl Engines {
+    /// The name `risc bench --gemm` takes.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::Matrixmultiply => "matrixmultiply",
+        }
+    }
+}
+
+static MATRIXMULTIPLY_ONLY: std::sync::atomic::AtomicBool =
+    std::sync::atomic::AtomicBool::new(false);
+
+/// Sets the engines every thread's [`gemm`] uses from now on.
+pub fn set_engines(engines: Engines) {
+    MATRIXMULTIPLY_ONLY.store(
+        engines == Engines::Matrixmultiply,
+        std::sync::atomic::Ordering::Relaxed,
+    );
+}
+
+/// The engines [`gemm`] uses now.
+pub fn engines() -> Engines {
+    if MATRIXMULTIPLY_ONLY.load(std::sync::atomic::Ordering::Relaxed) {
+        Engines::Matrixmultiply
+    } else {
+        Engines::Auto
+    }
+}
+
+/// `C ← α·A·B + β·C` on checked views (`k > 0`), by the engine faster at this shape.
+fn product(alpha: f32, a: MatRef<'_>, b: MatRef<'_>, beta: f32, c: MatMut<'_>) {
+    if engines() == Engines::Auto && rten_is_faster(&a, &b, &c) {
+        rten_product(alpha, a, b, beta, c);
+    } else {
+        sgemm_checked(alpha, a, b, beta, c);
+    }
+}
+
+/// Whether `rten-gemm` computes this product faster than `matrixmultiply`. Measured at the
+/// networks' shapes (`assets/results/bench.md`, "Two sgemm engines"): with a row-major `A`
+/// of at least two rows and an inner dimension of at least 32, `rten-gemm` took 0.4–0.85
+/// of the time at 64 rows and more, and at fewer rows when `n ≥ 32`; it was slower with a
+/// transposed `A` (0.85–1.7×), at `k ≤ 16` and for thin products of few rows. One row goes
+/// to `matrixmultiply` always: `rten-gemm` takes a GEMV path there that sums in another
+/// order. Its output must be a dense row-major `m × n` block.
+fn rten_is_faster(a: &MatRef<'_>, b: &MatRef<'_>, c: &MatMut<'_>) -> bool {
+    let (m, k, n) = (a.rows, a.cols, b.cols);
+    a.cs == 1 && m >= 2 && k >= 32 && (m >= 64 || n >= 32) && c.cs == 1 && c.rs == n
+}
+
+thread_local! {
+    /// `rten-gemm`'s executor, with the kernel it picked for this CPU at run time.
+    static RTEN: GemmExecutor<f32> = {
+        one_thread_rayon();
+        GemmExecutor::default()
+    };
+}
+
+/// Makes rayon's global pool one thread, once, before `rten-gemm` first asks its size, so
+/// that a product runs on the thread that calls it (with more, `rten-gemm` would hand its
+/// column blocks to the pool). If the pool was already built, it stays as it is: the column
+/// blocks are independent, so the results are the same bits either way. Where threads
+/// cannot be spawned (wasm in the browser), a failed `build_global` would leave rayon with
+/// no global pool at all, so the global pool is only built if a throw-away one-thread pool
+/// can be; otherwise rayon's own fallback, a pool of the calling thread, serves.
+fn one_thread_rayon() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let one = || rayon::ThreadPoolBuilder::new().num_threads(1);
+        if one().build().is_err() {
+            return;
+        }
+        if let Err(e) = one().build_global() {
+            tracing::debug!("rayon's global pool was already built ({e}); rten-gemm uses it");
+        }
+    });
+}
+
+/// `rten-gemm` on views whose shapes [`gemm`] has checked and [`rten_is_faster`] accepted.
+/// It cannot fail on them; if it ever refused, `matrixmultiply` computes the product (the
+/// same bits), so this never unwinds (the helper thread relies on that).
+fn rten_product(alpha: f32, a: MatRef<'_>, b: MatRef<'_>, beta: f32, c: MatMut<'_>) {
+    let (m, n) = (a.rows, b.cols);
+    let done = match (rten_view(a), rten_view(b)) {
+        (Ok(av), Ok(bv)) => RTEN.with(|ex| {
+            let opts = GemmOptions {
+                alpha,
+                beta,
+                ..Default::default()
+            };
+            let out = &mut c.data[..m * n];
+            ex.gemm(
+                out,
+                GemmInputA::Unpacked(av),
+                GemmInputB::Unpacked(bv),
+                opts,
+            )
+            .is_ok()
+        }),
+        _ => false,
+    };
+    if !done {
+        sgemm_checked(alpha, a, b, beta, c);
+    }
+}
+
+/// A checked view as an `rten-tensor` matrix (it cannot fail on one).
+fn rten_view(v: MatRef<'_>) -> Result<Matrix<'_, f32>, rten_tensor::errors::FromDataError> {
+    Matrix::from_slice_with_strides([v.rows, v.cols], v.data, [v.rs, v.cs])
+}
+
+/// One half of a split product, as raw views, for the helper thread.
 #[derive(Clone, Copy)]
 struct Half {
-    m: usize,
-    k: usize,
-    n: usize,
     alpha: f32,
     beta: f32,
-    a: (*const f32, isize, isize),
-    b: (*const f32, isize, isize),
-    c: (*mut f32, isize, isize),
+    a: RawView<*const f32>,
+    b: RawView<*const f32>,
+    c: RawView<*mut f32>,
+}
+
+/// A checked view's slice and layout, as a pointer and a length.
+#[derive(Clone, Copy)]
+struct RawView<P> {
+    ptr: P,
+    len: usize,
+    rows: usize,
+    cols: usize,
+    rs: usize,
+    cs: usize,
 }
 
 // SAFETY: a `Half` is only built from checked views in `gemm`, which blocks until the
@@ -191,27 +335,51 @@ unsafe impl Send for Half {}
 
 impl Half {
     fn new(alpha: f32, a: MatRef<'_>, b: MatRef<'_>, beta: f32, c: MatMut<'_>) -> Self {
+        let raw = |v: MatRef<'_>| RawView {
+            ptr: v.data.as_ptr(),
+            len: v.data.len(),
+            rows: v.rows,
+            cols: v.cols,
+            rs: v.rs,
+            cs: v.cs,
+        };
         Self {
-            m: a.rows,
-            k: a.cols,
-            n: b.cols,
             alpha,
             beta,
-            a: (a.data.as_ptr(), a.rs as isize, a.cs as isize),
-            b: (b.data.as_ptr(), b.rs as isize, b.cs as isize),
-            c: (c.data.as_mut_ptr(), c.rs as isize, c.cs as isize),
+            a: raw(a),
+            b: raw(b),
+            c: RawView {
+                ptr: c.data.as_mut_ptr(),
+                len: c.data.len(),
+                rows: c.rows,
+                cols: c.cols,
+                rs: c.rs,
+                cs: c.cs,
+            },
         }
     }
 
     fn run(self) {
-        // SAFETY: see `impl Send for Half`: the views were bounds-checked when the half was
-        // built and are still borrowed by the thread waiting for this call to end.
-        unsafe {
-            matrixmultiply::sgemm(
-                self.m, self.k, self.n, self.alpha, self.a.0, self.a.1, self.a.2, self.b.0,
-                self.b.1, self.b.2, self.beta, self.c.0, self.c.1, self.c.2,
-            );
-        }
+        let view = |v: RawView<*const f32>| MatRef {
+            // SAFETY: see `impl Send for Half`: the slice was borrowed from a checked view
+            // when the half was built and is still borrowed by the thread waiting for this
+            // call to end.
+            data: unsafe { std::slice::from_raw_parts(v.ptr, v.len) },
+            rows: v.rows,
+            cols: v.cols,
+            rs: v.rs,
+            cs: v.cs,
+        };
+        let c = MatMut {
+            // SAFETY: as above; the posting thread writes only rows of C outside this slice
+            // meanwhile.
+            data: unsafe { std::slice::from_raw_parts_mut(self.c.ptr, self.c.len) },
+            rows: self.c.rows,
+            cols: self.c.cols,
+            rs: self.c.rs,
+            cs: self.c.cs,
+        };
+        product(self.alpha, view(self.a), view(self.b), self.beta, c);
     }
 }
 
@@ -368,6 +536,54 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The two engines give the same bits (so which one [`gemm`] takes cannot change a
+    /// result): row-major `A`, plain and transposed `B`, depths across the 256-deep blocks,
+    /// `α` and `β` as the layers use them and not. On x86-64 both run their AVX-512 kernels
+    /// where the CPU has them and their AVX2 + FMA kernels otherwise.
+    #[test]
+    fn engines_agree_bit_for_bit() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut vals = |n: usize| -> Vec<f32> {
+            (0..n)
+                .map(|_| {
+                    state = state
+                        .wrapping_mul(6_364_136_223_846_793_005)
+                        .wrapping_add(1);
+                    ((state >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 3.0
+                })
+                .collect()
+        };
+        let mut cases = 0;
+        for m in [2, 5, 17, 64, 129, 256] {
+            for k in [32, 53, 255, 256, 257, 700] {
+                for n in [1, 6, 31, 50, 256] {
+                    for (alpha, beta) in [(1.0, 0.0), (1.0, 1.0), (-0.5, 0.25)] {
+                        for transposed in [false, true] {
+                            let a = vals(m * k);
+                            let b = vals(k * n);
+                            let c0 = vals(m * n);
+                            let bv = if transposed {
+                                MatRef::strided(&b, k, n, 1, k)
+                            } else {
+                                MatRef::row_major(&b, k, n)
+                            };
+                            let av = MatRef::row_major(&a, m, k);
+                            let (mut c1, mut c2) = (c0.clone(), c0.clone());
+                            sgemm_checked(alpha, av, bv, beta, MatMut::row_major(&mut c1, m, n));
+                            rten_product(alpha, av, bv, beta, MatMut::row_major(&mut c2, m, n));
+                            assert!(
+                                c1.iter().zip(&c2).all(|(x, y)| x.to_bits() == y.to_bits()),
+                                "{m}×{k}×{n}, B transposed {transposed}, α {alpha}, β {beta}"
+                            );
+                            cases += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(cases, 6 * 6 * 5 * 3 * 2);
     }
 
     #[test]

@@ -4,8 +4,8 @@
 //! its forward pass reads `params`, its backward pass accumulates into a gradient vector
 //! of the same layout. One flat vector per network makes Adam, target copies, Polyak
 //! averaging, checkpoints and (later) GPU uploads one contiguous operation each.
-//! Matrix products go through `matrixmultiply`'s sgemm ([`gemm`]); batch-1 linear layers
-//! use a GEMV.
+//! Matrix products go through [`gemm`], which takes `rten-gemm` or `matrixmultiply` per
+//! shape (the same bits either way); batch-1 linear layers use a GEMV.
 
 pub mod activation;
 mod adam;
