@@ -1,5 +1,6 @@
 //! `risc bench --gemm`: `sac` times both sgemm engines in alternating rounds, each beside its
-//! own roofline, and the other benchmarks refuse a list they would not use. (That the engines
+//! own roofline, `gemm` gives a column per engine, and the other benchmarks refuse a list
+//! they would not use. (That the engines
 //! give the same bits is a unit test of `nn::gemm`; their speed is the benchmark's to say.)
 
 use std::process::Command;
@@ -34,6 +35,28 @@ fn sac_compares_the_engines_row_by_row() {
             .unwrap_or_else(|| panic!("no ms in {row}"));
         assert!(ms > 0.0 && ms.is_finite(), "{row}");
         assert!(row.trim_end().ends_with("% |"), "{row}");
+    }
+}
+
+#[test]
+fn gemm_gives_a_column_per_engine() {
+    let out = bench(&["gemm", "--gemm", "auto,matrixmultiply"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}");
+    assert!(stdout.contains("| auto | matrixmultiply |"), "{stdout}");
+    let rows: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.contains('×') && !l.starts_with("| shape"))
+        .collect();
+    assert!(rows.len() >= 8, "{stdout}");
+    for row in rows {
+        let rates: Vec<f64> = row
+            .split('|')
+            .skip(3)
+            .filter_map(|v| v.trim().parse().ok())
+            .collect();
+        assert_eq!(rates.len(), 2, "{row}");
+        assert!(rates.iter().all(|r| *r > 0.0 && r.is_finite()), "{row}");
     }
 }
 

@@ -4,48 +4,119 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use risc::agent::{DqnConfig, GridDqn, GridTransition};
 use risc::env::{FourRooms, FourRoomsLayout};
-use risc::nn::gemm::{Engines, MatMut, MatRef, engines, gemm, macs_done, set_engines};
+use risc::nn::gemm::{Engines, MatMut, MatRef, gemm, macs_done, set_engines};
 use risc::seed::SeedStream;
 use std::time::Instant;
 
-/// Measured sgemm GFLOP/s for an `m×k · k×n` product (best of several repetitions).
+/// Measured sgemm GFLOP/s for a row-major `m×k · k×n` product with the engines in use (best
+/// of several repetitions).
 pub fn gemm_gflops(m: usize, k: usize, n: usize) -> f64 {
+    product_gflops(m, k, n, Layout::Plain, &[risc::nn::gemm::engines()])[0]
+}
+
+/// How a benchmarked product's operands are laid out (as the layers use them).
+#[derive(Clone, Copy)]
+enum Layout {
+    /// Both row-major (`dY·W`, the input gradient; the 512³ roofline).
+    Plain,
+    /// `B` is a transposed row-major matrix (`X·Wᵀ`, a forward pass).
+    TransposedB,
+    /// `A` is a transposed row-major matrix (`dYᵀ·X`, a weight gradient).
+    TransposedA,
+}
+
+/// Measured sgemm GFLOP/s for an `m×k · k×n` product laid out as `layout`, for each of
+/// `engines`: the best of 9 repetitions of ≈ 2 GFLOP each, the engines taking turns, so that
+/// each sees the machine's fast and slow moments alike.
+fn product_gflops(m: usize, k: usize, n: usize, layout: Layout, engines: &[Engines]) -> Vec<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let a: Vec<f32> = (0..m * k).map(|_| rng.random()).collect();
     let b: Vec<f32> = (0..k * n).map(|_| rng.random()).collect();
     let mut c = vec![0.0f32; m * n];
     let flops = 2.0 * (m * k * n) as f64;
     let reps = ((2e9 / flops) as usize).clamp(3, 2000);
-    let mut best = f64::INFINITY;
-    for _ in 0..3 {
-        let t = Instant::now();
-        for _ in 0..reps {
-            gemm(
-                1.0,
-                MatRef::row_major(&a, m, k),
-                MatRef::row_major(&b, k, n),
-                0.0,
-                MatMut::row_major(&mut c, m, n),
-            );
+    let (av, bv) = match layout {
+        Layout::Plain => (MatRef::row_major(&a, m, k), MatRef::row_major(&b, k, n)),
+        Layout::TransposedB => (MatRef::row_major(&a, m, k), MatRef::row_major(&b, n, k).t()),
+        Layout::TransposedA => (MatRef::row_major(&a, k, m).t(), MatRef::row_major(&b, k, n)),
+    };
+    let before = risc::nn::gemm::engines();
+    let mut best = vec![f64::INFINITY; engines.len()];
+    for _ in 0..9 {
+        for (&e, best) in engines.iter().zip(&mut best) {
+            set_engines(e);
+            let t = Instant::now();
+            for _ in 0..reps {
+                gemm(1.0, av, bv, 0.0, MatMut::row_major(&mut c, m, n));
+            }
+            *best = best.min(t.elapsed().as_secs_f64() / reps as f64);
         }
-        best = best.min(t.elapsed().as_secs_f64() / reps as f64);
     }
-    flops / best / 1e9
+    set_engines(before);
+    best.iter().map(|t| flops / t / 1e9).collect()
 }
 
-/// Prints the GEMM table and returns the large-square roofline (GFLOP/s).
-pub fn gemm_table() -> f64 {
-    println!("## sgemm (engines: {}, one thread)", engines().as_str());
-    println!("| shape (m×k·k×n) | what | GFLOP/s |");
-    println!("|---|---|---|");
-    let peak = gemm_gflops(512, 512, 512);
-    println!("| 512×512·512×512 | roofline reference | {peak:.1} |");
-    for (m, k, n, what) in [
-        (4000, 144, 16, "local conv windows (rows × patch · patchᵀ)"),
-        (16, 144, 225, "dense conv, one sample"),
-        (128, 2704, 16, "flatten → MLP, batch 128"),
-    ] {
-        println!("| {m}×{k}·{k}×{n} | {what} | {:.1} |", gemm_gflops(m, k, n));
+/// Prints the GEMM table, a column per engine, and returns the large-square roofline
+/// (GFLOP/s, the best engine's).
+pub fn gemm_table(engines: &[Engines]) -> f64 {
+    println!("## sgemm (GFLOP/s, one thread)");
+    let names: Vec<&str> = engines.iter().map(|e| e.as_str()).collect();
+    println!("| shape (m×k·k×n) | what | {} |", names.join(" | "));
+    println!("|---|---|{}", "---|".repeat(engines.len()));
+    let shapes = [
+        (512, 512, 512, Layout::Plain, "roofline reference"),
+        (
+            256,
+            256,
+            256,
+            Layout::TransposedB,
+            "SAC hidden layer forward, X·Wᵀ",
+        ),
+        (
+            256,
+            256,
+            256,
+            Layout::Plain,
+            "SAC hidden layer input gradient, dY·W",
+        ),
+        (
+            256,
+            256,
+            256,
+            Layout::TransposedA,
+            "SAC hidden layer weight gradient, dYᵀ·X",
+        ),
+        (
+            256,
+            53,
+            256,
+            Layout::TransposedB,
+            "SAC first head layer forward (trunk 50 + action 3)",
+        ),
+        (
+            4000,
+            144,
+            16,
+            Layout::TransposedB,
+            "local conv windows (rows × patch · patchᵀ)",
+        ),
+        (16, 144, 225, Layout::Plain, "dense conv, one sample"),
+        (
+            128,
+            2704,
+            16,
+            Layout::TransposedB,
+            "flatten → MLP, batch 128",
+        ),
+    ];
+    let mut peak: f64 = 0.0;
+    for (m, k, n, layout, what) in shapes {
+        let rates = product_gflops(m, k, n, layout, engines);
+        if matches!(layout, Layout::Plain) && m == 512 {
+            peak = rates.iter().copied().fold(0.0, f64::max);
+        }
+        let cells: Vec<String> = rates.iter().map(|r| format!("{r:.1}")).collect();
+        println!("| {m}×{k}·{k}×{n} | {what} | {} |", cells.join(" | "));
     }
     peak
 }
@@ -165,7 +236,8 @@ pub fn paths(peak: f64) {
 /// each of `engines`. The machine's speed drifts between seconds, so the updates are timed in
 /// rounds that alternate the engines, each engine's block of updates beside its own roofline
 /// (the faster of the engines' 512³ products, measured just before it); the table gives the
-/// medians over rounds.
+/// medians over rounds, and the best block against the best roofline (both from the
+/// machine's fastest moments).
 pub fn sac(engines: &[Engines]) -> anyhow::Result<()> {
     use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTransition};
     let dims = SacDims {
@@ -224,20 +296,23 @@ pub fn sac(engines: &[Engines]) -> anyhow::Result<()> {
         peaks.iter().copied().fold(0.0, f64::max),
     );
     println!(
-        "| engines | ms per update | updates/s | GFLOP/s | ratio to the roofline | ratio range |"
+        "| engines | ms per update (median) | best block | updates/s | GFLOP/s | ratio to the roofline (median of blocks) | range | best block / best roofline |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|");
+    let best_peak = peaks.iter().copied().fold(0.0, f64::max);
     for (e, row) in engines.iter().zip(&rows) {
         let ms = median(&row.iter().map(|r| r.0).collect::<Vec<_>>()) * 1000.0;
+        let best = row.iter().map(|r| r.0).fold(f64::INFINITY, f64::min) * 1000.0;
         let ratios: Vec<f64> = row.iter().map(|r| r.1).collect();
         println!(
-            "| {} | {ms:.2} | {:.1} | {:.1} | {:.0} % | {:.0}–{:.0} % |",
+            "| {} | {ms:.2} | {best:.2} | {:.1} | {:.1} | {:.0} % | {:.0}–{:.0} % | {:.0} % |",
             e.as_str(),
             1000.0 / ms,
             flops / ms / 1e6,
             100.0 * median(&ratios),
             100.0 * ratios.iter().copied().fold(f64::INFINITY, f64::min),
             100.0 * ratios.iter().copied().fold(0.0, f64::max),
+            100.0 * flops / best / 1e6 / best_peak,
         );
     }
     set_engines(engines[0]);
@@ -246,16 +321,9 @@ pub fn sac(engines: &[Engines]) -> anyhow::Result<()> {
 
 /// The best 512³ sgemm rate any of `engines` reaches now (GFLOP/s).
 fn roofline(engines: &[Engines]) -> f64 {
-    let before = risc::nn::gemm::engines();
-    let best = engines
-        .iter()
-        .map(|&e| {
-            set_engines(e);
-            gemm_gflops(512, 512, 512)
-        })
-        .fold(0.0, f64::max);
-    set_engines(before);
-    best
+    product_gflops(512, 512, 512, Layout::Plain, engines)
+        .into_iter()
+        .fold(0.0, f64::max)
 }
 
 /// The median of `xs` (the mean of the middle two for an even count; 0 for none).
@@ -296,9 +364,9 @@ pub fn command(
     let (device, max_batch, budget) = gpu;
     match (what, gemm_engines) {
         (_, []) => anyhow::bail!("--gemm: expected at least one engine"),
-        (BenchWhat::Sac, _) | (_, [_]) => {}
+        (BenchWhat::Sac | BenchWhat::Gemm, _) | (_, [_]) => {}
         _ => anyhow::bail!(
-            "--gemm: several engines are compared by `risc bench sac` only; give `{}` one",
+            "--gemm: several engines are compared by `risc bench sac` and `risc bench gemm` only; give `{}` one",
             clap::ValueEnum::to_possible_value(&what)
                 .map(|v| v.get_name().to_owned())
                 .unwrap_or_default()
@@ -309,7 +377,11 @@ pub fn command(
         return super::bench_gpu::run(device, max_batch, budget);
     }
     let needs_peak = matches!(what, BenchWhat::All | BenchWhat::Gemm | BenchWhat::Dqn);
-    let peak = if needs_peak { gemm_table() } else { 0.0 };
+    let peak = if needs_peak {
+        gemm_table(gemm_engines)
+    } else {
+        0.0
+    };
     if matches!(what, BenchWhat::All | BenchWhat::Env) {
         println!(
             "## 4rooms env\n| env steps/s | {:.3e} |",
