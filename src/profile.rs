@@ -281,6 +281,7 @@ mod tests {
     #[test]
     fn nested_zones_charge_self_time_only() {
         Profiler::start();
+        let start = Instant::now();
         {
             let _outer = zone(Zone::Update);
             spin(0.004);
@@ -290,14 +291,20 @@ mod tests {
             }
             spin(0.004);
         }
+        let wall = start.elapsed().as_secs_f64();
         let p = Profiler::finish();
         assert_eq!(p.calls(Zone::Update), 1);
         assert_eq!(p.calls(Zone::Critic), 1);
-        // Spinning makes each interval at least as long as asked; the outer zone's self
-        // time excludes the inner one's 12 ms.
+        // Spinning makes each interval at least as long as asked. The outer zone's self time
+        // excludes the inner one's (≥ 12 ms), however long the thread was descheduled
+        // meanwhile (bounds against the measured wall time, not against the asked spins).
         assert!(p.seconds(Zone::Critic) >= 0.012, "{p:?}");
         assert!(p.seconds(Zone::Update) >= 0.008, "{p:?}");
-        assert!(p.seconds(Zone::Update) < 0.012, "{p:?}");
+        assert!(
+            p.seconds(Zone::Update) <= wall - 0.012,
+            "{p:?}, wall {wall}"
+        );
+        assert!(p.total_seconds() <= wall, "{p:?}, wall {wall}");
         assert!(
             (p.total_seconds() - p.seconds(Zone::Update) - p.seconds(Zone::Critic)).abs() < 1e-12
         );
