@@ -34,13 +34,11 @@ pub fn method_parser() -> impl TypedValueParser<Value = Method> {
     PossibleValuesParser::new(names).try_map(|s| s.parse::<Method>())
 }
 
-/// `--gemm`: the sgemm engines [`risc::nn::gemm::Engines`] names.
+/// `--gemm`: the names of [`risc::nn::gemm::Engines`].
 pub fn gemm_parser() -> impl TypedValueParser<Value = risc::nn::gemm::Engines> {
     use risc::nn::gemm::Engines;
-    PossibleValuesParser::new(["auto", "matrixmultiply"]).map(|s| match s.as_str() {
-        "matrixmultiply" => Engines::Matrixmultiply,
-        _ => Engines::Auto,
-    })
+    PossibleValuesParser::new(Engines::ALL.map(Engines::as_str))
+        .try_map(|s| Engines::from_name(&s).ok_or_else(|| format!("unknown sgemm engines `{s}`")))
 }
 
 /// `--device`.

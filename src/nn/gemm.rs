@@ -196,6 +196,14 @@ pub enum Engines {
 }
 
 impl Engines {
+    /// Every choice, in the order `risc bench --gemm` lists them.
+    pub const ALL: [Engines; 2] = [Engines::Auto, Engines::Matrixmultiply];
+
+    /// The engines named `name` (as [`Engines::as_str`] writes them), if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|e| e.as_str() == name)
+    }
+
     /// The name `risc bench --gemm` takes.
     pub fn as_str(self) -> &'static str {
         match self {
