@@ -88,6 +88,13 @@ pub fn gemm_table(engines: &[Engines]) -> f64 {
         ),
         (
             256,
+            256,
+            53,
+            Layout::TransposedA,
+            "SAC first head layer weight gradient, dYᵀ·X",
+        ),
+        (
+            256,
             53,
             256,
             Layout::TransposedB,
