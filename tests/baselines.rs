@@ -18,21 +18,30 @@ use risc::run::{ContinuousTrainer, load_checkpoint_as, save_checkpoint};
 use risc::seed::SeedStream;
 
 fn small(method: Method, steps: u64) -> ExperimentConfig {
+    small_with(method, steps, &[])
+}
+
+/// [`small`] with more `--set`s.
+fn small_with(method: Method, steps: u64, extra: &[&str]) -> ExperimentConfig {
+    let mut sets: Vec<String> = [
+        "sac.min_replay_history=200",
+        "sac.hidden_units=[16, 16]",
+        "sac.batch_size=16",
+        "sac.trunk_dim=8",
+        "switcher.phase_step_limit=120",
+        "test_frequency=250",
+        "test_episodes=3",
+        "test_max_steps=40",
+        "train_horizon=400",
+    ]
+    .map(String::from)
+    .to_vec();
+    sets.extend(extra.iter().map(|s| (*s).to_string()));
     ExperimentConfig::resolve(&ConfigSources {
         env: Some(EnvName::Tabletop),
         method: Some(method),
         train_steps: Some(steps),
-        sets: vec![
-            "sac.min_replay_history=200".into(),
-            "sac.hidden_units=[16, 16]".into(),
-            "sac.batch_size=16".into(),
-            "sac.trunk_dim=8".into(),
-            "switcher.phase_step_limit=120".into(),
-            "test_frequency=250".into(),
-            "test_episodes=3".into(),
-            "test_max_steps=40".into(),
-            "train_horizon=400".into(),
-        ],
+        sets,
         ..Default::default()
     })
     .unwrap()
@@ -103,6 +112,76 @@ fn each_baseline_reports_itself_and_continues_bit_for_bit_across_a_checkpoint() 
         );
         assert_eq!(Some(diag), loaded.baseline(), "{method:?}");
     }
+}
+
+/// `sac.demo_batch_share` (a deviation, off by default): the demos and their relabels are
+/// what it draws from, a run with it differs from one without and continues bit for bit
+/// across a checkpoint, and a setting it could not honour is an error naming the key.
+#[test]
+fn a_demo_share_is_counted_resumed_and_refused_where_it_cannot_hold() {
+    let cfg = small_with(Method::Vaprl, 600, &["sac.demo_batch_share=0.5"]);
+    let k = cfg.vaprl.relabel_goals;
+    let mut whole = ContinuousTrainer::new(cfg.clone()).unwrap();
+    let demos = whole.demo_transitions() as usize;
+    assert_eq!(whole.forward_agent().demo_items(), demos * (1 + k));
+    let (full, _) = transcript(&mut whole, 600);
+    let mut plain = ContinuousTrainer::new(small(Method::Vaprl, 600)).unwrap();
+    transcript(&mut plain, 600);
+    assert_ne!(
+        whole.forward_agent().critic_params(),
+        plain.forward_agent().critic_params(),
+        "the share changes what the critics learn"
+    );
+    let mut first = ContinuousTrainer::new(cfg).unwrap();
+    let (mut split, _) = transcript(&mut first, 300);
+    let path = std::env::temp_dir().join(format!("risc-demo-share-{}.ckpt", std::process::id()));
+    save_checkpoint(&path, &first, FileOffsets::default()).unwrap();
+    let mut loaded = load_checkpoint_as::<ContinuousTrainer>(&path)
+        .unwrap()
+        .trainer;
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(loaded.forward_agent().demo_items(), demos * (1 + k));
+    split.push_str(&transcript(&mut loaded, 600).0);
+    assert_eq!(full, split, "a checkpointed run continues bit for bit");
+    assert_eq!(
+        whole.forward_agent().critic_params(),
+        loaded.forward_agent().critic_params()
+    );
+
+    let refused = |env: EnvName, sets: &[&str], key: &str| {
+        let e = ExperimentConfig::resolve(&ConfigSources {
+            env: Some(env),
+            method: Some(Method::Risc),
+            train_steps: Some(1000),
+            sets: sets.iter().map(|s| (*s).to_string()).collect(),
+            ..Default::default()
+        })
+        .and_then(ContinuousTrainer::new)
+        .err()
+        .unwrap_or_else(|| panic!("{sets:?} is refused"))
+        .to_string();
+        assert!(e.contains(key), "{sets:?}: {e}");
+    };
+    refused(
+        EnvName::Tabletop,
+        &["sac.demo_batch_share=1"],
+        "sac.demo_batch_share",
+    );
+    refused(
+        EnvName::Minitaur,
+        &["sac.demo_batch_share=0.25"],
+        "sac.demo_batch_share",
+    );
+    refused(
+        EnvName::Tabletop,
+        &["use_demo=false", "sac.demo_batch_share=0.25"],
+        "sac.demo_batch_share",
+    );
+    refused(
+        EnvName::Tabletop,
+        &["sac.demo_batch_share=0.25", "sac.replay_capacity=1500"],
+        "sac.replay_capacity",
+    );
 }
 
 /// VaPRL relabels the demonstrations too: after the demos themselves, the replay holds

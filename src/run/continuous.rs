@@ -20,7 +20,7 @@ use super::task::{Agents, DemoEpisode, Learner, Task, Transition};
 use crate::agent::sac::{SacAgent, SacConfig, SacTransition};
 use crate::agent::{Discriminator, Intrinsic, IntrinsicDiagnostics, Novelty};
 use crate::compute::{Input, Job, QEvaluator};
-use crate::config::{BackwardReward, MethodParts, Sharing};
+use crate::config::{BackwardReward, MethodParts, Relabel, Sharing};
 use crate::config::{Bootstrap, ExperimentConfig};
 use crate::env::demos::{DemoTransition, Demos};
 use crate::env::{ContinuousTask, Direction};
@@ -30,6 +30,46 @@ use crate::profile::{Zone, zone};
 use crate::seed::{Rng, SeedStream};
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
+
+/// With `sac.demo_batch_share > 0`, every agent must hold demonstrations to draw from, and
+/// the replay must keep them stored to the end: the run stores at most
+/// `(demos + train_steps) · (1 + hindsight goals)` transitions, which must fit its capacity.
+fn check_demo_share(
+    config: &ExperimentConfig,
+    parts: &MethodParts,
+    forward: &SacAgent,
+    backward: Option<&SacAgent>,
+) -> Result<()> {
+    let share = config.sac.demo_batch_share;
+    if share == 0.0 {
+        return Ok(());
+    }
+    let agents = std::iter::once(forward).chain(backward);
+    if agents.clone().any(|a| a.demo_items() == 0) {
+        return Err(Error::config(
+            "sac.demo_batch_share",
+            share,
+            "0 unless every agent's replay holds demonstrations (it draws its rows from them)",
+        ));
+    }
+    let copies = 1 + match parts.relabel {
+        Relabel::None => 0,
+        Relabel::Hindsight => config.vaprl.relabel_goals as u64,
+    };
+    let demos: usize = agents.map(SacAgent::demo_items).sum();
+    let stored = (demos as u64 + config.train_steps) * copies;
+    if stored > config.sac.replay_capacity as u64 {
+        return Err(Error::config(
+            "sac.replay_capacity",
+            config.sac.replay_capacity,
+            &format!(
+                "at least {stored} with sac.demo_batch_share > 0, so that the demonstrations \
+                 stay stored to the end of the run"
+            ),
+        ));
+    }
+    Ok(())
+}
 
 /// A continuous run: [`Controller`] over [`SacTask`].
 pub type ContinuousTrainer = Controller<SacTask>;
@@ -278,6 +318,7 @@ impl Task for SacTask {
                 demo_transitions += load_demos(agent, &demos.backward, dims.obs);
             }
         }
+        check_demo_share(config, parts, &forward, backward.as_ref())?;
         if let Some(agent) = backward.as_mut() {
             add_backward_reward(agent, config, parts, &env, seeds)?;
             if parts.sharing == Sharing::Separate {

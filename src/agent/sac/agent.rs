@@ -73,6 +73,14 @@ pub struct SacConfig {
     pub compute_success_probability: bool,
     /// Policy samples averaged by [`SacAgent::success_prob`] (default 5).
     pub num_actions_value_computation: usize,
+    /// Share of every batch drawn from the demonstrations, i.e. from the transitions stored
+    /// before the run's first step (the demos and, for VaPRL, their hindsight relabels);
+    /// the rest is drawn uniformly over the whole replay (default 0: every row uniform over
+    /// the whole replay, as in the original and in every paper we follow). `round(share ·
+    /// batch_size)` rows come from the demos. A deviation to test whether a method fails
+    /// because its demos are diluted (README deviation 24); it needs demos in every agent's
+    /// replay and a capacity that keeps them stored.
+    pub demo_batch_share: f32,
 }
 
 impl Default for SacConfig {
@@ -97,6 +105,7 @@ impl Default for SacConfig {
             trunc_as_terminal: false,
             compute_success_probability: true,
             num_actions_value_computation: 5,
+            demo_batch_share: 0.0,
         }
     }
 }
@@ -116,6 +125,13 @@ impl SacConfig {
         };
         unit("sac.discount_rate", self.discount_rate)?;
         unit("sac.soft_update_fraction", self.soft_update_fraction)?;
+        if !(0.0..1.0).contains(&self.demo_batch_share) {
+            return Err(Error::config(
+                "sac.demo_batch_share",
+                self.demo_batch_share,
+                "a share in [0, 1)",
+            ));
+        }
         let positive_int = |key: &str, v: usize| {
             if v > 0 {
                 Ok(())
@@ -288,6 +304,10 @@ pub struct SacAgent {
     /// Whether steps another agent acted in count towards `min_replay_history` (MEDAL's
     /// global seed frames, for the two agents of MEDAL and R3L).
     global_seed_frames: bool,
+    /// Transitions stored before the first update call (demos and their relabels): the
+    /// replay's first items, which `demo_batch_share` draws from.
+    #[serde(default)]
+    demo_items: usize,
     #[serde(skip)]
     scratch: Scratch,
     /// Threads of the gradient step's matrix products (not part of the state: results do
@@ -372,6 +392,7 @@ impl SacAgent {
             value_rng: seeds.rng(&format!("value/{id}")),
             intrinsic: None,
             global_seed_frames: false,
+            demo_items: 0,
             scratch: Scratch::default(),
             threads: 1,
             config: config.clone(),
@@ -598,13 +619,36 @@ impl SacAgent {
     /// call (demos do not advance `min_replay_history`, which counts update calls, as in
     /// the original's `load_demos`).
     pub fn add_demo(&mut self, tr: SacTransition) {
-        self.replay.add(tr);
+        self.add_stored(tr);
     }
 
     /// Writes a relabelled transition (hindsight goals) into the replay without counting it
     /// as an update call.
     pub fn add_relabelled(&mut self, tr: SacTransition) {
+        self.add_stored(tr);
+    }
+
+    /// Adds a transition that is not an update call; before the first update call it is
+    /// one of the demonstrations' (see [`SacAgent::demo_items`]).
+    fn add_stored(&mut self, tr: SacTransition) {
+        if self.replay.num_added() == self.demo_items as u64 {
+            self.demo_items += 1;
+        }
         self.replay.add(tr);
+    }
+
+    /// Transitions stored before the first update call: the demonstrations and their
+    /// hindsight relabels, the replay's first items.
+    pub fn demo_items(&self) -> usize {
+        self.demo_items
+    }
+
+    /// Rows of every batch drawn from the demonstrations (`sac.demo_batch_share`).
+    fn demo_rows(&self) -> usize {
+        if self.demo_items == 0 {
+            return 0;
+        }
+        (self.config.demo_batch_share * self.config.batch_size as f32).round() as usize
     }
 
     /// Gives this agent its own reward model (MEDAL's discriminator, R3L's novelty): every
@@ -677,8 +721,14 @@ impl SacAgent {
         let term = ensure(&mut sc.terminated, bsz);
         let done = ensure(&mut sc.done, bsz);
         let items = self.replay.items();
+        let demo_rows = self.demo_rows();
         for b in 0..bsz {
-            let t = &items[self.replay_rng.random_range(0..items.len())];
+            let pool = if b < demo_rows {
+                self.demo_items
+            } else {
+                items.len()
+            };
+            let t = &items[self.replay_rng.random_range(0..pool)];
             self.input_into(&t.obs, &t.goal, &mut x[b * w..(b + 1) * w]);
             self.input_into(&t.next_obs, &t.goal, &mut nx[b * w..(b + 1) * w]);
             act[b * k..(b + 1) * k].copy_from_slice(&t.action[..k]);
@@ -878,4 +928,74 @@ fn sample_next(rng: &mut Rng, sc: &mut Scratch, batch: usize, act_dim: usize) {
         ensure(&mut sc.next_action, batch * act_dim),
         ensure(&mut sc.next_log_prob, batch),
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn agent(share: f32) -> SacAgent {
+        let cfg = SacConfig {
+            hidden_units: vec![8],
+            trunk_dim: 4,
+            batch_size: 64,
+            min_replay_history: 0,
+            demo_batch_share: share,
+            ..SacConfig::default()
+        };
+        let dims = SacDims {
+            obs: 1,
+            goal: 1,
+            action: 1,
+        };
+        SacAgent::new(&cfg, dims, &SeedStream::new(3), "forward").expect("an agent")
+    }
+
+    /// A transition whose reward marks where it came from.
+    fn marked(reward: f32) -> SacTransition {
+        SacTransition {
+            obs: vec![0.0],
+            goal: vec![0.0],
+            action: vec![0.0],
+            reward,
+            next_obs: vec![0.0],
+            terminated: false,
+            truncated: false,
+        }
+    }
+
+    /// The rewards of one gathered batch, after 10 demo transitions (reward 1, their
+    /// relabels among them) and 990 online ones (reward 0).
+    fn batch_rewards(share: f32) -> (SacAgent, Vec<f32>) {
+        let mut a = agent(share);
+        for i in 0..10 {
+            if i % 2 == 0 {
+                a.add_demo(marked(1.0));
+            } else {
+                a.add_relabelled(marked(1.0));
+            }
+        }
+        for _ in 0..990 {
+            a.replay.add(marked(0.0));
+        }
+        a.add_relabelled(marked(0.0));
+        let mut sc = Scratch::default();
+        a.gather(&mut sc);
+        (a, sc.reward.clone())
+    }
+
+    /// `demo_batch_share` draws its rows from the transitions stored before the first
+    /// update (demos and relabels alike, and no later relabel), and the rest uniformly:
+    /// with 1 % of the replay being demos, a uniform batch of 64 holds almost none.
+    #[test]
+    fn a_demo_share_draws_its_rows_from_the_demonstrations() {
+        let (a, rewards) = batch_rewards(0.25);
+        assert_eq!(a.demo_items(), 10, "the later relabel is not a demo");
+        assert_eq!(a.demo_rows(), 16);
+        assert!(rewards[..16].iter().all(|&r| r == 1.0), "{rewards:?}");
+        let rest: f32 = rewards[16..].iter().sum();
+        assert!(rest <= 5.0, "the other rows are uniform: {rest} demos");
+        let (_, uniform) = batch_rewards(0.0);
+        assert!(uniform.iter().sum::<f32>() <= 5.0, "{uniform:?}");
+    }
 }
