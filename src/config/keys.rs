@@ -81,11 +81,12 @@ fn unread(cfg: &ExperimentConfig, parts: &MethodParts) -> Vec<(&'static str, Str
         out.push(("use_demo", "four-rooms has no demonstrations".into()));
         out.push(("reward_type", "four-rooms' reward is sparse only".into()));
     }
-    if !cfg.use_demo || !cfg.env.has_demos() {
-        out.push((
-            "sac.demo_batch_share",
-            format!("{env} runs here without demonstrations (has_demos, use_demo)"),
-        ));
+    if !cfg.env.has_demos() {
+        let why = format!("{env} has no demonstrations to draw batch rows from");
+        out.push(("sac.demo_batch_share", why));
+    } else if !cfg.use_demo {
+        let why = "use_demo = false leaves no demonstrations in the replay".to_string();
+        out.push(("sac.demo_batch_share", why));
     }
     if cfg.env != EnvName::Minitaur {
         out.push((
