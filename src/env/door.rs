@@ -34,8 +34,8 @@ use super::Direction;
 use super::RewardType;
 use super::demos::{DemoSet, DemoTransition, Demos};
 use super::hand2d::{dist, tolerance, track};
-use crate::error::{Error, Result};
-use crate::seed::fill_standard_normal;
+use super::scripted::{ScriptedSteps, unreached};
+use crate::error::Result;
 use crate::seed::{Rng, SeedStream};
 use rand::Rng as _;
 use rapier2d::prelude::*;
@@ -437,6 +437,13 @@ pub const DEMO_MAX_STEPS: usize = 400;
 pub const DEMO_NOISE: f32 = 0.1;
 /// A waypoint counts as reached within this distance (m).
 const WAYPOINT_TOLERANCE: f32 = 0.01;
+/// How the scripts' steps are recorded.
+const DEMO_STEPS: ScriptedSteps = ScriptedSteps {
+    noise: DEMO_NOISE,
+    state_dim: STATE_DIM,
+    success,
+    reward: sparse_reward,
+};
 
 /// Which scripted controller.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -469,7 +476,7 @@ fn script_plan(script: Script) -> (&'static [[f32; 2]], [f32; 2], f32) {
 /// (partly closed) for opening.
 ///
 /// # Errors
-/// [`Error::Data`] if the episode does not succeed within [`DEMO_MAX_STEPS`].
+/// [`Error::Data`](crate::error::Error::Data) if the episode does not succeed within [`DEMO_MAX_STEPS`].
 pub fn scripted_episode(
     env: &mut Door,
     script: Script,
@@ -496,35 +503,15 @@ pub fn scripted_episode(
             Some(&p) => door_point(env.angle(), p),
             None => door_point(env.angle() + bias, drive),
         };
-        let xy = track(hand, w);
-        let mut noise = [0.0f32; 2];
-        fill_standard_normal(rng, &mut noise);
-        let action = vec![
-            (xy[0] + DEMO_NOISE * noise[0]).clamp(-1.0, 1.0),
-            (xy[1] + DEMO_NOISE * noise[1]).clamp(-1.0, 1.0),
-            grip,
-        ];
-        let obs = env.observation();
-        let next_obs = env.step(&action);
-        let (ns, ng) = next_obs.split_at(STATE_DIM);
-        let terminal = success(ns, ng);
-        out.push(DemoTransition {
-            obs: obs.to_vec(),
-            action,
-            reward: sparse_reward(ns, ng),
-            terminal,
-            next_obs: next_obs.to_vec(),
-        });
-        if terminal {
+        let obs_step = |a: &[f32]| (env.observation(), env.step(a));
+        if DEMO_STEPS.record(&mut out, rng, track(hand, w), grip, obs_step) {
             return Ok(out);
         }
     }
-    Err(Error::Data {
-        source_name: format!("scripted door demo {name}"),
-        line: DEMO_MAX_STEPS,
-        field: "success".into(),
-        message: "the scripted controller did not reach the goal".into(),
-    })
+    Err(unreached(
+        format!("scripted door demo {name}"),
+        DEMO_MAX_STEPS,
+    ))
 }
 
 /// The start of scripted demo episode `i` of `direction` for `seed`, at rest, with the

@@ -15,6 +15,7 @@ pub mod peg;
 pub mod point_mass;
 mod reward;
 pub mod scene;
+mod scripted;
 pub mod tabletop;
 pub mod tabletop_physics;
 

@@ -44,8 +44,8 @@ use super::Direction;
 use super::RewardType;
 use super::demos::{DemoSet, DemoTransition, Demos};
 use super::hand2d::{dist, tolerance, track};
-use crate::error::{Error, Result};
-use crate::seed::fill_standard_normal;
+use super::scripted::{ScriptedSteps, unreached};
+use crate::error::Result;
 use crate::seed::{Rng, SeedStream};
 use rand::Rng as _;
 use rapier2d::prelude::*;
@@ -708,6 +708,13 @@ fn clip_workspace(p: [f32; 2]) -> [f32; 2] {
 pub const DEMO_MAX_STEPS: usize = 300;
 /// Standard deviation of the Gaussian noise on the scripted xz actions.
 pub const DEMO_NOISE: f32 = 0.1;
+/// How the scripts' steps are recorded.
+const DEMO_STEPS: ScriptedSteps = ScriptedSteps {
+    noise: DEMO_NOISE,
+    state_dim: STATE_DIM,
+    success,
+    reward: sparse_reward,
+};
 /// Steps the scripts hold the gripper closed before moving.
 pub const CLOSE_STEPS: usize = 8;
 /// Palm height while carrying the peg through the slot (the peg centre at 0.13).
@@ -754,7 +761,7 @@ enum Phase {
 /// the resting grasp height there.
 ///
 /// # Errors
-/// [`Error::Data`] if the episode does not succeed within [`DEMO_MAX_STEPS`].
+/// [`Error::Data`](crate::error::Error::Data) if the episode does not succeed within [`DEMO_MAX_STEPS`].
 pub fn scripted_episode(
     env: &mut Peg,
     script: Script,
@@ -827,35 +834,15 @@ pub fn scripted_episode(
             Some(phase) => target(phase, hold).0,
             None => hand,
         };
-        let xz = track(hand, w);
-        let mut noise = [0.0f32; 2];
-        fill_standard_normal(rng, &mut noise);
-        let action = vec![
-            (xz[0] + DEMO_NOISE * noise[0]).clamp(-1.0, 1.0),
-            (xz[1] + DEMO_NOISE * noise[1]).clamp(-1.0, 1.0),
-            grip,
-        ];
-        let obs = env.observation();
-        let next_obs = env.step(&action);
-        let (ns, ng) = next_obs.split_at(STATE_DIM);
-        let terminal = success(ns, ng);
-        out.push(DemoTransition {
-            obs: obs.to_vec(),
-            action,
-            reward: sparse_reward(ns, ng),
-            terminal,
-            next_obs: next_obs.to_vec(),
-        });
-        if terminal {
+        let obs_step = |a: &[f32]| (env.observation(), env.step(a));
+        if DEMO_STEPS.record(&mut out, rng, track(hand, w), grip, obs_step) {
             return Ok(out);
         }
     }
-    Err(Error::Data {
-        source_name: format!("scripted peg demo {name}"),
-        line: DEMO_MAX_STEPS,
-        field: "success".into(),
-        message: "the scripted controller did not reach the goal".into(),
-    })
+    Err(unreached(
+        format!("scripted peg demo {name}"),
+        DEMO_MAX_STEPS,
+    ))
 }
 
 /// The goal of backward demo `i`: `initial_states[i mod 15]`.

@@ -21,13 +21,13 @@
 //! [`scripted_demos`] drives it with a seeded scripted waypoint controller.
 
 use super::demos::{DemoSet, DemoTransition, Demos};
+use super::scripted::{ScriptedSteps, unreached};
 use super::tabletop::{
     self, ACTION_DIM, GOAL_DIM, GOAL_STATES, GRASP_RADIUS, INITIAL_STATE, MOVE_DISTANCE, OBS_DIM,
     STATE_DIM,
 };
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::seed::SeedStream;
-use crate::seed::fill_standard_normal;
 use rapier2d::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -253,6 +253,13 @@ impl TabletopPhysics {
 pub const DEMO_MAX_STEPS: usize = 400;
 /// Standard deviation of the Gaussian noise on the scripted xy actions.
 pub const DEMO_NOISE: f32 = 0.05;
+/// How the scripts' steps are recorded.
+const DEMO_STEPS: ScriptedSteps = ScriptedSteps {
+    noise: DEMO_NOISE,
+    state_dim: STATE_DIM,
+    success: tabletop::success,
+    reward: tabletop::sparse_reward,
+};
 
 /// `0.5·unit(d)`, slowed to `‖d‖/0.2` inside the last step so it lands on the waypoint.
 fn toward(from: [f32; 2], to: [f32; 2]) -> [f32; 2] {
@@ -352,7 +359,7 @@ fn avoiding_mug(grip: [f32; 2], w: [f32; 2], mug: [f32; 2]) -> [f32; 2] {
 /// step), noise `N(0, 0.05²)` added to the xy actions, then clipped to `[−1, 1]`.
 ///
 /// # Errors
-/// [`Error::Data`] if the episode does not succeed within [`DEMO_MAX_STEPS`].
+/// [`Error::Data`](crate::error::Error::Data) if the episode does not succeed within [`DEMO_MAX_STEPS`].
 pub fn scripted_episode(
     env: &mut TabletopPhysics,
     goal: [f32; GOAL_DIM],
@@ -383,34 +390,12 @@ pub fn scripted_episode(
                 if there { 1.0 } else { -1.0 },
             )
         };
-        let mut noise = [0.0f32; 2];
-        fill_standard_normal(rng, &mut noise);
-        let action = vec![
-            (xy[0] + DEMO_NOISE * noise[0]).clamp(-1.0, 1.0),
-            (xy[1] + DEMO_NOISE * noise[1]).clamp(-1.0, 1.0),
-            g,
-        ];
-        let obs = env.observation();
-        let next_obs = env.step(&action);
-        let (ns, ng) = next_obs.split_at(STATE_DIM);
-        let terminal = tabletop::success(ns, ng);
-        out.push(DemoTransition {
-            obs: obs.to_vec(),
-            action,
-            reward: tabletop::sparse_reward(ns, ng),
-            terminal,
-            next_obs: next_obs.to_vec(),
-        });
-        if terminal {
+        let obs_step = |a: &[f32]| (env.observation(), env.step(a));
+        if DEMO_STEPS.record(&mut out, rng, xy, g, obs_step) {
             return Ok(out);
         }
     }
-    Err(Error::Data {
-        source_name: format!("scripted demo {name}"),
-        line: DEMO_MAX_STEPS,
-        field: "success".into(),
-        message: "the scripted controller did not reach the goal".into(),
-    })
+    Err(unreached(format!("scripted demo {name}"), DEMO_MAX_STEPS))
 }
 
 /// The seeded scripted demos (EARL's counts): 12 forward episodes from the initial state,
