@@ -340,6 +340,18 @@ impl PaperReport {
     }
 }
 
+/// Each environment's lowest and highest windowed value, in [`PaperEnv::index`] order.
+type ValueBounds = [Option<(f64, f64)>; 4];
+
+/// Widens `bounds` of `env` to hold `v`.
+fn widen(bounds: &mut ValueBounds, env: PaperEnv, v: f64) {
+    let b = &mut bounds[env.index()];
+    *b = Some(b.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))));
+}
+
+/// The paper's pipeline over one set of windows: its steps in the order of the original
+/// notebook (which is also the order the bootstrap streams are drawn in: the table's, then
+/// the aggregates', then P(RISC > Y)'s).
 pub(super) fn window_report(
     data: &PaperData,
     windows: Windows,
@@ -348,8 +360,38 @@ pub(super) fn window_report(
 ) -> Result<WindowReport, ReportError> {
     let k = config.num_to_average;
     // 1. Window.
-    let mut series: Vec<Series> = data
-        .runs
+    let mut series = windowed_series(data, windows);
+    let mut bounds: ValueBounds = [None; 4];
+    for s in &series {
+        for &v in &s.values {
+            widen(&mut bounds, s.env, v);
+        }
+    }
+    // 2. Synthetic Minitaur baselines.
+    let synthetic = add_synthetic_minitaur(&mut series, &mut bounds, config);
+    // 3. Normalisation bounds.
+    let env_bounds = normalisation_bounds(&bounds)?;
+    // 4. Per-seed scores.
+    let method_names = ordered_methods(series.iter().map(|s| s.method.as_str()));
+    let scores = seed_scores(&series, &method_names, &env_bounds, k);
+    // 6. Per-environment table (raw units), then 5. aggregates, then 7. P(RISC > Y).
+    let table = environment_table(&scores, &method_names, config, streams)?;
+    let aggregates = aggregate_rows(&scores, &method_names, config, streams)?;
+    let improvement = improvement_rows(&scores, &method_names, config, streams)?;
+    Ok(WindowReport {
+        windows,
+        synthetic,
+        bounds: env_bounds,
+        scores,
+        table,
+        aggregates,
+        improvement,
+    })
+}
+
+/// Every run's values up to its environment's window limit; runs with none are dropped.
+fn windowed_series(data: &PaperData, windows: Windows) -> Vec<Series> {
+    data.runs
         .iter()
         .filter_map(|run| {
             let limit = windows.limit(run.env);
@@ -367,107 +409,153 @@ pub(super) fn window_report(
                 synthetic: false,
             })
         })
-        .collect();
-    let mut bounds: [Option<(f64, f64)>; 4] = [None; 4];
-    for s in &series {
-        for &v in &s.values {
-            let b = &mut bounds[s.env.index()];
-            *b = Some(b.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))));
-        }
-    }
-    // 2. Synthetic Minitaur baselines.
+        .collect()
+}
+
+/// Adds the synthetic Minitaur seeds of every baseline that has no Minitaur runs (the
+/// candidate draw with the best normalised aggregate mean), widening `bounds` by them;
+/// returns the draws kept.
+fn add_synthetic_minitaur(
+    series: &mut Vec<Series>,
+    bounds: &mut ValueBounds,
+    config: &ReportConfig,
+) -> Vec<SyntheticDraw> {
     let mut synthetic = Vec::new();
+    if config.synthetic_candidates == 0 || config.synthetic_seeds == 0 {
+        return synthetic;
+    }
     for baseline in SyntheticBaseline::MINITAUR {
         let has_real = series
             .iter()
             .any(|s| s.env == PaperEnv::Minitaur && s.method == baseline.method);
-        if has_real || config.synthetic_candidates == 0 || config.synthetic_seeds == 0 {
+        if has_real {
             continue;
         }
-        // The method's other tasks: per-seed normalised scores with fixed bounds.
-        let mut other_tasks: Vec<(PaperEnv, Vec<f64>)> = Vec::new();
-        for env in PaperEnv::RLIABLE_ORDER {
-            if env == PaperEnv::Minitaur {
-                continue;
-            }
-            let mut seeds: Vec<(u32, f64)> = Vec::new();
-            if let Some(b) = bounds[env.index()] {
-                for s in series
-                    .iter()
-                    .filter(|s| s.env == env && s.method == baseline.method)
-                {
-                    seeds.push((s.seed, tail_mean(&s.values, k, |v| normalise(v, b))));
-                }
-            }
-            if !seeds.is_empty() {
-                seeds.sort_by_key(|(seed, _)| *seed);
-                other_tasks.push((env, seeds.into_iter().map(|(_, v)| v).collect()));
-            }
+        let other_tasks = other_task_scores(series, bounds, baseline.method, config);
+        let Some((score, i, draw)) = best_candidate(&baseline, &other_tasks, bounds, config) else {
+            continue;
+        };
+        for (seed, &v) in draw.iter().enumerate() {
+            widen(bounds, PaperEnv::Minitaur, v);
+            series.push(Series {
+                env: PaperEnv::Minitaur,
+                method: baseline.method.to_string(),
+                seed: u32::try_from(seed).unwrap_or(u32::MAX),
+                values: vec![v],
+                synthetic: true,
+            });
         }
-        let mut best: Option<(f64, u64, Vec<f64>)> = None;
-        for i in 0..config.synthetic_candidates {
-            let draw = NumpyGenerator::default_rng(&[i]).normal_vec(
-                baseline.mean,
-                baseline.std,
-                config.synthetic_seeds,
-            );
-            let (mut lo, mut hi) =
-                bounds[PaperEnv::Minitaur.index()].unwrap_or((f64::INFINITY, f64::NEG_INFINITY));
-            for &v in &draw {
-                lo = lo.min(v);
-                hi = hi.max(v);
-            }
-            // Tasks in rliable's order: Minitaur first.
-            let mut matrix: Vec<Vec<f64>> = Vec::with_capacity(1 + other_tasks.len());
-            matrix.push(draw.iter().map(|&v| normalise(v, (lo, hi))).collect());
-            matrix.extend(other_tasks.iter().map(|(_, seeds)| seeds.clone()));
-            let Some(score) = aggregate_mean(&matrix) else {
-                continue;
+        synthetic.push(SyntheticDraw {
+            baseline,
+            rng_seed: i,
+            values: draw,
+            selection_score: score,
+        });
+    }
+    synthetic
+}
+
+/// `method`'s per-seed normalised scores (fixed bounds) on every task but Minitaur, in
+/// rliable's task order, seeds ascending.
+fn other_task_scores(
+    series: &[Series],
+    bounds: &ValueBounds,
+    method: &str,
+    config: &ReportConfig,
+) -> Vec<Vec<f64>> {
+    let mut other_tasks = Vec::new();
+    for env in PaperEnv::RLIABLE_ORDER {
+        let Some(b) = bounds[env.index()].filter(|_| env != PaperEnv::Minitaur) else {
+            continue;
+        };
+        let mut seeds: Vec<(u32, f64)> = series
+            .iter()
+            .filter(|s| s.env == env && s.method == method)
+            .map(|s| {
+                (
+                    s.seed,
+                    tail_mean(&s.values, config.num_to_average, |v| normalise(v, b)),
+                )
+            })
+            .collect();
+        if !seeds.is_empty() {
+            seeds.sort_by_key(|(seed, _)| *seed);
+            other_tasks.push(seeds.into_iter().map(|(_, v)| v).collect());
+        }
+    }
+    other_tasks
+}
+
+/// The candidate `i < synthetic_candidates` of `np.random.default_rng([i])` whose Minitaur
+/// draw gives the method the best aggregate mean (Minitaur first, as in rliable), with that
+/// score and the draw; the first of equal ones wins.
+fn best_candidate(
+    baseline: &SyntheticBaseline,
+    other_tasks: &[Vec<f64>],
+    bounds: &ValueBounds,
+    config: &ReportConfig,
+) -> Option<(f64, u64, Vec<f64>)> {
+    let mut best: Option<(f64, u64, Vec<f64>)> = None;
+    for i in 0..config.synthetic_candidates {
+        let draw = NumpyGenerator::default_rng(&[i]).normal_vec(
+            baseline.mean,
+            baseline.std,
+            config.synthetic_seeds,
+        );
+        let (mut lo, mut hi) =
+            bounds[PaperEnv::Minitaur.index()].unwrap_or((f64::INFINITY, f64::NEG_INFINITY));
+        for &v in &draw {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+        let mut matrix: Vec<Vec<f64>> = Vec::with_capacity(1 + other_tasks.len());
+        matrix.push(draw.iter().map(|&v| normalise(v, (lo, hi))).collect());
+        matrix.extend(other_tasks.iter().cloned());
+        let Some(score) = aggregate_mean(&matrix) else {
+            continue;
+        };
+        if best.as_ref().is_none_or(|(b, _, _)| score > *b) {
+            best = Some((score, i, draw));
+        }
+    }
+    best
+}
+
+/// Every environment's min–max bounds.
+///
+/// # Errors
+/// [`ReportError::MissingData`] for an environment without values,
+/// [`ReportError::DegenerateNormalisation`] for one whose values are all equal.
+fn normalisation_bounds(bounds: &ValueBounds) -> Result<Vec<EnvBounds>, ReportError> {
+    PaperEnv::ALL
+        .iter()
+        .map(|&env| {
+            let Some((min, max)) = bounds[env.index()] else {
+                return Err(ReportError::MissingData {
+                    what: format!("no evaluations of {} within its window", env.csv_name()),
+                });
             };
-            if best.as_ref().is_none_or(|(b, _, _)| score > *b) {
-                best = Some((score, i, draw));
-            }
-        }
-        if let Some((score, i, draw)) = best {
-            for (seed, &v) in draw.iter().enumerate() {
-                let b = &mut bounds[PaperEnv::Minitaur.index()];
-                *b = Some(b.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))));
-                series.push(Series {
-                    env: PaperEnv::Minitaur,
-                    method: baseline.method.to_string(),
-                    seed: u32::try_from(seed).unwrap_or(u32::MAX),
-                    values: vec![v],
-                    synthetic: true,
+            if max - min <= 0.0 {
+                return Err(ReportError::DegenerateNormalisation {
+                    env: env.csv_name().to_string(),
+                    value: min,
                 });
             }
-            synthetic.push(SyntheticDraw {
-                baseline,
-                rng_seed: i,
-                values: draw,
-                selection_score: score,
-            });
-        }
-    }
-    // 3. Normalisation bounds.
-    let mut env_bounds = Vec::new();
-    for env in PaperEnv::ALL {
-        let Some((min, max)) = bounds[env.index()] else {
-            return Err(ReportError::MissingData {
-                what: format!("no evaluations of {} within its window", env.csv_name()),
-            });
-        };
-        if max - min <= 0.0 {
-            return Err(ReportError::DegenerateNormalisation {
-                env: env.csv_name().to_string(),
-                value: min,
-            });
-        }
-        env_bounds.push(EnvBounds { env, min, max });
-    }
-    // 4. Per-seed scores.
-    let method_names = ordered_methods(series.iter().map(|s| s.method.as_str()));
-    let mut scores: Vec<TaskScores> = Vec::new();
-    for method in &method_names {
+            Ok(EnvBounds { env, min, max })
+        })
+        .collect()
+}
+
+/// Every method × environment's per-seed scores (raw and normalised means of the last `k`
+/// values), methods in `method_names` order, environments in [`PaperEnv::ALL`] order.
+fn seed_scores(
+    series: &[Series],
+    method_names: &[String],
+    env_bounds: &[EnvBounds],
+    k: usize,
+) -> Vec<TaskScores> {
+    let mut scores = Vec::new();
+    for method in method_names {
         for env in PaperEnv::ALL {
             let b = (env_bounds[env.index()].min, env_bounds[env.index()].max);
             let mut seeds: Vec<SeedScore> = series
@@ -491,49 +579,69 @@ pub(super) fn window_report(
             });
         }
     }
-    // 6. Per-environment table (raw units).
-    let mut table: Vec<TableRow> = method_names
-        .iter()
-        .map(|method| TableRow {
+    scores
+}
+
+/// The per-environment table in raw units: measured cells with a percentile-bootstrap CI
+/// over seeds, the synthetic baselines' reported mean ± std, then ranks within each
+/// environment.
+fn environment_table(
+    scores: &[TaskScores],
+    method_names: &[String],
+    config: &ReportConfig,
+    streams: &mut Streams,
+) -> Result<Vec<TableRow>, ReportError> {
+    let mut table = Vec::with_capacity(method_names.len());
+    for method in method_names {
+        let mut row = TableRow {
             method: method.clone(),
             cells: [Cell::Missing; 4],
-        })
-        .collect();
-    for (row, method) in table.iter_mut().zip(&method_names) {
+        };
         for env in PaperEnv::ALL {
-            let Some(task) = scores.iter().find(|t| t.env == env && &t.method == method) else {
-                continue;
-            };
-            if task.seeds.iter().any(|s| s.synthetic) {
-                if let Some(b) = SyntheticBaseline::MINITAUR
-                    .iter()
-                    .find(|b| b.method == method)
-                {
-                    row.cells[env.index()] = Cell::Given {
-                        mean: b.mean,
-                        std: b.std,
-                    };
-                }
-                continue;
+            if let Some(task) = scores.iter().find(|t| t.env == env && &t.method == method) {
+                row.cells[env.index()] = table_cell(task, config, streams)?;
             }
-            let raw: Vec<f64> = task.seeds.iter().map(|s| s.raw).collect();
-            let m = mean(&raw).unwrap_or(f64::NAN);
-            let ci = percentile_bootstrap_ci(
-                &raw,
-                |s| mean(s).unwrap_or(f64::NAN),
-                config.table_reps,
-                config.confidence,
-                &mut streams.next_rng(),
-            )?;
-            row.cells[env.index()] = Cell::Measured {
-                mean: m,
-                ci_low: ci.low,
-                ci_high: ci.high,
-                rank: 0,
-                seeds: raw.len(),
-            };
         }
+        table.push(row);
     }
+    rank_table(&mut table);
+    Ok(table)
+}
+
+/// One measured task's cell (rank still 0), or the reported numbers of a synthetic one.
+fn table_cell(
+    task: &TaskScores,
+    config: &ReportConfig,
+    streams: &mut Streams,
+) -> Result<Cell, ReportError> {
+    if task.seeds.iter().any(|s| s.synthetic) {
+        let given = SyntheticBaseline::MINITAUR
+            .iter()
+            .find(|b| b.method == task.method);
+        return Ok(given.map_or(Cell::Missing, |b| Cell::Given {
+            mean: b.mean,
+            std: b.std,
+        }));
+    }
+    let raw: Vec<f64> = task.seeds.iter().map(|s| s.raw).collect();
+    let ci = percentile_bootstrap_ci(
+        &raw,
+        |s| mean(s).unwrap_or(f64::NAN),
+        config.table_reps,
+        config.confidence,
+        &mut streams.next_rng(),
+    )?;
+    Ok(Cell::Measured {
+        mean: mean(&raw).unwrap_or(f64::NAN),
+        ci_low: ci.low,
+        ci_high: ci.high,
+        rank: 0,
+        seeds: raw.len(),
+    })
+}
+
+/// Competition ranks of the measured cells by mean, within each environment.
+fn rank_table(table: &mut [TableRow]) {
     for env in PaperEnv::ALL {
         let measured: Vec<(usize, f64)> = table
             .iter()
@@ -550,29 +658,29 @@ pub(super) fn window_report(
             }
         }
     }
-    // 5. Aggregates.
+}
+
+/// Every method's IQM and mean over its tasks × seeds with stratified-bootstrap CIs,
+/// sorted and ranked by IQM.
+fn aggregate_rows(
+    scores: &[TaskScores],
+    method_names: &[String],
+    config: &ReportConfig,
+    streams: &mut Streams,
+) -> Result<Vec<AggregateRow>, ReportError> {
     let iqm_of = |m: &[Vec<f64>]| aggregate_iqm(m).unwrap_or(f64::NAN);
     let mean_of = |m: &[Vec<f64>]| aggregate_mean(m).unwrap_or(f64::NAN);
     let mut aggregates = Vec::new();
-    for method in &method_names {
-        let matrix = matrix_of(&scores, method);
+    for method in method_names {
+        let matrix = matrix_of(scores, method);
         if matrix.is_empty() {
             continue;
         }
-        let iqm_ci = stratified_bootstrap_ci(
-            &matrix,
-            iqm_of,
-            config.aggregate_reps,
-            config.confidence,
-            &mut streams.next_rng(),
-        )?;
-        let mean_ci = stratified_bootstrap_ci(
-            &matrix,
-            mean_of,
-            config.aggregate_reps,
-            config.confidence,
-            &mut streams.next_rng(),
-        )?;
+        let (reps, confidence) = (config.aggregate_reps, config.confidence);
+        let iqm_ci =
+            stratified_bootstrap_ci(&matrix, iqm_of, reps, confidence, &mut streams.next_rng())?;
+        let mean_ci =
+            stratified_bootstrap_ci(&matrix, mean_of, reps, confidence, &mut streams.next_rng())?;
         aggregates.push(AggregateRow {
             method: method.clone(),
             tasks: matrix.len(),
@@ -586,29 +694,40 @@ pub(super) fn window_report(
     for (row, rank) in aggregates.iter_mut().zip(competition_ranks(&iqms)) {
         row.rank = rank;
     }
-    // 7. P(RISC > Y).
-    let risc_tasks: Vec<PaperEnv> = scores
-        .iter()
-        .filter(|t| t.method == methods::RISC)
-        .map(|t| t.env)
-        .collect();
+    Ok(aggregates)
+}
+
+/// P(RISC > Y) with its stratified-bootstrap CI, for every method run on exactly RISC's
+/// tasks.
+///
+/// # Errors
+/// [`ReportError::MissingData`] if RISC has no scores, and bootstrap errors.
+fn improvement_rows(
+    scores: &[TaskScores],
+    method_names: &[String],
+    config: &ReportConfig,
+    streams: &mut Streams,
+) -> Result<Vec<ImprovementRow>, ReportError> {
+    let tasks_of = |method: &str| -> Vec<PaperEnv> {
+        scores
+            .iter()
+            .filter(|t| t.method == method)
+            .map(|t| t.env)
+            .collect()
+    };
+    let risc_tasks = tasks_of(methods::RISC);
     if risc_tasks.is_empty() {
         return Err(ReportError::MissingData {
             what: format!("no `{}` runs within the windows", methods::RISC),
         });
     }
-    let risc = matrix_of(&scores, methods::RISC);
+    let risc = matrix_of(scores, methods::RISC);
     let mut improvement = Vec::new();
     for method in method_names.iter().filter(|m| *m != methods::RISC) {
-        let tasks: Vec<PaperEnv> = scores
-            .iter()
-            .filter(|t| &t.method == method)
-            .map(|t| t.env)
-            .collect();
-        if tasks != risc_tasks {
+        if tasks_of(method) != risc_tasks {
             continue;
         }
-        let y = matrix_of(&scores, method);
+        let y = matrix_of(scores, method);
         let p = probability_of_improvement(&risc, &y)?;
         let ci = stratified_bootstrap_ci(
             &y,
@@ -622,15 +741,7 @@ pub(super) fn window_report(
             probability: Estimate::new(p, ci),
         });
     }
-    Ok(WindowReport {
-        windows,
-        synthetic,
-        bounds: env_bounds,
-        scores,
-        table,
-        aggregates,
-        improvement,
-    })
+    Ok(improvement)
 }
 
 pub(super) fn four_rooms_summary(
