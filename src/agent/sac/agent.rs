@@ -748,27 +748,43 @@ impl SacAgent {
         }
     }
 
+    /// One gradient step in `sac.py`'s order: Q-critic, success critic, actor (with the
+    /// pre-update α), α, Polyak targets.
     fn learn_step(&mut self) -> SacUpdateStats {
         let mut sc = std::mem::take(&mut self.scratch);
         {
             let _z = zone(Zone::Replay);
             self.gather(&mut sc);
         }
-        let critic_zone = zone(Zone::Critic);
+        let critic_loss = self.critic_step(&mut sc);
+        let success_loss = self.success_step(&mut sc);
+        let actor_loss = self.actor_step(&mut sc);
+        let mean_log_prob = self.alpha_step(&mut sc);
+        self.polyak_targets();
+        self.scratch = sc;
+        SacUpdateStats {
+            learned: true,
+            critic_loss,
+            success_loss,
+            actor_loss,
+            alpha: self.alpha,
+            mean_log_prob,
+        }
+    }
+
+    /// Step 1, the Q-critic, on the soft TD target of the target critic at `a' ~ π(s')`;
+    /// returns its loss. Leaves `π(s')`'s mean and log-std in the scratch for step 2.
+    fn critic_step(&mut self, sc: &mut Scratch) -> f32 {
+        let _z = zone(Zone::Critic);
         let (bsz, k) = (self.config.batch_size, self.dims.action);
         let gamma = self.config.discount_rate;
-        let weight = self.config.critic_loss_weight;
         let q_len = self.critic.num_params();
-        let heads_len = self.critic.heads_range().len();
-
         // The actor on s' (its parameters do not change before step 3).
         self.actor
             .forward(&self.actor_params, &sc.next_x, bsz, &mut sc.actor_cache);
         ensure(&mut sc.next_mean, bsz * k).copy_from_slice(&sc.actor_cache.mean[..bsz * k]);
         ensure(&mut sc.next_log_std, bsz * k).copy_from_slice(&sc.actor_cache.log_std[..bsz * k]);
-
-        // 1. Q-critic.
-        sample_next(&mut self.update_rng, &mut sc, bsz, k);
+        sample_next(&mut self.update_rng, sc, bsz, k);
         self.critic.forward(
             &self.critic_target,
             &sc.next_x,
@@ -785,68 +801,74 @@ impl SacAgent {
         }
         let grads = ensure(&mut sc.critic_grads, q_len);
         grads.fill(0.0);
-        let critic_loss = self.critic.mse_loss(
+        let loss = self.critic.mse_loss(
             &self.critic_params[..q_len],
             &sc.x,
             &sc.action,
             y,
-            weight,
+            self.config.critic_loss_weight,
             bsz,
             &mut sc.critic_cache,
             Some(grads),
         );
         self.critic_adam
             .step(&mut self.critic_params[..q_len], grads);
+        loss
+    }
 
-        drop(critic_zone);
-
-        // 2. Success critic (shares the trunk just stepped).
-        let success_zone = zone(Zone::SuccessCritic);
-        let mut success_loss = 0.0;
-        if let (Some(s), Some(adam)) = (&self.success, &mut self.success_adam) {
-            let s_len = s.num_params();
-            sample_next(&mut self.update_rng, &mut sc, bsz, k);
-            s.forward(
-                &self.success_target,
-                &sc.next_x,
-                &sc.next_action,
-                bsz,
-                &mut sc.critic_cache,
-            );
-            let min = s.min_values(bsz, &mut sc.critic_cache);
-            let y = ensure(&mut sc.y, bsz);
-            for b in 0..bsz {
-                let term = sc.terminated[b];
-                y[b] = term + (1.0 - term) * gamma * min[b];
-            }
-            let grads = ensure(&mut sc.success_grads, s_len);
-            grads.fill(0.0);
-            let view = &mut self.critic_params[heads_len..];
-            success_loss = s.mse_loss(
-                &*view,
-                &sc.x,
-                &sc.action,
-                y,
-                weight,
-                bsz,
-                &mut sc.critic_cache,
-                Some(grads),
-            );
-            adam.step(view, grads);
+    /// Step 2, the success critic (on the trunk just stepped) on `term + (1 − term)·γ·min S'`
+    /// at a fresh `a' ~ π(s')`; returns its loss, 0 without one.
+    fn success_step(&mut self, sc: &mut Scratch) -> f32 {
+        let _z = zone(Zone::SuccessCritic);
+        let (Some(s), Some(adam)) = (&self.success, &mut self.success_adam) else {
+            return 0.0;
+        };
+        let (bsz, k) = (self.config.batch_size, self.dims.action);
+        let gamma = self.config.discount_rate;
+        sample_next(&mut self.update_rng, sc, bsz, k);
+        s.forward(
+            &self.success_target,
+            &sc.next_x,
+            &sc.next_action,
+            bsz,
+            &mut sc.critic_cache,
+        );
+        let min = s.min_values(bsz, &mut sc.critic_cache);
+        let y = ensure(&mut sc.y, bsz);
+        for b in 0..bsz {
+            let term = sc.terminated[b];
+            y[b] = term + (1.0 - term) * gamma * min[b];
         }
+        let grads = ensure(&mut sc.success_grads, s.num_params());
+        grads.fill(0.0);
+        let view = &mut self.critic_params[self.critic.heads_range().len()..];
+        let loss = s.mse_loss(
+            &*view,
+            &sc.x,
+            &sc.action,
+            y,
+            self.config.critic_loss_weight,
+            bsz,
+            &mut sc.critic_cache,
+            Some(grads),
+        );
+        adam.step(view, grads);
+        loss
+    }
 
-        drop(success_zone);
-
-        // 3. Actor, with the pre-update α.
-        let actor_zone = zone(Zone::Actor);
-        let eps = ensure(&mut sc.eps, bsz * k);
+    /// Step 3, the actor, on `α·log π − min Q` through the stepped critic, with the
+    /// pre-update α; returns its loss.
+    fn actor_step(&mut self, sc: &mut Scratch) -> f32 {
+        let _z = zone(Zone::Actor);
+        let bsz = self.config.batch_size;
+        let eps = ensure(&mut sc.eps, bsz * self.dims.action);
         fill_standard_normal(&mut self.update_rng, eps);
         let grads = ensure(&mut sc.actor_grads, self.actor_params.len());
         grads.fill(0.0);
-        let actor_loss = self.actor.policy_loss(
+        let loss = self.actor.policy_loss(
             &self.actor_params,
             &self.critic,
-            &self.critic_params[..q_len],
+            &self.critic_params[..self.critic.num_params()],
             &sc.x,
             eps,
             self.alpha,
@@ -856,11 +878,13 @@ impl SacAgent {
             Some(grads),
         );
         self.actor_adam.step(&mut self.actor_params, grads);
+        loss
+    }
 
-        drop(actor_zone);
-
-        // 4. α on a fresh sample of the updated actor.
-        let alpha_zone = zone(Zone::Alpha);
+    /// Step 4, α, on a fresh sample of the updated actor; returns that sample's mean log π.
+    fn alpha_step(&mut self, sc: &mut Scratch) -> f32 {
+        let _z = zone(Zone::Alpha);
+        let bsz = self.config.batch_size;
         self.actor
             .forward(&self.actor_params, &sc.x, bsz, &mut sc.actor_cache);
         self.actor
@@ -874,28 +898,22 @@ impl SacAgent {
             / bsz as f64) as f32;
         self.alpha_adam.step(&mut self.log_alpha, &[g]);
         self.alpha = self.log_alpha[0].exp();
+        mean_log_prob
+    }
 
-        drop(alpha_zone);
-
-        // 5. Polyak.
-        let _target_zone = zone(Zone::Target);
+    /// Step 5, Polyak averaging of the Q and success targets.
+    fn polyak_targets(&mut self) {
+        let _z = zone(Zone::Target);
         let tau = self.config.soft_update_fraction;
+        let q_len = self.critic.num_params();
         polyak_update(&mut self.critic_target, &self.critic_params[..q_len], tau);
         if self.success.is_some() {
+            let heads_len = self.critic.heads_range().len();
             polyak_update(
                 &mut self.success_target,
                 &self.critic_params[heads_len..],
                 tau,
             );
-        }
-        self.scratch = sc;
-        SacUpdateStats {
-            learned: true,
-            critic_loss,
-            success_loss,
-            actor_loss,
-            alpha: self.alpha,
-            mean_log_prob,
         }
     }
 
