@@ -253,37 +253,71 @@ impl GpuEvaluator {
         if self.pending.is_some() {
             return Err(ComputeError::NotReady);
         }
-        // Sizes and per-job bases.
-        let mut samples = Vec::with_capacity(jobs.len());
-        let (mut in_words, mut out_floats, mut arena_floats, mut n_slots) = (0, 0, 0, 0);
-        let mut in_base = Vec::with_capacity(jobs.len());
-        let mut out_base = Vec::with_capacity(jobs.len());
+        let sizes = self.sizes(jobs)?;
+        let buffers = self.buffers(jobs, &sizes);
+        let plan = self.dispatch_plan(jobs, &sizes);
+        let uniforms = self
+            .uniforms
+            .get(
+                &self.device.clone(),
+                "op params",
+                plan.params.len() as u64,
+                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            )
+            .clone();
+        self.queue.write_buffer(&uniforms, 0, &plan.params);
+        let groups = jobs
+            .iter()
+            .map(|job| self.bind_group(job, &buffers, &uniforms))
+            .collect::<Result<Vec<_>, _>>()?;
+        self.encode(&plan, &groups, &buffers, sizes.out_floats);
+        let done = read_back(&buffers.staging, 4 * sizes.out_floats as u64);
+        self.check_error()?;
+        self.pending = Some(Pending {
+            lens: jobs
+                .iter()
+                .zip(&sizes.samples)
+                .map(|(job, n)| n * job.program.out_width)
+                .collect(),
+            done,
+        });
+        Ok(())
+    }
+
+    /// Checks every job and lays the batch out: samples, input and output bases, the arena
+    /// of the largest chunk, and the number of dispatches.
+    ///
+    /// # Errors
+    /// Input or weight mismatches; inputs or outputs over the adapter's binding limit.
+    fn sizes(&self, jobs: &[Job<'_>]) -> Result<Sizes, ComputeError> {
+        let mut z = Sizes::default();
         for job in jobs {
             job.program.check_parts(job.weights)?;
             let n = job.input.samples(job.program)?;
             let chunk = self.chunk(job.program).min(n.max(1));
-            samples.push(n);
-            in_base.push(in_words);
-            out_base.push(out_floats);
-            in_words += n * job.program.input_words();
-            out_floats += n * job.program.out_width;
-            arena_floats = arena_floats.max(chunk * job.program.arena_per_sample());
-            n_slots += n.div_ceil(chunk) * job.program.ops.len();
+            z.samples.push(n);
+            z.in_base.push(z.in_words);
+            z.out_base.push(z.out_floats);
+            z.in_words += n * job.program.input_words();
+            z.out_floats += n * job.program.out_width;
+            z.arena_floats = z.arena_floats.max(chunk * job.program.arena_per_sample());
+            z.n_slots += n.div_ceil(chunk) * job.program.ops.len();
         }
-        let too_big = |what: &str, floats: usize| {
-            ComputeError::Gpu(format!(
-                "{what} of {floats} floats exceeds the adapter's {} byte binding limit",
-                self.max_binding
-            ))
-        };
-        if 4 * in_words as u64 > self.max_binding {
-            return Err(too_big("the input", in_words));
+        for (what, floats) in [("the input", z.in_words), ("the output", z.out_floats)] {
+            if 4 * floats as u64 > self.max_binding {
+                return Err(ComputeError::Gpu(format!(
+                    "{what} of {floats} floats exceeds the adapter's {} byte binding limit",
+                    self.max_binding
+                )));
+            }
         }
-        if 4 * out_floats as u64 > self.max_binding {
-            return Err(too_big("the output", out_floats));
-        }
-        // Inputs, all jobs concatenated (grid cells as words, dense floats as their bits).
-        let mut words: Vec<u32> = Vec::with_capacity(in_words);
+        Ok(z)
+    }
+
+    /// The batch's buffers (grown as needed, reused otherwise), with every job's inputs
+    /// written, concatenated (grid cells as words, dense floats as their bits).
+    fn buffers(&mut self, jobs: &[Job<'_>], sizes: &Sizes) -> Buffers {
+        let mut words: Vec<u32> = Vec::with_capacity(sizes.in_words);
         for job in jobs {
             match job.input {
                 Input::Grid(cells) => words.extend(cells.iter().flatten()),
@@ -294,50 +328,47 @@ impl GpuEvaluator {
         let dev = self.device.clone();
         let inputs = self
             .inputs
-            .get(&dev, "inputs", 4 * in_words as u64, storage)
+            .get(&dev, "inputs", 4 * sizes.in_words as u64, storage)
             .clone();
         if !words.is_empty() {
             self.queue
                 .write_buffer(&inputs, 0, bytemuck::cast_slice(&words));
         }
+        let arena_bytes = 4 * sizes.arena_floats as u64;
         let arena = self
             .arena
-            .get(
-                &dev,
-                "arena",
-                4 * arena_floats as u64,
-                wgpu::BufferUsages::STORAGE,
-            )
+            .get(&dev, "arena", arena_bytes, wgpu::BufferUsages::STORAGE)
             .clone();
-        let out_bytes = 4 * out_floats as u64;
+        let out_bytes = 4 * sizes.out_floats as u64;
+        let out_usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
         let outputs = self
             .outputs
-            .get(
-                &dev,
-                "outputs",
-                out_bytes,
-                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-            )
+            .get(&dev, "outputs", out_bytes, out_usage)
             .clone();
+        let read_usage = wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST;
         let staging = self
             .staging
-            .get(
-                &dev,
-                "readback",
-                out_bytes,
-                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            )
+            .get(&dev, "readback", out_bytes, read_usage)
             .clone();
-        // Dispatch parameters, one aligned slot each.
+        Buffers {
+            inputs,
+            arena,
+            outputs,
+            staging,
+        }
+    }
+
+    /// Every dispatch of the batch (job, kernel, grid, parameter slot) and the parameters,
+    /// one aligned uniform slot each: per job, per chunk of samples, per op.
+    fn dispatch_plan(&self, jobs: &[Job<'_>], sizes: &Sizes) -> DispatchPlan {
         let align = self
             .uniform_align
             .max(std::mem::size_of::<OpParams>() as u64) as usize;
-        let mut params = vec![0u8; (n_slots.max(1)) * align];
-        let mut dispatches: Vec<(usize, Kernel, [u32; 3], usize)> = Vec::with_capacity(n_slots);
-        let mut slot = 0;
+        let mut params = vec![0u8; (sizes.n_slots.max(1)) * align];
+        let mut dispatches = Vec::with_capacity(sizes.n_slots);
         for (j, job) in jobs.iter().enumerate() {
             let p = job.program;
-            let n = samples[j];
+            let n = sizes.samples[j];
             let chunk = self.chunk(p).min(n.max(1));
             for start in (0..n).step_by(chunk) {
                 let b = chunk.min(n - start);
@@ -345,52 +376,67 @@ impl GpuEvaluator {
                     let (kernel, mut op_params, grid) = lower(p, op, b);
                     op_params.batch = b as u32;
                     op_params.sample0 = start as u32;
-                    if matches!(op, Op::Store { .. }) {
-                        op_params.in_base = out_base[j] as u32;
+                    op_params.in_base = if matches!(op, Op::Store { .. }) {
+                        sizes.out_base[j] as u32
                     } else {
-                        op_params.in_base = in_base[j] as u32;
-                    }
+                        sizes.in_base[j] as u32
+                    };
+                    let slot = dispatches.len();
                     params[slot * align..slot * align + std::mem::size_of::<OpParams>()]
                         .copy_from_slice(bytemuck::bytes_of(&op_params));
                     dispatches.push((j, kernel, grid, slot));
-                    slot += 1;
                 }
             }
         }
-        let uniforms = self
-            .uniforms
-            .get(
-                &dev,
-                "op params",
-                params.len() as u64,
-                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            )
-            .clone();
-        self.queue.write_buffer(&uniforms, 0, &params);
-        // One bind group per job (its weights).
-        let mut groups = Vec::with_capacity(jobs.len());
-        for job in jobs {
-            let w = job.program.weights(job.weights)?;
-            let wbuf = self.weights_buffer(&w);
-            groups.push(self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some(&job.program.name),
-                layout: &self.layout,
-                entries: &[
-                    entry(0, wbuf.as_entire_binding()),
-                    entry(1, arena.as_entire_binding()),
-                    entry(
-                        2,
-                        wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                            buffer: &uniforms,
-                            offset: 0,
-                            size: wgpu::BufferSize::new(std::mem::size_of::<OpParams>() as u64),
-                        }),
-                    ),
-                    entry(3, inputs.as_entire_binding()),
-                    entry(4, outputs.as_entire_binding()),
-                ],
-            }));
+        DispatchPlan {
+            align,
+            params,
+            dispatches,
         }
+    }
+
+    /// The bind group of one job: its weights, the shared arena, inputs and outputs, and
+    /// one parameter slot of `uniforms` (offset per dispatch).
+    ///
+    /// # Errors
+    /// Weights that do not fit the job's program.
+    fn bind_group(
+        &mut self,
+        job: &Job<'_>,
+        buffers: &Buffers,
+        uniforms: &wgpu::Buffer,
+    ) -> Result<wgpu::BindGroup, ComputeError> {
+        let w = job.program.weights(job.weights)?;
+        let wbuf = self.weights_buffer(&w);
+        Ok(self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&job.program.name),
+            layout: &self.layout,
+            entries: &[
+                entry(0, wbuf.as_entire_binding()),
+                entry(1, buffers.arena.as_entire_binding()),
+                entry(
+                    2,
+                    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer: uniforms,
+                        offset: 0,
+                        size: wgpu::BufferSize::new(std::mem::size_of::<OpParams>() as u64),
+                    }),
+                ),
+                entry(3, buffers.inputs.as_entire_binding()),
+                entry(4, buffers.outputs.as_entire_binding()),
+            ],
+        }))
+    }
+
+    /// Records the plan's dispatches in one compute pass, then the copy of the outputs to
+    /// the readback buffer, and submits them.
+    fn encode(
+        &self,
+        plan: &DispatchPlan,
+        groups: &[wgpu::BindGroup],
+        buffers: &Buffers,
+        out_floats: usize,
+    ) {
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -401,37 +447,17 @@ impl GpuEvaluator {
                 label: Some("risc evaluate"),
                 timestamp_writes: None,
             });
-            for &(j, kernel, [x, y, z], slot) in &dispatches {
+            for &(j, kernel, [x, y, z], slot) in &plan.dispatches {
                 pass.set_pipeline(&self.pipelines[&kernel]);
-                pass.set_bind_group(0, &groups[j], &[(slot * align) as u32]);
+                pass.set_bind_group(0, &groups[j], &[(slot * plan.align) as u32]);
                 pass.dispatch_workgroups(x, y, z);
             }
         }
+        let out_bytes = 4 * out_floats as u64;
         if out_bytes > 0 {
-            encoder.copy_buffer_to_buffer(&outputs, 0, &staging, 0, out_bytes);
+            encoder.copy_buffer_to_buffer(&buffers.outputs, 0, &buffers.staging, 0, out_bytes);
         }
         self.queue.submit([encoder.finish()]);
-        let done = Arc::new(Mutex::new(None));
-        if out_bytes > 0 {
-            let flag = Arc::clone(&done);
-            staging.map_async(wgpu::MapMode::Read, 0..out_bytes, move |r| {
-                if let Ok(mut f) = flag.lock() {
-                    *f = Some(r.map_err(|e| e.to_string()));
-                }
-            });
-        } else if let Ok(mut f) = done.lock() {
-            *f = Some(Ok(()));
-        }
-        self.check_error()?;
-        self.pending = Some(Pending {
-            lens: jobs
-                .iter()
-                .zip(&samples)
-                .map(|(job, n)| n * job.program.out_width)
-                .collect(),
-            done,
-        });
-        Ok(())
     }
 
     /// The result of the last [`GpuEvaluator::submit`] if the GPU has finished; never
@@ -517,6 +543,60 @@ impl QEvaluator for GpuEvaluator {
     fn try_collect(&mut self) -> Option<Result<Vec<Vec<f32>>, ComputeError>> {
         GpuEvaluator::try_collect(self)
     }
+}
+
+/// How a batch of jobs is laid out (see [`GpuEvaluator::submit`]).
+#[derive(Debug, Default)]
+struct Sizes {
+    /// Samples per job.
+    samples: Vec<usize>,
+    /// Each job's first input word.
+    in_base: Vec<usize>,
+    /// Each job's first output float.
+    out_base: Vec<usize>,
+    /// Input words of all jobs.
+    in_words: usize,
+    /// Output floats of all jobs.
+    out_floats: usize,
+    /// Arena floats of the largest chunk.
+    arena_floats: usize,
+    /// Dispatches (parameter slots).
+    n_slots: usize,
+}
+
+/// The buffers one batch binds.
+struct Buffers {
+    inputs: wgpu::Buffer,
+    arena: wgpu::Buffer,
+    outputs: wgpu::Buffer,
+    staging: wgpu::Buffer,
+}
+
+/// A batch's dispatches and their parameters.
+struct DispatchPlan {
+    /// Bytes between parameter slots (the adapter's uniform offset alignment).
+    align: usize,
+    /// The parameter slots.
+    params: Vec<u8>,
+    /// (job, kernel, workgroups, parameter slot), in recording order.
+    dispatches: Vec<(usize, Kernel, [u32; 3], usize)>,
+}
+
+/// Maps the first `bytes` of `staging` for reading once the GPU is done; the flag is set
+/// with the mapping's outcome (at once when there is nothing to read).
+fn read_back(staging: &wgpu::Buffer, bytes: u64) -> Arc<Mutex<Option<Result<(), String>>>> {
+    let done = Arc::new(Mutex::new(None));
+    if bytes > 0 {
+        let flag = Arc::clone(&done);
+        staging.map_async(wgpu::MapMode::Read, 0..bytes, move |r| {
+            if let Ok(mut f) = flag.lock() {
+                *f = Some(r.map_err(|e| e.to_string()));
+            }
+        });
+    } else if let Ok(mut f) = done.lock() {
+        *f = Some(Ok(()));
+    }
+    done
 }
 
 fn entry(binding: u32, resource: wgpu::BindingResource<'_>) -> wgpu::BindGroupEntry<'_> {
