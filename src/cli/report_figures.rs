@@ -395,16 +395,14 @@ fn auc_table(groups: &[GroupRuns], report: &mut FigureReport) -> Result<()> {
     Ok(())
 }
 
-fn progress(
-    groups: &[GroupRuns],
-    tasks: &[EnvName],
-    colours: &BTreeMap<String, plotters::style::RGBColor>,
-    fig_dir: &Path,
-    out: &Path,
-    report: &mut FigureReport,
-) -> Result<()> {
-    // Per task: the step limit (largest budget of its groups) and min–max bounds over every
-    // evaluation of every run on it.
+/// Per task: the step limit (largest budget of its groups) and min–max bounds over every
+/// evaluation of every run on it.
+type TaskScales = (
+    BTreeMap<&'static str, f64>,
+    BTreeMap<&'static str, (f64, f64)>,
+);
+
+fn task_scales(groups: &[GroupRuns]) -> TaskScales {
     let mut limits: BTreeMap<&'static str, f64> = BTreeMap::new();
     let mut bounds: BTreeMap<&'static str, (f64, f64)> = BTreeMap::new();
     for g in groups {
@@ -417,70 +415,28 @@ fn progress(
             *b = (b.0.min(p.1), b.1.max(p.1));
         }
     }
-    let mut labels: Vec<&str> = groups.iter().map(|g| g.label.as_str()).collect();
-    labels.sort_unstable();
-    labels.dedup();
+    (limits, bounds)
+}
+
+/// Figure 4 (right): the IQM of normalised scores over training, as `iqm_progress.csv`,
+/// a figure and a markdown table.
+fn progress(
+    groups: &[GroupRuns],
+    tasks: &[EnvName],
+    colours: &BTreeMap<String, plotters::style::RGBColor>,
+    fig_dir: &Path,
+    out: &Path,
+    report: &mut FigureReport,
+) -> Result<()> {
+    let (limits, bounds) = task_scales(groups);
     let fractions = progress_fractions(PROGRESS_POINTS);
-    let mut rng = SeedStream::new(PROGRESS_SEED).rng("report/iqm-progress");
-    let mut rows: Vec<(&str, Vec<ProgressPoint>)> = Vec::new();
-    for &label in &labels {
-        let per_task: Option<Vec<ProgressTask<'_>>> = tasks
-            .iter()
-            .map(|t| {
-                let g = groups.iter().find(|g| g.task == *t && g.label == label)?;
-                Some(ProgressTask {
-                    limit: limits[t.as_str()],
-                    bounds: bounds[t.as_str()],
-                    runs: g.seeds.iter().map(|s| s.curve.as_slice()).collect(),
-                })
-            })
-            .collect();
-        // Only methods with runs on every task are aggregated (as in the IQM table).
-        let Some(per_task) = per_task else { continue };
-        rows.push((
-            label,
-            iqm_progress(&per_task, &fractions, PROGRESS_REPS, 0.95, &mut rng)?,
-        ));
-    }
-    let mut csv = String::from("method,fraction,iqm,ci_low,ci_high,runs\n");
-    for (label, pts) in &rows {
-        for p in pts {
-            let (lo, hi) = p.ci.map_or((String::new(), String::new()), |c| {
-                (c.low.to_string(), c.high.to_string())
-            });
-            let _ = writeln!(csv, "{label},{},{},{lo},{hi},{}", p.fraction, p.iqm, p.runs);
-        }
-    }
+    let rows = progress_rows(groups, tasks, &limits, &bounds, &fractions)?;
     let csv_path = out.join("iqm_progress.csv");
-    std::fs::write(&csv_path, csv).with_context(|| format!("writing {}", csv_path.display()))?;
+    std::fs::write(&csv_path, progress_csv(&rows))
+        .with_context(|| format!("writing {}", csv_path.display()))?;
     report.files.push(csv_path);
-    let bands: Vec<Band> = rows
-        .iter()
-        .map(|(label, pts)| Band {
-            label: (*label).to_string(),
-            colour: colours[*label],
-            points: pts
-                .iter()
-                .map(|p| {
-                    let (lo, hi) = p.ci.map_or((p.iqm, p.iqm), |c| (c.low, c.high));
-                    (100.0 * p.fraction, p.iqm, lo, hi)
-                })
-                .collect(),
-            faded: false,
-        })
-        .collect();
     let title = "IQM of normalised scores over training (Figure 4, right)";
-    let svg = band_chart(
-        &ChartText {
-            title,
-            x_desc: "% of training",
-            y_desc: "IQM (normalised)",
-            x_label: |x| format!("{x}%"),
-        },
-        (0.0, 100.0),
-        (0.0, 1.05),
-        &bands,
-    )?;
+    let svg = progress_chart(title, &rows, colours)?;
     report
         .files
         .extend(write_svg_png(&fig_dir.join("iqm-progress"), &svg)?);
@@ -498,18 +454,108 @@ fn progress(
         limits_text.join(", ")
     );
     figure_link(md, title, "iqm-progress");
+    progress_table(md, &rows, &fractions);
+    Ok(())
+}
+
+/// Every label with runs on every task, in label order, with its IQM points (one
+/// bootstrap stream for all, drawn in that order).
+fn progress_rows<'a>(
+    groups: &'a [GroupRuns],
+    tasks: &[EnvName],
+    limits: &BTreeMap<&'static str, f64>,
+    bounds: &BTreeMap<&'static str, (f64, f64)>,
+    fractions: &[f64],
+) -> Result<Vec<(&'a str, Vec<ProgressPoint>)>> {
+    let mut labels: Vec<&str> = groups.iter().map(|g| g.label.as_str()).collect();
+    labels.sort_unstable();
+    labels.dedup();
+    let mut rng = SeedStream::new(PROGRESS_SEED).rng("report/iqm-progress");
+    let mut rows = Vec::new();
+    for &label in &labels {
+        let per_task: Option<Vec<ProgressTask<'_>>> = tasks
+            .iter()
+            .map(|t| {
+                let g = groups.iter().find(|g| g.task == *t && g.label == label)?;
+                Some(ProgressTask {
+                    limit: limits[t.as_str()],
+                    bounds: bounds[t.as_str()],
+                    runs: g.seeds.iter().map(|s| s.curve.as_slice()).collect(),
+                })
+            })
+            .collect();
+        // Only methods with runs on every task are aggregated (as in the IQM table).
+        let Some(per_task) = per_task else { continue };
+        rows.push((
+            label,
+            iqm_progress(&per_task, fractions, PROGRESS_REPS, 0.95, &mut rng)?,
+        ));
+    }
+    Ok(rows)
+}
+
+/// `iqm_progress.csv`: one row per label × fraction (empty CI cells where there is none).
+fn progress_csv(rows: &[(&str, Vec<ProgressPoint>)]) -> String {
+    let mut csv = String::from("method,fraction,iqm,ci_low,ci_high,runs\n");
+    for (label, pts) in rows {
+        for p in pts {
+            let (lo, hi) = p.ci.map_or((String::new(), String::new()), |c| {
+                (c.low.to_string(), c.high.to_string())
+            });
+            let _ = writeln!(csv, "{label},{},{},{lo},{hi},{}", p.fraction, p.iqm, p.runs);
+        }
+    }
+    csv
+}
+
+/// The IQM bands over % of training, as SVG.
+fn progress_chart(
+    title: &str,
+    rows: &[(&str, Vec<ProgressPoint>)],
+    colours: &BTreeMap<String, plotters::style::RGBColor>,
+) -> Result<String> {
+    let bands: Vec<Band> = rows
+        .iter()
+        .map(|(label, pts)| Band {
+            label: (*label).to_string(),
+            colour: colours[*label],
+            points: pts
+                .iter()
+                .map(|p| {
+                    let (lo, hi) = p.ci.map_or((p.iqm, p.iqm), |c| (c.low, c.high));
+                    (100.0 * p.fraction, p.iqm, lo, hi)
+                })
+                .collect(),
+            faded: false,
+        })
+        .collect();
+    band_chart(
+        &ChartText {
+            title,
+            x_desc: "% of training",
+            y_desc: "IQM (normalised)",
+            x_label: |x| format!("{x}%"),
+        },
+        (0.0, 100.0),
+        (0.0, 1.05),
+        &bands,
+    )
+}
+
+/// The markdown table: a row per fraction, a column per label.
+fn progress_table(md: &mut String, rows: &[(&str, Vec<ProgressPoint>)], fractions: &[f64]) {
     let _ = write!(md, "\n| % of training |");
-    for (label, _) in &rows {
+    for (label, _) in rows {
         let _ = write!(md, " {label} |");
     }
     let _ = write!(md, "\n|---|");
-    for _ in &rows {
+    for _ in rows {
         let _ = write!(md, "---|");
     }
     let _ = writeln!(md);
-    for &f in &fractions {
+    for &f in fractions {
         let _ = write!(md, "| {:.0} |", 100.0 * f);
-        for (_, pts) in &rows {
+        for (_, pts) in rows {
             let cell = pts.iter().find(|p| p.fraction == f).map_or_else(
                 || "—".to_string(),
                 |p| match p.ci {
@@ -521,7 +567,6 @@ fn progress(
         }
         let _ = writeln!(md);
     }
-    Ok(())
 }
 
 fn gap_curves(
@@ -614,56 +659,7 @@ fn compare_paper(
         "\n## Compared with the paper (`{}`)\n\nOnly tasks and methods present in both are compared.",
         dir.display()
     );
-    // EARL tasks: last-5 score at our final step against the paper's last-5 score over its
-    // evaluations up to the same step.
-    let mut earl = String::new();
-    for &task in tasks {
-        let Some(env) = PaperEnv::of_task(task) else {
-            continue;
-        };
-        for g in groups.iter().filter(|g| g.task == task) {
-            let Some(name) = paper_method(&g.method) else {
-                continue;
-            };
-            let ours: Vec<f64> = g
-                .seeds
-                .iter()
-                .filter_map(|s| last_n_mean(&s.curve, f64::INFINITY))
-                .collect();
-            let end = g
-                .seeds
-                .iter()
-                .filter_map(|s| s.curve.last().map(|p| p.0))
-                .fold(0.0f64, f64::max);
-            let theirs: Vec<f64> = data
-                .runs
-                .iter()
-                .filter(|r| r.env == env && r.method == name)
-                .filter_map(|r| {
-                    let c: Vec<(f64, f64)> =
-                        r.points.iter().map(|p| (p.train_step, p.value)).collect();
-                    last_n_mean(&c, end)
-                })
-                .collect();
-            let diff = match (mean(&ours), mean(&theirs)) {
-                (Some(a), Some(b)) => format!("{:+.3}", a - b),
-                _ => "—".into(),
-            };
-            let theirs_text = if theirs.is_empty() {
-                "no paper evaluation ≤ this step".to_string()
-            } else {
-                format!("{} (n = {})", pm(&theirs, 3), theirs.len())
-            };
-            let _ = writeln!(
-                earl,
-                "| {} | {} | {name} | ≤ {end} | {} (n = {}) | {theirs_text} | {diff} |",
-                task.as_str(),
-                g.label,
-                pm(&ours, 3),
-                ours.len()
-            );
-        }
-    }
+    let earl = earl_rows(groups, tasks, data);
     if earl.is_empty() {
         let _ = writeln!(
             md,
@@ -678,10 +674,87 @@ fn compare_paper(
              s.e. over seeds.\n\n| task | ours | paper method | steps | ours | paper | ours − paper |\n|---|---|---|---|---|---|---|\n{earl}"
         );
     }
-    // 4rooms: the optimal-Q gap in fixed windows.
     if !tasks.contains(&EnvName::FourRooms) {
         return;
     }
+    let rows = gap_rows(groups, data);
+    if rows.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nNo 4rooms RISC or RC run here has optimal-Q gaps (`fig3.jsonl`), so the paper's \
+             Figure 3 (bottom) is not compared."
+        );
+    } else {
+        let _ = writeln!(
+            md,
+            "\n4rooms optimal-Q gap % (the paper's Figure 3, bottom; its data has no seed column and \
+             ends at 50k steps): ours = per seed the mean of its gaps in the window, then mean ± \
+             s.e. over seeds; the paper = the mean of its raw (unsmoothed) per-step values in the \
+             window. The paper's 4rooms data holds no success curves, so 4rooms success is not \
+             compared.\n\n| ours | paper method | steps | ours | paper | ours − paper |\n|---|---|---|---|---|---|\n{rows}"
+        );
+    }
+}
+
+/// The EARL tasks' comparison rows: each group's last-5 score at its final step against
+/// the paper's same-named method's last-5 score over its evaluations up to that step.
+fn earl_rows(groups: &[GroupRuns], tasks: &[EnvName], data: &PaperData) -> String {
+    let mut earl = String::new();
+    for &task in tasks {
+        let Some(env) = PaperEnv::of_task(task) else {
+            continue;
+        };
+        for g in groups.iter().filter(|g| g.task == task) {
+            if let Some(name) = paper_method(&g.method) {
+                earl.push_str(&earl_row(g, env, name, data));
+            }
+        }
+    }
+    earl
+}
+
+/// One group's row of [`earl_rows`].
+fn earl_row(g: &GroupRuns, env: PaperEnv, name: &str, data: &PaperData) -> String {
+    let ours: Vec<f64> = g
+        .seeds
+        .iter()
+        .filter_map(|s| last_n_mean(&s.curve, f64::INFINITY))
+        .collect();
+    let end = g
+        .seeds
+        .iter()
+        .filter_map(|s| s.curve.last().map(|p| p.0))
+        .fold(0.0f64, f64::max);
+    let theirs: Vec<f64> = data
+        .runs
+        .iter()
+        .filter(|r| r.env == env && r.method == name)
+        .filter_map(|r| {
+            let c: Vec<(f64, f64)> = r.points.iter().map(|p| (p.train_step, p.value)).collect();
+            last_n_mean(&c, end)
+        })
+        .collect();
+    let diff = match (mean(&ours), mean(&theirs)) {
+        (Some(a), Some(b)) => format!("{:+.3}", a - b),
+        _ => "—".into(),
+    };
+    let theirs_text = if theirs.is_empty() {
+        "no paper evaluation ≤ this step".to_string()
+    } else {
+        format!("{} (n = {})", pm(&theirs, 3), theirs.len())
+    };
+    format!(
+        "| {} | {} | {name} | ≤ {end} | {} (n = {}) | {theirs_text} | {diff} |\n",
+        g.task.as_str(),
+        g.label,
+        pm(&ours, 3),
+        ours.len()
+    )
+}
+
+/// The 4rooms optimal-Q gap rows: per RISC or RC group and fixed window, our seeds' mean
+/// gaps against the mean of the paper's raw values in the window.
+fn gap_rows(groups: &[GroupRuns], data: &PaperData) -> String {
     let mut rows = String::new();
     for g in groups.iter().filter(|g| g.task == EnvName::FourRooms) {
         let Some(name) = paper_gap_method(&g.method) else {
@@ -712,38 +785,19 @@ fn compare_paper(
                 .filter(|(s, _)| in_window(**s))
                 .map(|(_, v)| *v)
                 .collect();
-            if ours.is_empty() || theirs.is_empty() {
+            let (Some(a), Some(b)) = (mean(&ours), mean(&theirs)) else {
                 continue;
-            }
-            let diff = match (mean(&ours), mean(&theirs)) {
-                (Some(a), Some(b)) => format!("{:+.1}", a - b),
-                _ => "—".into(),
             };
             let _ = writeln!(
                 rows,
-                "| {} | {name} | {window} | {} (n = {}) | {:.1} ({} steps) | {diff} |",
+                "| {} | {name} | {window} | {} (n = {}) | {b:.1} ({} steps) | {:+.1} |",
                 g.label,
                 pm(&ours, 1),
                 ours.len(),
-                mean(&theirs).unwrap_or(f64::NAN),
-                theirs.len()
+                theirs.len(),
+                a - b
             );
         }
     }
-    if rows.is_empty() {
-        let _ = writeln!(
-            md,
-            "\nNo 4rooms RISC or RC run here has optimal-Q gaps (`fig3.jsonl`), so the paper's \
-             Figure 3 (bottom) is not compared."
-        );
-    } else {
-        let _ = writeln!(
-            md,
-            "\n4rooms optimal-Q gap % (the paper's Figure 3, bottom; its data has no seed column and \
-             ends at 50k steps): ours = per seed the mean of its gaps in the window, then mean ± \
-             s.e. over seeds; the paper = the mean of its raw (unsmoothed) per-step values in the \
-             window. The paper's 4rooms data holds no success curves, so 4rooms success is not \
-             compared.\n\n| ours | paper method | steps | ours | paper | ours − paper |\n|---|---|---|---|---|---|\n{rows}"
-        );
-    }
+    rows
 }

@@ -146,7 +146,26 @@ pub(super) struct CsvRow<'a> {
     pub(super) step: Option<f64>,
 }
 
-impl CsvRow<'_> {
+impl<'a> CsvRow<'a> {
+    /// The key of a table's row for `task` and `method`, with no seed and no step.
+    pub(super) fn of(table: &'a str, task: &'a str, method: &'a str) -> Self {
+        Self {
+            table,
+            task,
+            method,
+            seed: None,
+            step: None,
+        }
+    }
+
+    /// The same key for one seed.
+    pub(super) fn seed(self, seed: u32) -> Self {
+        Self {
+            seed: Some(seed),
+            ..self
+        }
+    }
+
     /// Appends the row of `metric` (with its newline) to `out`.
     pub(super) fn write(&self, out: &mut String, metric: &str, value: f64, ci: Option<(f64, f64)>) {
         let seed = self.seed.map_or_else(String::new, |s| s.to_string());
@@ -167,11 +186,38 @@ impl CsvRow<'_> {
     }
 }
 
+/// Appends one window's tables (`<prefix>_per_env`, `_seed_scores`, `_aggregate`,
+/// `_improvement`, `_synthetic`, `_bounds`) to the long CSV.
 pub(super) fn write_window_csv(out: &mut String, prefix: &str, window: &WindowReport) {
     let t = |name: &str| format!("{prefix}_{name}");
+    write_per_env(out, &t("per_env"), window);
+    write_seed_scores(out, &t("seed_scores"), window);
+    write_aggregate(out, &t("aggregate"), window);
+    let table = t("improvement");
+    for r in &window.improvement {
+        let p = &r.probability;
+        CsvRow::of(&table, "all", &r.method).write(
+            out,
+            "p_risc_gt_y",
+            p.value,
+            Some((p.ci_low, p.ci_high)),
+        );
+    }
+    write_synthetic(out, &t("synthetic"), window);
+    let table = t("bounds");
+    for b in &window.bounds {
+        let key = CsvRow::of(&table, b.env.csv_name(), "");
+        key.write(out, "min", b.min, None);
+        key.write(out, "max", b.max, None);
+    }
+}
+
+/// The per-environment table's cells: `mean` with its CI, `rank` and `seeds`, or the
+/// reported `given_mean` and `given_std`.
+fn write_per_env(out: &mut String, table: &str, window: &WindowReport) {
     for row in &window.table {
         for env in PaperEnv::ALL {
-            let task = env.csv_name();
+            let key = CsvRow::of(table, env.csv_name(), &row.method);
             match *row.cell(env) {
                 Cell::Measured {
                     mean,
@@ -180,27 +226,11 @@ pub(super) fn write_window_csv(out: &mut String, prefix: &str, window: &WindowRe
                     rank,
                     seeds,
                 } => {
-                    let table = t("per_env");
-                    let key = CsvRow {
-                        table: &table,
-                        task,
-                        method: &row.method,
-                        seed: None,
-                        step: None,
-                    };
                     key.write(out, "mean", mean, Some((ci_low, ci_high)));
                     key.write(out, "rank", rank as f64, None);
                     key.write(out, "seeds", seeds as f64, None);
                 }
                 Cell::Given { mean, std } => {
-                    let table = t("per_env");
-                    let key = CsvRow {
-                        table: &table,
-                        task,
-                        method: &row.method,
-                        seed: None,
-                        step: None,
-                    };
                     key.write(out, "given_mean", mean, None);
                     key.write(out, "given_std", std, None);
                 }
@@ -208,31 +238,24 @@ pub(super) fn write_window_csv(out: &mut String, prefix: &str, window: &WindowRe
             }
         }
     }
-    let table = t("seed_scores");
+}
+
+/// Every seed's `raw` and `normalised` score and whether it is `synthetic` (0/1).
+fn write_seed_scores(out: &mut String, table: &str, window: &WindowReport) {
     for task in &window.scores {
         for s in &task.seeds {
-            let env = task.env.csv_name();
-            let key = CsvRow {
-                table: &table,
-                task: env,
-                method: &task.method,
-                seed: Some(s.seed),
-                step: None,
-            };
+            let key = CsvRow::of(table, task.env.csv_name(), &task.method).seed(s.seed);
             key.write(out, "raw", s.raw, None);
             key.write(out, "normalised", s.normalised, None);
             key.write(out, "synthetic", f64::from(u8::from(s.synthetic)), None);
         }
     }
-    let table = t("aggregate");
+}
+
+/// Every method's `iqm` and `mean` with their CIs, `tasks` and `rank` (task `all`).
+fn write_aggregate(out: &mut String, table: &str, window: &WindowReport) {
     for a in &window.aggregates {
-        let key = CsvRow {
-            table: &table,
-            task: "all",
-            method: &a.method,
-            seed: None,
-            step: None,
-        };
+        let key = CsvRow::of(table, "all", &a.method);
         key.write(out, "iqm", a.iqm.value, Some((a.iqm.ci_low, a.iqm.ci_high)));
         key.write(
             out,
@@ -243,56 +266,24 @@ pub(super) fn write_window_csv(out: &mut String, prefix: &str, window: &WindowRe
         key.write(out, "tasks", a.tasks as f64, None);
         key.write(out, "rank", a.rank as f64, None);
     }
-    let table = t("improvement");
-    for r in &window.improvement {
-        let p = &r.probability;
-        CsvRow {
-            table: &table,
-            task: "all",
-            method: &r.method,
-            seed: None,
-            step: None,
-        }
-        .write(out, "p_risc_gt_y", p.value, Some((p.ci_low, p.ci_high)));
-    }
-    let table = t("synthetic");
+}
+
+/// Every synthetic Minitaur draw: `rng_seed`, `selection_score`, the given numbers, and
+/// one `draw` row per seed.
+fn write_synthetic(out: &mut String, table: &str, window: &WindowReport) {
+    let env = PaperEnv::Minitaur.csv_name();
     for d in &window.synthetic {
-        let env = PaperEnv::Minitaur.csv_name();
-        let m = d.baseline.method;
-        let key = CsvRow {
-            table: &table,
-            task: env,
-            method: m,
-            seed: None,
-            step: None,
-        };
+        let key = CsvRow::of(table, env, d.baseline.method);
         key.write(out, "rng_seed", d.rng_seed as f64, None);
         key.write(out, "selection_score", d.selection_score, None);
         key.write(out, "given_mean", d.baseline.mean, None);
         key.write(out, "given_std", d.baseline.std, None);
         for (seed, &v) in d.values.iter().enumerate() {
             let seed = u32::try_from(seed).unwrap_or(u32::MAX);
-            CsvRow {
-                table: &table,
-                task: env,
-                method: m,
-                seed: Some(seed),
-                step: None,
-            }
-            .write(out, "draw", v, None);
+            CsvRow::of(table, env, d.baseline.method)
+                .seed(seed)
+                .write(out, "draw", v, None);
         }
-    }
-    let table = t("bounds");
-    for b in &window.bounds {
-        let key = CsvRow {
-            table: &table,
-            task: b.env.csv_name(),
-            method: "",
-            seed: None,
-            step: None,
-        };
-        key.write(out, "min", b.min, None);
-        key.write(out, "max", b.max, None);
     }
 }
 
@@ -411,24 +402,15 @@ impl PaperReport {
                 ("last_5k_mean", s.last_5k_mean),
             ] {
                 if let Some(v) = value {
-                    CsvRow {
-                        table: "fig3_four_rooms",
-                        task: "4rooms",
-                        method: &s.method,
-                        seed: None,
-                        step: None,
-                    }
-                    .write(&mut out, metric, v, None);
+                    CsvRow::of("fig3_four_rooms", "4rooms", &s.method)
+                        .write(&mut out, metric, v, None);
                 }
             }
             for ((step, value), smoothed) in s.steps.iter().zip(&s.values).zip(&s.smoothed) {
                 for (metric, v) in [("optimal_pd", *value), ("optimal_pd_smoothed", *smoothed)] {
                     CsvRow {
-                        table: "fig3_four_rooms_curve",
-                        task: "4rooms",
-                        method: &s.method,
-                        seed: None,
                         step: Some(*step),
+                        ..CsvRow::of("fig3_four_rooms_curve", "4rooms", &s.method)
                     }
                     .write(&mut out, metric, v, None);
                 }
