@@ -502,33 +502,35 @@ impl Peg {
         self.observation()
     }
 
+    /// One control step of rapier substeps on a world rebuilt from the state: the slot's
+    /// static boxes, the peg, the mocap-driven palm and its two fingers, and the assisted
+    /// grasp's weld (engaged and released between substeps).
     fn simulate(&mut self, target_vel: [f32; 2], grip: f32) {
-        const HAND_GROUP: Group = Group::GROUP_1;
-        const PEG_GROUP: Group = Group::GROUP_2;
-        const STATIC_GROUP: Group = Group::GROUP_3;
-        let mut world = PhysicsWorld {
-            gravity: Vector::new(0.0, GRAVITY),
-            ..PhysicsWorld::default()
-        };
-        let ip = &mut world.integration_parameters;
-        ip.dt = SUBSTEP_DT;
-        ip.length_unit = 0.1;
-        ip.num_solver_iterations = 12;
-        // Dynamic–dynamic contacts as stiff as rapier's static ones (60 Hz instead of 30):
-        // the squeezed knob then sinks about 1 mm into the fingers instead of 2.
-        ip.contact_softness = ip.static_contact_softness;
-        let groups =
-            |me: Group, with: Group| InteractionGroups::new(me, with, InteractionTestMode::And);
-        for (c, h) in static_boxes(self.slot) {
-            world.insert_collider(
-                ColliderBuilder::cuboid(h[0], h[1])
-                    .translation(v2(c))
-                    .friction(0.5)
-                    .collision_groups(groups(STATIC_GROUP, HAND_GROUP | PEG_GROUP)),
-                None,
-            );
-        }
+        let mut world = world_with_statics(self.slot);
         let anchor = world.insert_body(RigidBodyBuilder::fixed());
+        let (peg, knob) = self.insert_peg(&mut world);
+        let hand = self.insert_hand(&mut world, anchor, target_vel);
+        let fingers = self.insert_fingers(&mut world, hand, grip);
+        let scene = PegScene {
+            hand,
+            peg,
+            knob,
+            fingers,
+        };
+        let mut weld = self
+            .weld
+            .map(|w| world.insert_impulse_joint(hand, peg, weld_joint(w)));
+        for _ in 0..SUBSTEPS {
+            world.step();
+            if self.assist_grasp {
+                weld = self.update_weld(&mut world, &scene, grip, weld);
+            }
+        }
+        self.read_back(&world, &scene);
+    }
+
+    /// The peg (shaft and knob, one locked-rotation body); returns it and the knob.
+    fn insert_peg(&self, world: &mut PhysicsWorld) -> (RigidBodyHandle, ColliderHandle) {
         let area = 4.0 * (SHAFT_HALF[0] * SHAFT_HALF[1] + KNOB.1[0] * KNOB.1[1]);
         let peg_collider = |half: [f32; 2], at: [f32; 2]| {
             ColliderBuilder::cuboid(half[0], half[1])
@@ -547,7 +549,16 @@ impl Peg {
         );
         world.insert_collider(peg_collider(SHAFT_HALF, [0.0, 0.0]), Some(peg));
         let knob = world.insert_collider(peg_collider(KNOB.1, KNOB.0), Some(peg));
-        let hand_groups = groups(HAND_GROUP, PEG_GROUP | STATIC_GROUP);
+        (peg, knob)
+    }
+
+    /// The palm, driven towards the mocap target by a force-capped spring-damper per axis.
+    fn insert_hand(
+        &self,
+        world: &mut PhysicsWorld,
+        anchor: RigidBodyHandle,
+        target_vel: [f32; 2],
+    ) -> RigidBodyHandle {
         let (hand, _) = world.insert(
             RigidBodyBuilder::dynamic()
                 .translation(v2(self.hand))
@@ -558,7 +569,7 @@ impl Peg {
             ColliderBuilder::cuboid(PALM_HALF[0], PALM_HALF[1])
                 .mass(HAND_MASS)
                 .friction(0.5)
-                .collision_groups(hand_groups),
+                .collision_groups(groups(HAND_GROUP, PEG_GROUP | STATIC_GROUP)),
         );
         let mut drive = GenericJointBuilder::new(JointAxesMask::ANG_X).contacts_enabled(false);
         for (axis, i) in [(JointAxis::LinX, 0), (JointAxis::LinY, 1)] {
@@ -574,6 +585,17 @@ impl Peg {
                 .motor_max_force(axis, DRIVE_MAX_FORCE);
         }
         world.insert_impulse_joint(anchor, hand, drive);
+        hand
+    }
+
+    /// The two fingers (left, right), each on a prismatic joint under the palm whose motor
+    /// closes them as far as `grip` asks.
+    fn insert_fingers(
+        &self,
+        world: &mut PhysicsWorld,
+        hand: RigidBodyHandle,
+        grip: f32,
+    ) -> [(RigidBodyHandle, ColliderHandle); 2] {
         let s_target = FINGER_RANGE[1] - 0.04 * grip.clamp(0.0, 1.0);
         let mut fingers = [(RigidBodyHandle::invalid(), ColliderHandle::invalid()); 2];
         for (k, side) in [-1.0f32, 1.0].into_iter().enumerate() {
@@ -594,7 +616,7 @@ impl Peg {
                 ColliderBuilder::cuboid(FINGER_HALF[0], FINGER_HALF[1])
                     .mass(FINGER_MASS)
                     .friction(1.0)
-                    .collision_groups(hand_groups),
+                    .collision_groups(groups(HAND_GROUP, PEG_GROUP | STATIC_GROUP)),
             );
             world.insert_impulse_joint(
                 hand,
@@ -609,61 +631,115 @@ impl Peg {
                     .contacts_enabled(false),
             );
         }
-        let weld_joint = |offset: [f32; 2]| {
-            FixedJointBuilder::new()
-                .local_anchor1(v2(offset))
-                .local_anchor2(Vector::ZERO)
-                .contacts_enabled(false)
+        fingers
+    }
+
+    /// The assisted grasp between substeps: releases the weld by [`grasp_releases`], or
+    /// welds the peg where it is by [`grasp_engages`]; returns the weld now in place.
+    fn update_weld(
+        &mut self,
+        world: &mut PhysicsWorld,
+        scene: &PegScene,
+        grip: f32,
+        weld: Option<ImpulseJointHandle>,
+    ) -> Option<ImpulseJointHandle> {
+        let (Some(palm), Some(body)) = (world.bodies.get(scene.hand), world.bodies.get(scene.peg))
+        else {
+            return weld;
         };
-        let mut weld = self
-            .weld
-            .map(|w| world.insert_impulse_joint(hand, peg, weld_joint(w)));
-        for _ in 0..SUBSTEPS {
-            world.step();
-            if !self.assist_grasp {
-                continue;
+        let (pp, bp) = (palm.translation(), body.translation());
+        let fingers = scene.fingers;
+        let s = finger_offsets(world, scene.hand, [fingers[0].0, fingers[1].0]);
+        match weld {
+            Some(j) if grasp_releases(grip, s) => {
+                world.remove_impulse_joint(j);
+                self.weld = None;
+                None
             }
-            let (Some(palm), Some(body)) = (world.bodies.get(hand), world.bodies.get(peg)) else {
-                continue;
-            };
-            let (pp, bp) = (palm.translation(), body.translation());
-            let s = finger_offsets(&world, hand, [fingers[0].0, fingers[1].0]);
-            match weld {
-                Some(j) if grasp_releases(grip, s) => {
-                    world.remove_impulse_joint(j);
-                    weld = None;
-                    self.weld = None;
-                }
-                None if grasp_engages(
-                    grip,
-                    s,
-                    [0, 1].map(|k| pressing(&world, fingers[k].1, knob)),
-                ) =>
-                {
-                    let offset = [bp.x - pp.x, bp.y - pp.y];
-                    weld = Some(world.insert_impulse_joint(hand, peg, weld_joint(offset)));
-                    self.weld = Some(offset);
-                }
-                _ => {}
+            None if grasp_engages(
+                grip,
+                s,
+                [0, 1].map(|k| pressing(world, fingers[k].1, scene.knob)),
+            ) =>
+            {
+                let offset = [bp.x - pp.x, bp.y - pp.y];
+                self.weld = Some(offset);
+                Some(world.insert_impulse_joint(scene.hand, scene.peg, weld_joint(offset)))
             }
+            _ => weld,
         }
-        if let Some(b) = world.bodies.get(hand) {
+    }
+
+    /// Reads the palm, fingers and peg back into the state after a step.
+    fn read_back(&mut self, world: &PhysicsWorld, scene: &PegScene) {
+        if let Some(b) = world.bodies.get(scene.hand) {
             let (p, v) = (b.translation(), b.linvel());
             self.hand = [p.x, p.y];
             self.hand_vel = [v.x, v.y];
         }
-        self.fingers = finger_offsets(&world, hand, [fingers[0].0, fingers[1].0]);
+        let fingers = scene.fingers;
+        self.fingers = finger_offsets(world, scene.hand, [fingers[0].0, fingers[1].0]);
         for (k, side) in [-1.0f32, 1.0].into_iter().enumerate() {
             if let Some(f) = world.bodies.get(fingers[k].0) {
                 self.finger_vel[k] = side * (f.linvel().x - self.hand_vel[0]);
             }
         }
-        if let Some(b) = world.bodies.get(peg) {
+        if let Some(b) = world.bodies.get(scene.peg) {
             let (p, v) = (b.translation(), b.linvel());
             self.peg = [p.x, p.y];
             self.peg_vel = [v.x, v.y];
         }
     }
+}
+
+const HAND_GROUP: Group = Group::GROUP_1;
+const PEG_GROUP: Group = Group::GROUP_2;
+const STATIC_GROUP: Group = Group::GROUP_3;
+
+/// Collision groups: `me` collides with `with`, both ways.
+fn groups(me: Group, with: Group) -> InteractionGroups {
+    InteractionGroups::new(me, with, InteractionTestMode::And)
+}
+
+/// The handles of one step's bodies.
+struct PegScene {
+    hand: RigidBodyHandle,
+    peg: RigidBodyHandle,
+    knob: ColliderHandle,
+    fingers: [(RigidBodyHandle, ColliderHandle); 2],
+}
+
+/// A world with the peg task's solver settings and the slot's static boxes.
+fn world_with_statics(slot: Slot) -> PhysicsWorld {
+    let mut world = PhysicsWorld {
+        gravity: Vector::new(0.0, GRAVITY),
+        ..PhysicsWorld::default()
+    };
+    let ip = &mut world.integration_parameters;
+    ip.dt = SUBSTEP_DT;
+    ip.length_unit = 0.1;
+    ip.num_solver_iterations = 12;
+    // Dynamic–dynamic contacts as stiff as rapier's static ones (60 Hz instead of 30):
+    // the squeezed knob then sinks about 1 mm into the fingers instead of 2.
+    ip.contact_softness = ip.static_contact_softness;
+    for (c, h) in static_boxes(slot) {
+        world.insert_collider(
+            ColliderBuilder::cuboid(h[0], h[1])
+                .translation(v2(c))
+                .friction(0.5)
+                .collision_groups(groups(STATIC_GROUP, HAND_GROUP | PEG_GROUP)),
+            None,
+        );
+    }
+    world
+}
+
+/// The weld of the assisted grasp: the peg fixed to the palm at `offset`.
+fn weld_joint(offset: [f32; 2]) -> FixedJointBuilder {
+    FixedJointBuilder::new()
+        .local_anchor1(v2(offset))
+        .local_anchor2(Vector::ZERO)
+        .contacts_enabled(false)
 }
 
 /// The assisted grasp's engage rule: `a_grip > 0`, both fingers at s ≤ 0.02 and
