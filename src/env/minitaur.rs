@@ -599,125 +599,28 @@ impl Minitaur {
         self.observation()
     }
 
+    /// `substeps` rapier substeps towards the motor targets on a world rebuilt from the
+    /// state: the pen, the body and four two-link legs, the motors' torques applied before
+    /// each substep and the state read back after it.
     fn simulate(&mut self, target: [f32; MOTORS], substeps: usize) {
-        const GROUND: Group = Group::GROUP_1;
-        const BODY: Group = Group::GROUP_2;
-        const LEG: Group = Group::GROUP_3;
-        let mut world = PhysicsWorld {
-            gravity: Vector::new(0.0, -9.81),
-            ..PhysicsWorld::default()
-        };
-        let ip = &mut world.integration_parameters;
-        ip.dt = SUBSTEP_DT;
-        ip.num_solver_iterations = 8;
-        let ground_only = |g: Group| InteractionGroups::new(g, GROUND, InteractionTestMode::And);
-        let pen = InteractionGroups::new(GROUND, BODY | LEG, InteractionTestMode::And);
-        for (c, h) in PEN_BOXES {
-            world.insert_collider(
-                ColliderBuilder::cuboid(h[0], h[1])
-                    .translation(Vector::new(c[0], c[1]))
-                    .friction(1.0)
-                    .collision_groups(pen),
-                None,
-            );
-        }
-        let body_of = |b: &BodyState| {
-            RigidBodyBuilder::dynamic()
-                .translation(Vector::new(b.pos[0], b.pos[1]))
-                .rotation(b.angle)
-                .linvel(Vector::new(b.linvel[0], b.linvel[1]))
-                .angvel(b.angvel)
-                .can_sleep(false)
-        };
-        let scale = self.physical.mass_scale;
+        let mut world = world_with_pen();
         let mut handles = [RigidBodyHandle::invalid(); 1 + 2 * LEGS];
         handles[0] = world
             .insert(
-                body_of(&self.bodies[0]),
+                body_builder(&self.bodies[0]),
                 ColliderBuilder::cuboid(BODY_HALF[0], BODY_HALF[1])
-                    .mass(BODY_MASS * scale[0])
+                    .mass(BODY_MASS * self.physical.mass_scale[0])
                     .friction(0.8)
-                    .collision_groups(ground_only(BODY)),
+                    .collision_groups(ground_only(BODY_GROUP)),
             )
             .0;
         for k in 0..LEGS {
-            let (hip_x, front) = leg_side(k);
-            let thigh = world
-                .insert(
-                    body_of(&self.bodies[1 + 2 * k]),
-                    ColliderBuilder::cuboid(LINK_HALF_WIDTH, 0.5 * THIGH)
-                        .translation(Vector::new(0.0, -0.5 * THIGH))
-                        .mass(LINK_MASS * scale[1 + 2 * k])
-                        .friction(0.8)
-                        .collision_groups(ground_only(LEG)),
-                )
-                .0;
-            let shank_mass = LINK_MASS * scale[2 + 2 * k];
-            let shank = world.insert_body(body_of(&self.bodies[2 + 2 * k]));
-            world.insert_collider(
-                ColliderBuilder::cuboid(LINK_HALF_WIDTH, 0.5 * SHANK)
-                    .translation(Vector::new(0.0, -0.5 * SHANK))
-                    .mass(0.9 * shank_mass)
-                    .friction(0.8)
-                    .collision_groups(ground_only(LEG)),
-                Some(shank),
-            );
-            world.insert_collider(
-                ColliderBuilder::ball(FOOT_RADIUS)
-                    .translation(Vector::new(0.0, -SHANK))
-                    .mass(0.1 * shank_mass)
-                    .friction(self.physical.foot_friction)
-                    .collision_groups(ground_only(LEG)),
-                Some(shank),
-            );
-            world.insert_impulse_joint(
-                handles[0],
-                thigh,
-                RevoluteJointBuilder::new()
-                    .local_anchor1(Vector::new(hip_x, 0.0))
-                    .local_anchor2(Vector::ZERO)
-                    .contacts_enabled(false),
-            );
-            let limits = if front {
-                KNEE_LIMITS
-            } else {
-                [-KNEE_LIMITS[1], -KNEE_LIMITS[0]]
-            };
-            world.insert_impulse_joint(
-                thigh,
-                shank,
-                RevoluteJointBuilder::new()
-                    .local_anchor1(Vector::new(0.0, -THIGH))
-                    .local_anchor2(Vector::ZERO)
-                    .limits(limits)
-                    .contacts_enabled(false),
-            );
+            let (thigh, shank) = self.insert_leg(&mut world, handles[0], k);
             handles[1 + 2 * k] = thigh;
             handles[2 + 2 * k] = shank;
         }
         for _ in 0..substeps {
-            let mut torques = [0.0f32; 1 + 2 * LEGS];
-            for (i, &t) in target.iter().enumerate() {
-                let (mut actual, observed) = motor_torque(self.q[i], self.qd[i], t, &self.physical);
-                self.torque[i] = observed;
-                if self.options.overheat_protection && self.enabled[i] {
-                    if actual.abs() > OVERHEAT_TORQUE {
-                        self.overheat[i] += 1;
-                    } else {
-                        self.overheat[i] = 0;
-                    }
-                    if self.overheat[i] > OVERHEAT_SUBSTEPS {
-                        self.enabled[i] = false;
-                        self.shutdowns += 1;
-                    }
-                }
-                if !self.enabled[i] {
-                    actual = 0.0;
-                }
-                let (parent, child) = motor_bodies(i);
-                torques[child] += actual;
-                torques[parent] -= actual;
-            }
+            let torques = self.motor_torques(&target);
             for (h, &t) in handles.iter().zip(&torques) {
                 if let Some(b) = world.bodies.get_mut(*h) {
                     b.reset_torques(false);
@@ -727,6 +630,98 @@ impl Minitaur {
             world.step();
             self.read_back(&world, &handles);
         }
+    }
+
+    /// Leg `k`: the thigh on a hip joint of `body`, the shank (with its foot) on a knee
+    /// joint within the knee limits (mirrored for the hind legs); returns both bodies.
+    fn insert_leg(
+        &self,
+        world: &mut PhysicsWorld,
+        body: RigidBodyHandle,
+        k: usize,
+    ) -> (RigidBodyHandle, RigidBodyHandle) {
+        let scale = self.physical.mass_scale;
+        let (hip_x, front) = leg_side(k);
+        let thigh = world
+            .insert(
+                body_builder(&self.bodies[1 + 2 * k]),
+                ColliderBuilder::cuboid(LINK_HALF_WIDTH, 0.5 * THIGH)
+                    .translation(Vector::new(0.0, -0.5 * THIGH))
+                    .mass(LINK_MASS * scale[1 + 2 * k])
+                    .friction(0.8)
+                    .collision_groups(ground_only(LEG_GROUP)),
+            )
+            .0;
+        let shank_mass = LINK_MASS * scale[2 + 2 * k];
+        let shank = world.insert_body(body_builder(&self.bodies[2 + 2 * k]));
+        world.insert_collider(
+            ColliderBuilder::cuboid(LINK_HALF_WIDTH, 0.5 * SHANK)
+                .translation(Vector::new(0.0, -0.5 * SHANK))
+                .mass(0.9 * shank_mass)
+                .friction(0.8)
+                .collision_groups(ground_only(LEG_GROUP)),
+            Some(shank),
+        );
+        world.insert_collider(
+            ColliderBuilder::ball(FOOT_RADIUS)
+                .translation(Vector::new(0.0, -SHANK))
+                .mass(0.1 * shank_mass)
+                .friction(self.physical.foot_friction)
+                .collision_groups(ground_only(LEG_GROUP)),
+            Some(shank),
+        );
+        world.insert_impulse_joint(
+            body,
+            thigh,
+            RevoluteJointBuilder::new()
+                .local_anchor1(Vector::new(hip_x, 0.0))
+                .local_anchor2(Vector::ZERO)
+                .contacts_enabled(false),
+        );
+        let limits = if front {
+            KNEE_LIMITS
+        } else {
+            [-KNEE_LIMITS[1], -KNEE_LIMITS[0]]
+        };
+        world.insert_impulse_joint(
+            thigh,
+            shank,
+            RevoluteJointBuilder::new()
+                .local_anchor1(Vector::new(0.0, -THIGH))
+                .local_anchor2(Vector::ZERO)
+                .limits(limits)
+                .contacts_enabled(false),
+        );
+        (thigh, shank)
+    }
+
+    /// One substep's torque on every body from the motor model (each motor's torque on its
+    /// child, the reaction on its parent), after the overheat protection's bookkeeping;
+    /// records the observed torques.
+    fn motor_torques(&mut self, target: &[f32; MOTORS]) -> [f32; 1 + 2 * LEGS] {
+        let mut torques = [0.0f32; 1 + 2 * LEGS];
+        for (i, &t) in target.iter().enumerate() {
+            let (mut actual, observed) = motor_torque(self.q[i], self.qd[i], t, &self.physical);
+            self.torque[i] = observed;
+            if self.options.overheat_protection && self.enabled[i] {
+                if actual.abs() > OVERHEAT_TORQUE {
+                    self.overheat[i] += 1;
+                } else {
+                    self.overheat[i] = 0;
+                }
+                if self.overheat[i] > OVERHEAT_SUBSTEPS {
+                    self.enabled[i] = false;
+                    self.shutdowns += 1;
+                }
+            }
+            if !self.enabled[i] {
+                actual = 0.0;
+            }
+            let (parent, child) = motor_bodies(i);
+            torques[child] += actual;
+            torques[parent] -= actual;
+        }
+        torques
     }
 
     fn read_back(&mut self, world: &PhysicsWorld, handles: &[RigidBodyHandle; 1 + 2 * LEGS]) {
@@ -750,6 +745,51 @@ impl Minitaur {
             self.qd[i] = c.angvel - p.angvel;
         }
     }
+}
+
+const GROUND_GROUP: Group = Group::GROUP_1;
+const BODY_GROUP: Group = Group::GROUP_2;
+const LEG_GROUP: Group = Group::GROUP_3;
+
+/// Collision groups of a part that touches the ground only (never the other parts).
+fn ground_only(g: Group) -> InteractionGroups {
+    InteractionGroups::new(g, GROUND_GROUP, InteractionTestMode::And)
+}
+
+/// A world with the walker's solver settings and the pen's boxes.
+fn world_with_pen() -> PhysicsWorld {
+    let mut world = PhysicsWorld {
+        gravity: Vector::new(0.0, -9.81),
+        ..PhysicsWorld::default()
+    };
+    let ip = &mut world.integration_parameters;
+    ip.dt = SUBSTEP_DT;
+    ip.num_solver_iterations = 8;
+    let pen = InteractionGroups::new(
+        GROUND_GROUP,
+        BODY_GROUP | LEG_GROUP,
+        InteractionTestMode::And,
+    );
+    for (c, h) in PEN_BOXES {
+        world.insert_collider(
+            ColliderBuilder::cuboid(h[0], h[1])
+                .translation(Vector::new(c[0], c[1]))
+                .friction(1.0)
+                .collision_groups(pen),
+            None,
+        );
+    }
+    world
+}
+
+/// A dynamic body at a recorded state.
+fn body_builder(b: &BodyState) -> RigidBodyBuilder {
+    RigidBodyBuilder::dynamic()
+        .translation(Vector::new(b.pos[0], b.pos[1]))
+        .rotation(b.angle)
+        .linvel(Vector::new(b.linvel[0], b.linvel[1]))
+        .angvel(b.angvel)
+        .can_sleep(false)
 }
 
 /// `x` wrapped to (−π, π].
