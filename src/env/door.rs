@@ -33,7 +33,7 @@
 use super::Direction;
 use super::RewardType;
 use super::demos::{DemoSet, DemoTransition, Demos};
-use super::hand2d::{dist, tolerance, track};
+use super::hand2d::{dist, mocap_drive, tolerance, track};
 use super::scripted::{ScriptedSteps, unreached};
 use crate::error::Result;
 use crate::seed::{Rng, SeedStream};
@@ -324,28 +324,45 @@ impl Door {
         self.observation()
     }
 
+    /// One control step of rapier substeps on a world rebuilt from the state: the safety
+    /// walls, the hinged door and the mocap-driven hand.
     fn simulate(&mut self, target_vel: [f32; 2]) {
-        const HAND_GROUP: Group = Group::GROUP_1;
-        const DOOR_GROUP: Group = Group::GROUP_2;
-        const SAFE_GROUP: Group = Group::GROUP_3;
-        let mut world = PhysicsWorld {
-            gravity: Vector::ZERO,
-            ..PhysicsWorld::default()
-        };
-        let ip = &mut world.integration_parameters;
-        ip.dt = SUBSTEP_DT;
-        ip.length_unit = 0.1;
-        ip.num_solver_iterations = 8;
-        let hand_only = |g: Group| InteractionGroups::new(g, HAND_GROUP, InteractionTestMode::And);
-        for (c, h) in SAFE_WALLS {
-            world.insert_collider(
-                ColliderBuilder::cuboid(h[0], h[1])
-                    .translation(v2(c))
-                    .collision_groups(hand_only(SAFE_GROUP)),
-                None,
-            );
-        }
+        let mut world = world_with_walls();
         let anchor = world.insert_body(RigidBodyBuilder::fixed());
+        let door = self.insert_door(&mut world, anchor);
+        let (hand, _) = world.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(v2(self.hand))
+                .linvel(v2(self.hand_vel))
+                .lock_rotations()
+                .gravity_scale(0.0)
+                .can_sleep(false),
+            ColliderBuilder::ball(HAND_RADIUS)
+                .mass(HAND_MASS)
+                .friction(0.5)
+                .collision_groups(InteractionGroups::new(
+                    HAND_GROUP,
+                    DOOR_GROUP | SAFE_GROUP,
+                    InteractionTestMode::And,
+                )),
+        );
+        world.insert_impulse_joint(anchor, hand, mocap_drive(self.mocap, target_vel));
+        for _ in 0..SUBSTEPS {
+            world.step();
+        }
+        if let Some(b) = world.bodies.get(hand) {
+            let (p, v) = (b.translation(), b.linvel());
+            self.hand = [p.x, p.y];
+            self.hand_vel = [v.x, v.y];
+        }
+        if let Some(b) = world.bodies.get(door) {
+            self.angle = b.rotation().angle();
+            self.angvel = b.angvel();
+        }
+    }
+
+    /// The door (panel, post and handle bar, one body) on its damped, limited hinge.
+    fn insert_door(&self, world: &mut PhysicsWorld, anchor: RigidBodyHandle) -> RigidBodyHandle {
         let area: f32 = [PANEL, POST, BAR]
             .iter()
             .map(|(_, h)| 4.0 * h[0] * h[1])
@@ -379,49 +396,38 @@ impl Door {
                 .motor_max_force(100.0)
                 .contacts_enabled(false),
         );
-        let (hand, _) = world.insert(
-            RigidBodyBuilder::dynamic()
-                .translation(v2(self.hand))
-                .linvel(v2(self.hand_vel))
-                .lock_rotations()
-                .gravity_scale(0.0)
-                .can_sleep(false),
-            ColliderBuilder::ball(HAND_RADIUS)
-                .mass(HAND_MASS)
-                .friction(0.5)
-                .collision_groups(InteractionGroups::new(
-                    HAND_GROUP,
-                    DOOR_GROUP | SAFE_GROUP,
-                    InteractionTestMode::And,
-                )),
-        );
-        let mut drive = GenericJointBuilder::new(JointAxesMask::ANG_X).contacts_enabled(false);
-        for (axis, i) in [(JointAxis::LinX, 0), (JointAxis::LinY, 1)] {
-            drive = drive
-                .motor_model(axis, MotorModel::ForceBased)
-                .set_motor(
-                    axis,
-                    self.mocap[i],
-                    target_vel[i],
-                    DRIVE_STIFFNESS,
-                    DRIVE_DAMPING,
-                )
-                .motor_max_force(axis, DRIVE_MAX_FORCE);
-        }
-        world.insert_impulse_joint(anchor, hand, drive);
-        for _ in 0..SUBSTEPS {
-            world.step();
-        }
-        if let Some(b) = world.bodies.get(hand) {
-            let (p, v) = (b.translation(), b.linvel());
-            self.hand = [p.x, p.y];
-            self.hand_vel = [v.x, v.y];
-        }
-        if let Some(b) = world.bodies.get(door) {
-            self.angle = b.rotation().angle();
-            self.angvel = b.angvel();
-        }
+        door
     }
+}
+
+const HAND_GROUP: Group = Group::GROUP_1;
+const DOOR_GROUP: Group = Group::GROUP_2;
+const SAFE_GROUP: Group = Group::GROUP_3;
+
+/// Collision groups of a part that touches the hand only.
+fn hand_only(g: Group) -> InteractionGroups {
+    InteractionGroups::new(g, HAND_GROUP, InteractionTestMode::And)
+}
+
+/// A gravity-free world with the door's solver settings and the safety walls.
+fn world_with_walls() -> PhysicsWorld {
+    let mut world = PhysicsWorld {
+        gravity: Vector::ZERO,
+        ..PhysicsWorld::default()
+    };
+    let ip = &mut world.integration_parameters;
+    ip.dt = SUBSTEP_DT;
+    ip.length_unit = 0.1;
+    ip.num_solver_iterations = 8;
+    for (c, h) in SAFE_WALLS {
+        world.insert_collider(
+            ColliderBuilder::cuboid(h[0], h[1])
+                .translation(v2(c))
+                .collision_groups(hand_only(SAFE_GROUP)),
+            None,
+        );
+    }
+    world
 }
 
 fn clip_workspace(p: [f32; 2]) -> [f32; 2] {

@@ -5,6 +5,8 @@
 //! Peg2D re-export the constants, so `door::ACTION_SCALE` and `peg::ACTION_SCALE` are the
 //! same value.
 
+use rapier2d::prelude::{GenericJointBuilder, JointAxesMask, JointAxis, MotorModel};
+
 /// Mocap displacement per unit action (m).
 pub const ACTION_SCALE: f32 = 0.01;
 /// Drive stiffness (N/m).
@@ -44,4 +46,24 @@ pub(crate) fn track(hand: [f32; 2], w: [f32; 2]) -> [f32; 2] {
         ((w[0] - hand[0]) / ACTION_SCALE).clamp(-1.0, 1.0),
         ((w[1] - hand[1]) / ACTION_SCALE).clamp(-1.0, 1.0),
     ]
+}
+
+/// The mocap drive of the palm: per plane axis a force-based motor towards the mocap
+/// target `mocap` at `target_vel`, with the drive's stiffness, damping and force cap;
+/// rotation locked by the joint, no contacts between the two bodies.
+pub(crate) fn mocap_drive(mocap: [f32; 2], target_vel: [f32; 2]) -> GenericJointBuilder {
+    let mut drive = GenericJointBuilder::new(JointAxesMask::ANG_X).contacts_enabled(false);
+    for (axis, i) in [(JointAxis::LinX, 0), (JointAxis::LinY, 1)] {
+        drive = drive
+            .motor_model(axis, MotorModel::ForceBased)
+            .set_motor(
+                axis,
+                mocap[i],
+                target_vel[i],
+                DRIVE_STIFFNESS,
+                DRIVE_DAMPING,
+            )
+            .motor_max_force(axis, DRIVE_MAX_FORCE);
+    }
+    drive
 }

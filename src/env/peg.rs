@@ -43,7 +43,7 @@
 use super::Direction;
 use super::RewardType;
 use super::demos::{DemoSet, DemoTransition, Demos};
-use super::hand2d::{dist, tolerance, track};
+use super::hand2d::{dist, mocap_drive, tolerance, track};
 use super::scripted::{ScriptedSteps, unreached};
 use crate::error::Result;
 use crate::seed::{Rng, SeedStream};
@@ -571,20 +571,7 @@ impl Peg {
                 .friction(0.5)
                 .collision_groups(groups(HAND_GROUP, PEG_GROUP | STATIC_GROUP)),
         );
-        let mut drive = GenericJointBuilder::new(JointAxesMask::ANG_X).contacts_enabled(false);
-        for (axis, i) in [(JointAxis::LinX, 0), (JointAxis::LinY, 1)] {
-            drive = drive
-                .motor_model(axis, MotorModel::ForceBased)
-                .set_motor(
-                    axis,
-                    self.mocap[i],
-                    target_vel[i],
-                    DRIVE_STIFFNESS,
-                    DRIVE_DAMPING,
-                )
-                .motor_max_force(axis, DRIVE_MAX_FORCE);
-        }
-        world.insert_impulse_joint(anchor, hand, drive);
+        world.insert_impulse_joint(anchor, hand, mocap_drive(self.mocap, target_vel));
         hand
     }
 
