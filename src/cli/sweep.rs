@@ -376,33 +376,56 @@ pub fn run(
         }
         return Ok(());
     }
-    let (out, runs, plan) = (&sweep.out, &sweep.runs, &sweep.plan);
+    let out = &sweep.out;
     std::fs::create_dir_all(out.join("logs"))
         .with_context(|| format!("creating {}", out.display()))?;
     let workers = workers
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, std::num::NonZero::get))
         .max(1);
-    let exe = std::env::current_exe().context("locating the risc binary")?;
-    let status_path = out.join("sweep_status.json");
     let mut status = read_status(out);
     let mut queue: Vec<&RunSpec> = Vec::new();
-    for r in runs {
+    for r in &sweep.runs {
         if state_of(&out.join(&r.name)) == "done" {
             status.runs.insert(r.name.clone(), "done".into());
         } else {
             queue.push(r);
         }
     }
-    let total = runs.len() as u64;
-    let bar = ProgressBar::new(total).with_position(total - queue.len() as u64);
+    let total = sweep.runs.len() as u64;
+    let bar = progress_bar(&sweep.plan.name, total, total - queue.len() as u64);
+    queue.reverse();
+    let failed = work_through(&sweep, &mut queue, workers, stop, &mut status, &bar)?;
+    write_status(out, &status)?;
+    bar.finish();
+    finish(&sweep, &status, failed, queue.len(), stop)
+}
+
+/// The sweep's progress bar over its runs, `done` of them already finished.
+fn progress_bar(name: &str, total: u64, done: u64) -> ProgressBar {
+    let bar = ProgressBar::new(total).with_position(done);
     bar.set_style(
         ProgressStyle::with_template(
             "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} runs (eta {eta}) {msg}",
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    bar.set_prefix(plan.name.clone());
-    queue.reverse();
+    bar.set_prefix(name.to_string());
+    bar
+}
+
+/// Keeps up to `workers` runs of `queue` (popped from its end) going until it is empty or
+/// `stop` is raised and the running ones have ended, recording each end in `status`;
+/// returns the number of failed runs.
+fn work_through(
+    sweep: &Sweep,
+    queue: &mut Vec<&RunSpec>,
+    workers: usize,
+    stop: &std::sync::atomic::AtomicBool,
+    status: &mut Status,
+    bar: &ProgressBar,
+) -> Result<usize> {
+    let out = &sweep.out;
+    let exe = std::env::current_exe().context("locating the risc binary")?;
     let mut running: Vec<(&RunSpec, Child, Instant)> = Vec::new();
     let mut failed = 0usize;
     loop {
@@ -410,45 +433,30 @@ pub fn run(
             let Some(r) = queue.pop() else { break };
             // Done runs were left out of the queue; one finished meanwhile by another
             // process is skipped here.
-            let Some(mut cmd) = run_command(&exe, &out.join(&r.name), r) else {
-                status.runs.insert(r.name.clone(), "done".into());
-                bar.inc(1);
-                continue;
-            };
-            let log = std::fs::File::create(out.join("logs").join(format!("{}.log", r.name)))?;
-            let child = cmd
-                .stdin(Stdio::null())
-                .stdout(Stdio::null())
-                .stderr(Stdio::from(log))
-                .spawn()
-                .with_context(|| format!("starting {}", r.name))?;
-            running.push((r, child, Instant::now()));
+            match spawn(&exe, out, r)? {
+                Some(child) => running.push((r, child, Instant::now())),
+                None => {
+                    status.runs.insert(r.name.clone(), "done".into());
+                    bar.inc(1);
+                }
+            }
         }
         if running.is_empty() {
-            break;
+            return Ok(failed);
         }
         std::thread::sleep(Duration::from_millis(200));
         let mut i = 0;
         while i < running.len() {
-            if let Some(exit) = running[i].1.try_wait()? {
-                let (r, _, t0) = running.swap_remove(i);
-                let log = out.join("logs").join(format!("{}.log", r.name));
-                let s = if exit.success() {
-                    format!("done ({:.0} s)", t0.elapsed().as_secs_f64())
-                } else if exit.code() == Some(130) {
-                    "interrupted".to_string()
-                } else if exit.code() == Some(super::train::EXIT_BUSY) {
-                    "busy: another process is running it".to_string()
-                } else {
-                    failed += 1;
-                    format!("failed (exit {:?}): {}", exit.code(), tail(&log, 3))
-                };
-                status.runs.insert(r.name.clone(), s);
-                write_status(out, &status)?;
-                bar.inc(1);
-            } else {
+            let Some(exit) = running[i].1.try_wait()? else {
                 i += 1;
-            }
+                continue;
+            };
+            let (r, _, t0) = running.swap_remove(i);
+            let (text, ok) = end_text(exit, t0, &out.join("logs").join(format!("{}.log", r.name)));
+            failed += usize::from(!ok);
+            status.runs.insert(r.name.clone(), text);
+            write_status(out, status)?;
+            bar.inc(1);
         }
         bar.set_message(format!(
             "{} running, {} queued, {failed} failed",
@@ -456,12 +464,53 @@ pub fn run(
             queue.len()
         ));
     }
-    write_status(out, &status)?;
-    bar.finish();
+}
+
+/// Starts run `r` with its stderr in `logs/<name>.log`; `None` if it is already done.
+fn spawn(exe: &Path, out: &Path, r: &RunSpec) -> Result<Option<Child>> {
+    let Some(mut cmd) = run_command(exe, &out.join(&r.name), r) else {
+        return Ok(None);
+    };
+    let log = std::fs::File::create(out.join("logs").join(format!("{}.log", r.name)))?;
+    let child = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::from(log))
+        .spawn()
+        .with_context(|| format!("starting {}", r.name))?;
+    Ok(Some(child))
+}
+
+/// The status text of a run that exited (started at `t0`), and whether it did not fail
+/// (done, interrupted, or busy in another process).
+fn end_text(exit: std::process::ExitStatus, t0: Instant, log: &Path) -> (String, bool) {
+    if exit.success() {
+        (format!("done ({:.0} s)", t0.elapsed().as_secs_f64()), true)
+    } else if exit.code() == Some(130) {
+        ("interrupted".to_string(), true)
+    } else if exit.code() == Some(super::train::EXIT_BUSY) {
+        ("busy: another process is running it".to_string(), true)
+    } else {
+        (
+            format!("failed (exit {:?}): {}", exit.code(), tail(log, 3)),
+            false,
+        )
+    }
+}
+
+/// Says how the sweep ended: exits 130 when it was stopped (`not_started` runs left),
+/// an error when runs failed.
+fn finish(
+    sweep: &Sweep,
+    status: &Status,
+    failed: usize,
+    not_started: usize,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<()> {
+    let status_path = sweep.out.join("sweep_status.json");
     if stop.load(std::sync::atomic::Ordering::SeqCst) {
         println!(
-            "interrupted: {} runs not started; rerun the sweep to continue ({})",
-            queue.len(),
+            "interrupted: {not_started} runs not started; rerun the sweep to continue ({})",
             status_path.display()
         );
         std::process::exit(130);
@@ -473,8 +522,8 @@ pub fn run(
         .count();
     println!(
         "{} runs in {}: {} failed, {} interrupted (rerun the sweep to continue); status in {}",
-        runs.len(),
-        out.display(),
+        sweep.runs.len(),
+        sweep.out.display(),
         failed,
         interrupted,
         status_path.display()
