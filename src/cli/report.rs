@@ -138,87 +138,14 @@ pub fn runs(dirs: &[PathBuf], out: &Path, opts: &RunsOptions<'_>) -> Result<()> 
     let dirs = expand_sweeps(dirs)?;
     let runs: Vec<RunData> = dirs.iter().map(|d| load_run(d)).collect::<Result<_>>()?;
     std::fs::create_dir_all(out)?;
-    let mut long = String::from("task,method,preset_dir,seed,step,metric,value\n");
-    let mut groups: BTreeMap<(String, String), Vec<&RunData>> = BTreeMap::new();
+    let mut long = long_rows(&runs);
+    let mut groups: Groups<'_> = BTreeMap::new();
     for r in &runs {
         let key = (r.config.env.as_str().to_string(), label(r));
         groups.entry(key).or_default().push(r);
-        let tag = r.dir.display();
-        let (env, lab, seed) = (r.config.env.as_str(), label(r), r.config.seed);
-        for &(s, succ, ret) in &r.evals {
-            for (metric, v) in [("eval_success", succ), ("eval_return", ret)] {
-                let _ = writeln!(long, "{env},{lab},{tag},{seed},{s},{metric},{v}");
-            }
-        }
-        for &(s, g) in &r.gaps {
-            let _ = writeln!(long, "{env},{lab},{tag},{seed},{s},optimal_q_gap_pct,{g}");
-        }
     }
-    let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "| task | method | seeds | rank in task | last-5 eval score: success, return for minitaur (mean [95% CI]) | per seed | first step with success ≥ 0.9 (per seed) | optimal-Q gap % over ({}k, {}k], mean ± s.e. (per seed) |",
-        gap_step.saturating_sub(10_000) / 1000,
-        gap_step / 1000
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
-    let ranks = task_ranks(&groups, upto);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    for ((task, method), rs) in &groups {
-        let scores: Vec<f64> = rs.iter().filter_map(|r| last5(r, upto)).collect();
-        let m = mean(&scores).unwrap_or(f64::NAN);
-        let ci = percentile_bootstrap_ci(
-            &scores,
-            |v| mean(v).unwrap_or(f64::NAN),
-            2000,
-            0.95,
-            &mut rng,
-        )
-        .map_or_else(|_| String::new(), |c| ci_text(c, 2));
-        let per_seed: Vec<String> = rs
-            .iter()
-            .zip(&scores)
-            .map(|(r, s)| format!("s{}: {s:.2}", r.config.seed))
-            .collect();
-        let first: Vec<String> = rs
-            .iter()
-            .map(|r| {
-                r.evals
-                    .iter()
-                    .find(|e| e.1 >= 0.9 && e.0 <= upto)
-                    .map_or("never".into(), |e| e.0.to_string())
-            })
-            .collect();
-        let lo = gap_step.saturating_sub(10_000);
-        let gaps: Vec<f64> = rs
-            .iter()
-            .filter_map(|r| {
-                let w: Vec<f64> = r
-                    .gaps
-                    .iter()
-                    .filter(|g| g.0 > lo && g.0 <= gap_step)
-                    .map(|g| g.1)
-                    .collect();
-                mean(&w)
-            })
-            .collect();
-        let per_seed_gap: Vec<String> = gaps.iter().map(|g| format!("{g:.0}")).collect();
-        let gap = match (mean(&gaps), standard_error(&gaps)) {
-            (Some(g), Some(se)) => format!("{g:.1} ± {se:.1} ({})", per_seed_gap.join(", ")),
-            (Some(g), None) => format!("{g:.1}"),
-            _ => "—".into(),
-        };
-        let rank = ranks
-            .get(&(task.clone(), method.clone()))
-            .map_or("—".to_string(), |r| r.to_string());
-        let _ = writeln!(
-            md,
-            "| {task} | {method} | {} | {rank} | {m:.2} {ci} | {} | {} | {gap} |",
-            rs.len(),
-            per_seed.join(", "),
-            first.join(", ")
-        );
-    }
+    let mut md = score_table(&groups, gap_step, upto, &mut rng);
     md.push_str(&aggregate_table(&groups, &mut rng, upto, base));
     let figure_groups = figure_groups(&groups, upto);
     let figures = report_figures::write(
@@ -242,9 +169,106 @@ pub fn runs(dirs: &[PathBuf], out: &Path, opts: &RunsOptions<'_>) -> Result<()> 
     Ok(())
 }
 
+/// The runs grouped by (task, label), each group's runs in the order given.
+type Groups<'a> = BTreeMap<(String, String), Vec<&'a RunData>>;
+
+/// The long CSV's header and every run's evaluation and optimal-Q gap rows.
+fn long_rows(runs: &[RunData]) -> String {
+    let mut long = String::from("task,method,preset_dir,seed,step,metric,value\n");
+    for r in runs {
+        let tag = r.dir.display();
+        let (env, lab, seed) = (r.config.env.as_str(), label(r), r.config.seed);
+        for &(s, succ, ret) in &r.evals {
+            for (metric, v) in [("eval_success", succ), ("eval_return", ret)] {
+                let _ = writeln!(long, "{env},{lab},{tag},{seed},{s},{metric},{v}");
+            }
+        }
+        for &(s, g) in &r.gaps {
+            let _ = writeln!(long, "{env},{lab},{tag},{seed},{s},optimal_q_gap_pct,{g}");
+        }
+    }
+    long
+}
+
+/// The per task × label table: seeds, rank in task, last-5 score with its bootstrap CI
+/// (drawn from `rng` group by group), per-seed scores, first step at ≥ 0.9 and the
+/// optimal-Q gap over `(gap_step − 10k, gap_step]`.
+fn score_table(
+    groups: &Groups<'_>,
+    gap_step: u64,
+    upto: u64,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "| task | method | seeds | rank in task | last-5 eval score: success, return for minitaur (mean [95% CI]) | per seed | first step with success ≥ 0.9 (per seed) | optimal-Q gap % over ({}k, {}k], mean ± s.e. (per seed) |",
+        gap_step.saturating_sub(10_000) / 1000,
+        gap_step / 1000
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let ranks = task_ranks(groups, upto);
+    for ((task, method), rs) in groups {
+        let scores: Vec<f64> = rs.iter().filter_map(|r| last5(r, upto)).collect();
+        let m = mean(&scores).unwrap_or(f64::NAN);
+        let ci = percentile_bootstrap_ci(&scores, |v| mean(v).unwrap_or(f64::NAN), 2000, 0.95, rng)
+            .map_or_else(|_| String::new(), |c| ci_text(c, 2));
+        let per_seed: Vec<String> = rs
+            .iter()
+            .zip(&scores)
+            .map(|(r, s)| format!("s{}: {s:.2}", r.config.seed))
+            .collect();
+        let first: Vec<String> = rs
+            .iter()
+            .map(|r| {
+                r.evals
+                    .iter()
+                    .find(|e| e.1 >= 0.9 && e.0 <= upto)
+                    .map_or("never".into(), |e| e.0.to_string())
+            })
+            .collect();
+        let rank = ranks
+            .get(&(task.clone(), method.clone()))
+            .map_or("—".to_string(), |r| r.to_string());
+        let _ = writeln!(
+            md,
+            "| {task} | {method} | {} | {rank} | {m:.2} {ci} | {} | {} | {} |",
+            rs.len(),
+            per_seed.join(", "),
+            first.join(", "),
+            gap_cell(rs, gap_step)
+        );
+    }
+    md
+}
+
+/// The optimal-Q gap cell: per seed the mean gap over `(gap_step − 10k, gap_step]`, then
+/// mean ± s.e. over seeds with the seeds' values; `—` without gaps.
+fn gap_cell(rs: &[&RunData], gap_step: u64) -> String {
+    let lo = gap_step.saturating_sub(10_000);
+    let gaps: Vec<f64> = rs
+        .iter()
+        .filter_map(|r| {
+            let w: Vec<f64> = r
+                .gaps
+                .iter()
+                .filter(|g| g.0 > lo && g.0 <= gap_step)
+                .map(|g| g.1)
+                .collect();
+            mean(&w)
+        })
+        .collect();
+    let per_seed_gap: Vec<String> = gaps.iter().map(|g| format!("{g:.0}")).collect();
+    match (mean(&gaps), standard_error(&gaps)) {
+        (Some(g), Some(se)) => format!("{g:.1} ± {se:.1} ({})", per_seed_gap.join(", ")),
+        (Some(g), None) => format!("{g:.1}"),
+        _ => "—".into(),
+    }
+}
+
 /// The groups as the figures need them: each run's curve of its task's metric and its gaps,
 /// at steps `≤ upto`.
-fn figure_groups(groups: &BTreeMap<(String, String), Vec<&RunData>>, upto: u64) -> Vec<GroupRuns> {
+fn figure_groups(groups: &Groups<'_>, upto: u64) -> Vec<GroupRuns> {
     groups
         .iter()
         .filter_map(|((_, label), rs)| {
@@ -292,10 +316,7 @@ fn figure_groups(groups: &BTreeMap<(String, String), Vec<&RunData>>, upto: u64) 
 
 /// Each group's rank within its task by mean last-5 score: 1 is the best, and groups with
 /// equal means share the best rank among them (competition ranking, "1, 1, 3").
-fn task_ranks(
-    groups: &BTreeMap<(String, String), Vec<&RunData>>,
-    upto: u64,
-) -> BTreeMap<(String, String), usize> {
+fn task_ranks(groups: &Groups<'_>, upto: u64) -> BTreeMap<(String, String), usize> {
     let means: BTreeMap<&(String, String), f64> = groups
         .iter()
         .filter_map(|(k, rs)| {
@@ -315,7 +336,7 @@ fn task_ranks(
 /// Per-task min–max normalised last-5 scores aggregated over tasks: IQM and mean with
 /// stratified-bootstrap 95 % CIs (2 000 resamples, seeded), and P(first method > other).
 fn aggregate_table(
-    groups: &BTreeMap<(String, String), Vec<&RunData>>,
+    groups: &Groups<'_>,
     rng: &mut rand_chacha::ChaCha8Rng,
     upto: u64,
     base: Option<&str>,
@@ -323,46 +344,11 @@ fn aggregate_table(
     use risc::report::{
         aggregate_iqm, aggregate_mean, probability_of_improvement, stratified_bootstrap_ci,
     };
-    let tasks: Vec<String> = {
-        let mut t: Vec<String> = groups.keys().map(|k| k.0.clone()).collect();
-        t.dedup();
-        t
-    };
-    let bounds: BTreeMap<&str, (f64, f64)> = tasks
-        .iter()
-        .map(|t| {
-            let vals = groups
-                .iter()
-                .filter(|(k, _)| &k.0 == t)
-                .flat_map(|(_, rs)| {
-                    rs.iter()
-                        .flat_map(|r| r.evals.iter().map(|e| score_of(r, e)))
-                });
-            let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            });
-            (t.as_str(), (lo, hi))
-        })
-        .collect();
+    let scales = TaskScales::of(groups);
     let mut methods: Vec<String> = groups.keys().map(|k| k.1.clone()).collect();
     methods.sort();
     methods.dedup();
-    let matrix = |m: &str| -> Option<Vec<Vec<f64>>> {
-        tasks
-            .iter()
-            .map(|t| {
-                let rs = groups.get(&(t.clone(), m.to_string()))?;
-                let (lo, hi) = bounds[t.as_str()];
-                let span = if hi > lo { hi - lo } else { 1.0 };
-                Some(
-                    rs.iter()
-                        .filter_map(|r| last5(r, upto))
-                        .map(|v| (v - lo) / span)
-                        .collect(),
-                )
-            })
-            .collect()
-    };
+    let matrix = |m: &str| scales.normalised(groups, m, upto);
     let mut md = String::new();
     let _ = writeln!(md, "\n| method | tasks | IQM [95% CI] | mean [95% CI] |");
     let _ = writeln!(md, "|---|---|---|---|");
@@ -372,20 +358,10 @@ fn aggregate_table(
         let Some(x) = matrix(m) else { continue };
         let iqm = aggregate_iqm(&x).unwrap_or(f64::NAN);
         let mean = aggregate_mean(&x).unwrap_or(f64::NAN);
-        let ci_i = stratified_bootstrap_ci(
-            &x,
-            |s| aggregate_iqm(s).unwrap_or(f64::NAN),
-            2000,
-            0.95,
-            rng,
-        );
-        let ci_m = stratified_bootstrap_ci(
-            &x,
-            |s| aggregate_mean(s).unwrap_or(f64::NAN),
-            2000,
-            0.95,
-            rng,
-        );
+        let iqm_of = |s: &[Vec<f64>]| aggregate_iqm(s).unwrap_or(f64::NAN);
+        let mean_of = |s: &[Vec<f64>]| aggregate_mean(s).unwrap_or(f64::NAN);
+        let ci_i = stratified_bootstrap_ci(&x, iqm_of, 2000, 0.95, rng);
+        let ci_m = stratified_bootstrap_ci(&x, mean_of, 2000, 0.95, rng);
         let _ = writeln!(
             md,
             "| {m} | {} | {iqm:.3} {} | {mean:.3} {} |",
@@ -407,6 +383,55 @@ fn aggregate_table(
         }
     }
     md
+}
+
+/// The tasks of a report and each one's min–max bounds over every evaluation on it.
+struct TaskScales {
+    tasks: Vec<String>,
+    bounds: BTreeMap<String, (f64, f64)>,
+}
+
+impl TaskScales {
+    fn of(groups: &Groups<'_>) -> Self {
+        let mut tasks: Vec<String> = groups.keys().map(|k| k.0.clone()).collect();
+        tasks.dedup();
+        let bounds = tasks
+            .iter()
+            .map(|t| {
+                let vals = groups
+                    .iter()
+                    .filter(|(k, _)| &k.0 == t)
+                    .flat_map(|(_, rs)| {
+                        rs.iter()
+                            .flat_map(|r| r.evals.iter().map(|e| score_of(r, e)))
+                    });
+                let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                    (a.min(v), b.max(v))
+                });
+                (t.clone(), (lo, hi))
+            })
+            .collect();
+        Self { tasks, bounds }
+    }
+
+    /// Label `m`'s normalised last-5 scores, a row per task (seeds in run order); `None`
+    /// unless it has runs on every task.
+    fn normalised(&self, groups: &Groups<'_>, m: &str, upto: u64) -> Option<Vec<Vec<f64>>> {
+        self.tasks
+            .iter()
+            .map(|t| {
+                let rs = groups.get(&(t.clone(), m.to_string()))?;
+                let (lo, hi) = self.bounds[t];
+                let span = if hi > lo { hi - lo } else { 1.0 };
+                Some(
+                    rs.iter()
+                        .filter_map(|r| last5(r, upto))
+                        .map(|v| (v - lo) / span)
+                        .collect(),
+                )
+            })
+            .collect()
+    }
 }
 
 /// The group label of a run: its directory name without the env prefix and the `-s<seed>`
