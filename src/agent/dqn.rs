@@ -498,31 +498,15 @@ impl GridDqn {
         stats
     }
 
+    /// One gradient step on a replay batch: the Q-network on the TD targets of its target
+    /// network, and the success critic on `1` at termination and `γ·max S'` elsewhere
+    /// (beside it on a second thread with `threads ≥ 2`); each distinct input is evaluated once.
     fn learn_step(&mut self) -> UpdateStats {
         let replay_zone = zone(Zone::Replay);
         let mut batch = std::mem::take(&mut self.batch);
         self.replay
             .sample_into(self.config.batch_size, &mut self.replay_rng, &mut batch);
-        let mut unique: Vec<GridInput> = Vec::new();
-        let mut idx = Vec::with_capacity(batch.len());
-        let mut slot = [usize::MAX; GRID_CELLS];
-        for t in &batch {
-            let inp = GridInput {
-                agent: t.obs,
-                goal: t.goal,
-            };
-            let k = t.obs.index();
-            let u = if slot[k] != usize::MAX && unique[slot[k]] == inp {
-                slot[k]
-            } else if let Some(u) = unique.iter().position(|x| *x == inp) {
-                u
-            } else {
-                unique.push(inp);
-                slot[k] = unique.len() - 1;
-                unique.len() - 1
-            };
-            idx.push(u);
-        }
+        let (unique, idx) = unique_inputs(&batch);
         let next: Vec<GridInput> = batch
             .iter()
             .map(|t| GridInput {
@@ -536,17 +520,7 @@ impl GridDqn {
         let critic_zone = zone(Zone::Critic);
         let mut next_max = Vec::new();
         self.q.target_max(&next, &mut next_max);
-        let y: Vec<f32> = batch
-            .iter()
-            .zip(&next_max)
-            .map(|(t, &m)| {
-                let done = match self.config.bootstrap {
-                    Bootstrap::Nonterminal => t.terminated,
-                    Bootstrap::Terminal => t.terminated || t.truncated,
-                };
-                t.reward + if done { 0.0 } else { gamma * m }
-            })
-            .collect();
+        let y = td_targets(&batch, &next_max, gamma, self.config.bootstrap);
         let success_targets = |critic: &mut Critic| -> Vec<f32> {
             let mut m = Vec::new();
             critic.target_max(&next, &mut m);
@@ -584,4 +558,51 @@ impl GridDqn {
             unique_inputs: unique.len(),
         }
     }
+}
+
+/// The distinct (cell, goal) inputs of a batch's observations, in first-seen order, and
+/// each transition's index among them (a per-cell slot finds the common repeats at once).
+fn unique_inputs(batch: &[GridTransition]) -> (Vec<GridInput>, Vec<usize>) {
+    let mut unique: Vec<GridInput> = Vec::new();
+    let mut idx = Vec::with_capacity(batch.len());
+    let mut slot = [usize::MAX; GRID_CELLS];
+    for t in batch {
+        let inp = GridInput {
+            agent: t.obs,
+            goal: t.goal,
+        };
+        let k = t.obs.index();
+        let u = if slot[k] != usize::MAX && unique[slot[k]] == inp {
+            slot[k]
+        } else if let Some(u) = unique.iter().position(|x| *x == inp) {
+            u
+        } else {
+            unique.push(inp);
+            slot[k] = unique.len() - 1;
+            unique.len() - 1
+        };
+        idx.push(u);
+    }
+    (unique, idx)
+}
+
+/// The Q-network's TD targets `r + γ·max Q'(s', ·)`, with no bootstrap at termination
+/// (and, under [`Bootstrap::Terminal`], at truncation too).
+fn td_targets(
+    batch: &[GridTransition],
+    next_max: &[f32],
+    gamma: f32,
+    bootstrap: Bootstrap,
+) -> Vec<f32> {
+    batch
+        .iter()
+        .zip(next_max)
+        .map(|(t, &m)| {
+            let done = match bootstrap {
+                Bootstrap::Nonterminal => t.terminated,
+                Bootstrap::Terminal => t.terminated || t.truncated,
+            };
+            t.reward + if done { 0.0 } else { gamma * m }
+        })
+        .collect()
 }
