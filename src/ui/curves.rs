@@ -184,11 +184,11 @@ impl LinePlot {
         self.paint(ui, rect, series);
     }
 
-    /// Paints into `rect`.
+    /// Paints into `rect`: the title, the legend's rows, the axes with their ticks and
+    /// labels, the series clipped to the plot, and the marker.
     pub fn paint(&self, ui: &Ui, rect: Rect, series: &[Series]) {
         let painter = ui.painter_at(rect);
         let text = ui.visuals().text_color();
-        let grid = ui.visuals().weak_text_color().gamma_multiply(0.3);
         let small = FontId::proportional(11.0);
         let left = rect.left() + 52.0;
         let right = rect.right() - 26.0;
@@ -208,72 +208,21 @@ impl LinePlot {
             FontId::proportional(13.0),
             text,
         );
-        let ((x0, x1), (y0, y1)) = self.ranges(series);
-        let to_screen = |x: f64, y: f64| -> Pos2 {
-            pos2(
-                plot.left() + ((x - x0) / (x1 - x0)) as f32 * plot.width(),
-                plot.bottom() - ((y - y0) / (y1 - y0)) as f32 * plot.height(),
-            )
+        let frame = PlotFrame {
+            plot,
+            ranges: self.ranges(series),
         };
-        let xt = nice_ticks(x0, x1, 5);
-        let yt = nice_ticks(y0, y1, 4);
-        let xstep = if xt.len() > 1 { xt[1] - xt[0] } else { 1.0 };
-        let ystep = if yt.len() > 1 { yt[1] - yt[0] } else { 1.0 };
-        let in_k =
-            |ticks: &[f64], step: f64| step >= 1000.0 && ticks.iter().any(|t| t.abs() >= 10_000.0);
-        let (xk, yk) = (in_k(&xt, xstep), in_k(&yt, ystep));
-        for &x in &xt {
-            let p = to_screen(x, y0);
-            painter.line_segment(
-                [pos2(p.x, plot.top()), pos2(p.x, plot.bottom())],
-                Stroke::new(1.0, grid),
-            );
-            painter.line_segment([p, p + vec2(0.0, 4.0)], Stroke::new(1.0, text));
-            painter.text(
-                p + vec2(0.0, 5.0),
-                Align2::CENTER_TOP,
-                label(x, xstep, xk),
-                small.clone(),
-                text,
-            );
-        }
-        for &y in &yt {
-            let p = to_screen(x0, y);
-            painter.line_segment(
-                [pos2(plot.left(), p.y), pos2(plot.right(), p.y)],
-                Stroke::new(1.0, grid),
-            );
-            painter.line_segment([p, p - vec2(4.0, 0.0)], Stroke::new(1.0, text));
-            painter.text(
-                p - vec2(6.0, 0.0),
-                Align2::RIGHT_CENTER,
-                label(y, ystep, yk),
-                small.clone(),
-                text,
-            );
-        }
+        let grid = ui.visuals().weak_text_color().gamma_multiply(0.3);
+        frame.paint_ticks(&painter, &small, text, grid);
         painter.rect_stroke(plot, 0.0, Stroke::new(1.0, text), egui::StrokeKind::Middle);
-        painter.text(
-            pos2(plot.center().x, rect.bottom() - 2.0),
-            Align2::CENTER_BOTTOM,
-            &self.x_label,
-            small.clone(),
-            text,
-        );
-        // The y label reads upwards along the axis, clear of the legend above the plot.
-        let y_label = painter.layout_no_wrap(self.y_label.clone(), small.clone(), text);
-        let at = pos2(rect.left() + 1.0, plot.center().y + y_label.size().x / 2.0);
-        painter.add(
-            egui::epaint::TextShape::new(at, y_label, text)
-                .with_angle(-std::f32::consts::FRAC_PI_2),
-        );
+        self.paint_axis_labels(&painter, rect, plot, &small, text);
         let clip = painter.with_clip_rect(plot);
         for s in series {
             let pts: Vec<Pos2> = s
                 .points
                 .iter()
                 .filter(|p| p.0.is_finite() && p.1.is_finite())
-                .map(|&(x, y)| to_screen(x, y))
+                .map(|&(x, y)| frame.to_screen(x, y))
                 .collect();
             if pts.len() == 1 {
                 clip.circle_filled(pts[0], 2.0, s.colour);
@@ -282,7 +231,7 @@ impl LinePlot {
             }
         }
         if let Some(m) = self.marker.filter(|m| m.is_finite()) {
-            let x = to_screen(m, y0).x;
+            let x = frame.to_screen(m, frame.ranges.1.0).x;
             clip.line_segment(
                 [pos2(x, plot.top()), pos2(x, plot.bottom())],
                 Stroke::new(1.5, MARKER),
@@ -297,6 +246,93 @@ impl LinePlot {
                 Stroke::new(2.0, colour),
             );
             painter.galley(pos2(p.x + 20.0, p.y), galley, text);
+        }
+    }
+
+    /// The x label under the plot, and the y label reading upwards along the axis, clear
+    /// of the legend above the plot.
+    fn paint_axis_labels(
+        &self,
+        painter: &egui::Painter,
+        rect: Rect,
+        plot: Rect,
+        small: &FontId,
+        text: Color32,
+    ) {
+        painter.text(
+            pos2(plot.center().x, rect.bottom() - 2.0),
+            Align2::CENTER_BOTTOM,
+            &self.x_label,
+            small.clone(),
+            text,
+        );
+        let y_label = painter.layout_no_wrap(self.y_label.clone(), small.clone(), text);
+        let at = pos2(rect.left() + 1.0, plot.center().y + y_label.size().x / 2.0);
+        painter.add(
+            egui::epaint::TextShape::new(at, y_label, text)
+                .with_angle(-std::f32::consts::FRAC_PI_2),
+        );
+    }
+}
+
+/// A plot's area on screen and the data ranges it shows.
+struct PlotFrame {
+    plot: Rect,
+    /// `((x0, x1), (y0, y1))`.
+    ranges: ((f64, f64), (f64, f64)),
+}
+
+impl PlotFrame {
+    /// Data coordinates to screen coordinates.
+    fn to_screen(&self, x: f64, y: f64) -> Pos2 {
+        let ((x0, x1), (y0, y1)) = self.ranges;
+        pos2(
+            self.plot.left() + ((x - x0) / (x1 - x0)) as f32 * self.plot.width(),
+            self.plot.bottom() - ((y - y0) / (y1 - y0)) as f32 * self.plot.height(),
+        )
+    }
+
+    /// Grid lines, tick marks and tick labels (in thousands, `k`, where the ticks run to
+    /// ten thousand and more) on both axes.
+    fn paint_ticks(&self, painter: &egui::Painter, small: &FontId, text: Color32, grid: Color32) {
+        let ((x0, x1), (y0, y1)) = self.ranges;
+        let plot = self.plot;
+        let xt = nice_ticks(x0, x1, 5);
+        let yt = nice_ticks(y0, y1, 4);
+        let xstep = if xt.len() > 1 { xt[1] - xt[0] } else { 1.0 };
+        let ystep = if yt.len() > 1 { yt[1] - yt[0] } else { 1.0 };
+        let in_k =
+            |ticks: &[f64], step: f64| step >= 1000.0 && ticks.iter().any(|t| t.abs() >= 10_000.0);
+        let (xk, yk) = (in_k(&xt, xstep), in_k(&yt, ystep));
+        for &x in &xt {
+            let p = self.to_screen(x, y0);
+            painter.line_segment(
+                [pos2(p.x, plot.top()), pos2(p.x, plot.bottom())],
+                Stroke::new(1.0, grid),
+            );
+            painter.line_segment([p, p + vec2(0.0, 4.0)], Stroke::new(1.0, text));
+            painter.text(
+                p + vec2(0.0, 5.0),
+                Align2::CENTER_TOP,
+                label(x, xstep, xk),
+                small.clone(),
+                text,
+            );
+        }
+        for &y in &yt {
+            let p = self.to_screen(x0, y);
+            painter.line_segment(
+                [pos2(plot.left(), p.y), pos2(plot.right(), p.y)],
+                Stroke::new(1.0, grid),
+            );
+            painter.line_segment([p, p - vec2(4.0, 0.0)], Stroke::new(1.0, text));
+            painter.text(
+                p - vec2(6.0, 0.0),
+                Align2::RIGHT_CENTER,
+                label(y, ystep, yk),
+                small.clone(),
+                text,
+            );
         }
     }
 }
