@@ -334,6 +334,13 @@ impl PaperReport {
         write_aggregate_rows(&mut out, &fig6, Some(&self.ablation));
         let _ = writeln!(out, "\nPer-environment scores at the Figure 6 windows:\n");
         write_table(&mut out, &self.ablation);
+        self.synthetic_markdown(&mut out);
+        self.four_rooms_markdown(&mut out);
+        out
+    }
+
+    /// The synthetic Minitaur draws of both windows.
+    fn synthetic_markdown(&self, out: &mut String) {
         let _ = writeln!(out, "\n## Synthetic Minitaur baselines\n");
         let _ = writeln!(
             out,
@@ -356,6 +363,10 @@ impl PaperReport {
                 );
             }
         }
+    }
+
+    /// The 4rooms optimal-Q gap summaries.
+    fn four_rooms_markdown(&self, out: &mut String) {
         let _ = writeln!(
             out,
             "\n## 4rooms optimal-Q percentage gap (Figure 3, bottom)\n"
@@ -376,7 +387,6 @@ impl PaperReport {
                 f(s.last_5k_mean)
             );
         }
-        out
     }
 
     /// A long-format CSV with columns `table,task,method,seed,step,metric,value,ci_low,ci_high`
