@@ -33,7 +33,7 @@
 use super::Direction;
 use super::RewardType;
 use super::demos::{DemoSet, DemoTransition, Demos};
-use super::hand2d::{dist, mocap_drive, tolerance, track};
+use super::hand2d::{dist, mocap_drive, palm_body, tolerance, track};
 use super::scripted::{ScriptedSteps, unreached};
 use crate::error::Result;
 use crate::seed::{Rng, SeedStream};
@@ -331,12 +331,7 @@ impl Door {
         let anchor = world.insert_body(RigidBodyBuilder::fixed());
         let door = self.insert_door(&mut world, anchor);
         let (hand, _) = world.insert(
-            RigidBodyBuilder::dynamic()
-                .translation(v2(self.hand))
-                .linvel(v2(self.hand_vel))
-                .lock_rotations()
-                .gravity_scale(0.0)
-                .can_sleep(false),
+            palm_body(self.hand, self.hand_vel),
             ColliderBuilder::ball(HAND_RADIUS)
                 .mass(HAND_MASS)
                 .friction(0.5)

@@ -5,7 +5,9 @@
 //! Peg2D re-export the constants, so `door::ACTION_SCALE` and `peg::ACTION_SCALE` are the
 //! same value.
 
-use rapier2d::prelude::{GenericJointBuilder, JointAxesMask, JointAxis, MotorModel};
+use rapier2d::prelude::{
+    GenericJointBuilder, JointAxesMask, JointAxis, MotorModel, RigidBodyBuilder, Vector,
+};
 
 /// Mocap displacement per unit action (m).
 pub const ACTION_SCALE: f32 = 0.01;
@@ -66,4 +68,15 @@ pub(crate) fn mocap_drive(mocap: [f32; 2], target_vel: [f32; 2]) -> GenericJoint
             .motor_max_force(axis, DRIVE_MAX_FORCE);
     }
     drive
+}
+
+/// The palm's body at `at` moving at `vel`: dynamic, rotation locked, no gravity (the
+/// mocap drive holds it), never asleep.
+pub(crate) fn palm_body(at: [f32; 2], vel: [f32; 2]) -> RigidBodyBuilder {
+    RigidBodyBuilder::dynamic()
+        .translation(Vector::new(at[0], at[1]))
+        .linvel(Vector::new(vel[0], vel[1]))
+        .lock_rotations()
+        .gravity_scale(0.0)
+        .can_sleep(false)
 }

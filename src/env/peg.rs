@@ -43,7 +43,7 @@
 use super::Direction;
 use super::RewardType;
 use super::demos::{DemoSet, DemoTransition, Demos};
-use super::hand2d::{dist, mocap_drive, tolerance, track};
+use super::hand2d::{dist, mocap_drive, palm_body, tolerance, track};
 use super::scripted::{ScriptedSteps, unreached};
 use crate::error::Result;
 use crate::seed::{Rng, SeedStream};
@@ -560,12 +560,7 @@ impl Peg {
         target_vel: [f32; 2],
     ) -> RigidBodyHandle {
         let (hand, _) = world.insert(
-            RigidBodyBuilder::dynamic()
-                .translation(v2(self.hand))
-                .linvel(v2(self.hand_vel))
-                .lock_rotations()
-                .gravity_scale(0.0)
-                .can_sleep(false),
+            palm_body(self.hand, self.hand_vel),
             ColliderBuilder::cuboid(PALM_HALF[0], PALM_HALF[1])
                 .mass(HAND_MASS)
                 .friction(0.5)
