@@ -818,33 +818,7 @@ impl ExperimentConfig {
     /// # Errors
     /// [`Error::Config`] for the first offending key.
     pub fn validate(&self) -> Result<()> {
-        let s = &self.switcher;
-        let a = &self.agent;
-        let unit = |key: &str, v: f64| -> Result<()> {
-            if (0.0..=1.0).contains(&v) {
-                Ok(())
-            } else {
-                Err(Error::config(key, v, "a number in [0, 1]"))
-            }
-        };
-        let positive = |key: &str, v: u64| -> Result<()> {
-            if v > 0 {
-                Ok(())
-            } else {
-                Err(Error::config(key, v, "a positive integer"))
-            }
-        };
-        unit("switcher.conservative_factor", s.conservative_factor)?;
-        unit("switcher.trajectory_proportion", s.trajectory_proportion)?;
-        unit("switcher.success_threshold", f64::from(s.success_threshold))?;
-        positive("switcher.phase_step_limit", u64::from(s.phase_step_limit))?;
-        if s.minimum_steps > s.phase_step_limit {
-            return Err(Error::config(
-                "switcher.minimum_steps",
-                s.minimum_steps,
-                &format!("at most phase_step_limit ({})", s.phase_step_limit),
-            ));
-        }
+        self.validate_switcher()?;
         if self.env == EnvName::Minitaur && self.reward_type != RewardType::Dense {
             return Err(Error::config(
                 "reward_type",
@@ -867,6 +841,29 @@ impl ExperimentConfig {
         positive("test_max_steps", self.test_max_steps as u64)?;
         positive("vis_frequency", self.vis_frequency)?;
         positive("visitation_window", self.visitation_window as u64)?;
+        self.validate_agent()
+    }
+
+    /// The `switcher.*` keys.
+    fn validate_switcher(&self) -> Result<()> {
+        let s = &self.switcher;
+        unit("switcher.conservative_factor", s.conservative_factor)?;
+        unit("switcher.trajectory_proportion", s.trajectory_proportion)?;
+        unit("switcher.success_threshold", f64::from(s.success_threshold))?;
+        positive("switcher.phase_step_limit", u64::from(s.phase_step_limit))?;
+        if s.minimum_steps > s.phase_step_limit {
+            return Err(Error::config(
+                "switcher.minimum_steps",
+                s.minimum_steps,
+                &format!("at most phase_step_limit ({})", s.phase_step_limit),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The `agent.*` keys (the grid tasks' DQN).
+    fn validate_agent(&self) -> Result<()> {
+        let a = &self.agent;
         unit("agent.discount_rate", f64::from(a.discount_rate))?;
         positive("agent.batch_size", a.batch_size as u64)?;
         positive("agent.replay_capacity", a.replay_capacity as u64)?;
@@ -912,6 +909,24 @@ impl ExperimentConfig {
             ));
         }
         Ok(())
+    }
+}
+
+/// `v` must lie in `[0, 1]`.
+fn unit(key: &str, v: f64) -> Result<()> {
+    if (0.0..=1.0).contains(&v) {
+        Ok(())
+    } else {
+        Err(Error::config(key, v, "a number in [0, 1]"))
+    }
+}
+
+/// `v` must be positive.
+fn positive(key: &str, v: u64) -> Result<()> {
+    if v > 0 {
+        Ok(())
+    } else {
+        Err(Error::config(key, v, "a positive integer"))
     }
 }
 
