@@ -1,9 +1,9 @@
 //! The planar hand both rapier manipulation tasks share (a 2D stand-in for Meta-World's
-//! mocap-driven Sawyer): the mocap drive (a spring-damper with a per-axis force cap), the
-//! control and substep timing, the action scale, the scripted controllers' waypoint
-//! tracking, and dm_control's gaussian `tolerance` their dense rewards use. Door2D and
-//! Peg2D re-export the constants, so `door::ACTION_SCALE` and `peg::ACTION_SCALE` are the
-//! same value.
+//! mocap-driven Sawyer): the palm's body and its mocap drive (a spring-damper with a
+//! per-axis force cap, `mocap_drive`), the control and substep timing, the action scale,
+//! the scripted controllers' waypoint tracking, and dm_control's gaussian `tolerance` their
+//! dense rewards use. Door2D and Peg2D re-export the constants, so `door::ACTION_SCALE` and
+//! `peg::ACTION_SCALE` are the same value.
 
 use rapier2d::prelude::{
     GenericJointBuilder, JointAxesMask, JointAxis, MotorModel, RigidBodyBuilder, Vector,
