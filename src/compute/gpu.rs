@@ -296,6 +296,7 @@ impl GpuEvaluator {
             let n = job.input.samples(job.program)?;
             let chunk = self.chunk(job.program).min(n.max(1));
             z.samples.push(n);
+            z.chunks.push(chunk);
             z.in_base.push(z.in_words);
             z.out_base.push(z.out_floats);
             z.in_words += n * job.program.input_words();
@@ -369,7 +370,7 @@ impl GpuEvaluator {
         for (j, job) in jobs.iter().enumerate() {
             let p = job.program;
             let n = sizes.samples[j];
-            let chunk = self.chunk(p).min(n.max(1));
+            let chunk = sizes.chunks[j];
             for start in (0..n).step_by(chunk) {
                 let b = chunk.min(n - start);
                 for op in &p.ops {
@@ -550,6 +551,8 @@ impl QEvaluator for GpuEvaluator {
 struct Sizes {
     /// Samples per job.
     samples: Vec<usize>,
+    /// Samples per dispatch chunk, per job.
+    chunks: Vec<usize>,
     /// Each job's first input word.
     in_base: Vec<usize>,
     /// Each job's first output float.
