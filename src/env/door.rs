@@ -335,11 +335,7 @@ impl Door {
             ColliderBuilder::ball(HAND_RADIUS)
                 .mass(HAND_MASS)
                 .friction(0.5)
-                .collision_groups(InteractionGroups::new(
-                    HAND_GROUP,
-                    DOOR_GROUP | SAFE_GROUP,
-                    InteractionTestMode::And,
-                )),
+                .collision_groups(HAND_CONTACTS),
         );
         world.insert_impulse_joint(anchor, hand, mocap_drive(self.mocap, target_vel));
         for _ in 0..SUBSTEPS {
@@ -375,7 +371,7 @@ impl Door {
                     .translation(v2(c))
                     .density(DOOR_MASS / area)
                     .friction(0.5)
-                    .collision_groups(hand_only(DOOR_GROUP)),
+                    .collision_groups(DOOR_CONTACTS),
                 Some(door),
             );
         }
@@ -399,10 +395,17 @@ const HAND_GROUP: Group = Group::GROUP_1;
 const DOOR_GROUP: Group = Group::GROUP_2;
 const SAFE_GROUP: Group = Group::GROUP_3;
 
-/// Collision groups of a part that touches the hand only.
-fn hand_only(g: Group) -> InteractionGroups {
-    InteractionGroups::new(g, HAND_GROUP, InteractionTestMode::And)
-}
+/// What each part collides with: the hand touches the door and the safety walls, and they
+/// touch the hand only (never each other).
+const HAND_CONTACTS: InteractionGroups = InteractionGroups::new(
+    HAND_GROUP,
+    DOOR_GROUP.union(SAFE_GROUP),
+    InteractionTestMode::And,
+);
+const DOOR_CONTACTS: InteractionGroups =
+    InteractionGroups::new(DOOR_GROUP, HAND_GROUP, InteractionTestMode::And);
+const SAFE_CONTACTS: InteractionGroups =
+    InteractionGroups::new(SAFE_GROUP, HAND_GROUP, InteractionTestMode::And);
 
 /// A gravity-free world with the door's solver settings and the safety walls.
 fn world_with_walls() -> PhysicsWorld {
@@ -418,7 +421,7 @@ fn world_with_walls() -> PhysicsWorld {
         world.insert_collider(
             ColliderBuilder::cuboid(h[0], h[1])
                 .translation(v2(c))
-                .collision_groups(hand_only(SAFE_GROUP)),
+                .collision_groups(SAFE_CONTACTS),
             None,
         );
     }

@@ -611,7 +611,7 @@ impl Minitaur {
                 ColliderBuilder::cuboid(BODY_HALF[0], BODY_HALF[1])
                     .mass(BODY_MASS * self.physical.mass_scale[0])
                     .friction(0.8)
-                    .collision_groups(ground_only(BODY_GROUP)),
+                    .collision_groups(BODY_CONTACTS),
             )
             .0;
         for k in 0..LEGS {
@@ -649,7 +649,7 @@ impl Minitaur {
                     .translation(Vector::new(0.0, -0.5 * THIGH))
                     .mass(LINK_MASS * scale[1 + 2 * k])
                     .friction(0.8)
-                    .collision_groups(ground_only(LEG_GROUP)),
+                    .collision_groups(LEG_CONTACTS),
             )
             .0;
         let shank_mass = LINK_MASS * scale[2 + 2 * k];
@@ -659,7 +659,7 @@ impl Minitaur {
                 .translation(Vector::new(0.0, -0.5 * SHANK))
                 .mass(0.9 * shank_mass)
                 .friction(0.8)
-                .collision_groups(ground_only(LEG_GROUP)),
+                .collision_groups(LEG_CONTACTS),
             Some(shank),
         );
         world.insert_collider(
@@ -667,7 +667,7 @@ impl Minitaur {
                 .translation(Vector::new(0.0, -SHANK))
                 .mass(0.1 * shank_mass)
                 .friction(self.physical.foot_friction)
-                .collision_groups(ground_only(LEG_GROUP)),
+                .collision_groups(LEG_CONTACTS),
             Some(shank),
         );
         world.insert_impulse_joint(
@@ -751,10 +751,17 @@ const GROUND_GROUP: Group = Group::GROUP_1;
 const BODY_GROUP: Group = Group::GROUP_2;
 const LEG_GROUP: Group = Group::GROUP_3;
 
-/// Collision groups of a part that touches the ground only (never the other parts).
-fn ground_only(g: Group) -> InteractionGroups {
-    InteractionGroups::new(g, GROUND_GROUP, InteractionTestMode::And)
-}
+/// What each part collides with: the body and the legs touch the ground (the pen's boxes)
+/// only, never each other.
+const GROUND_CONTACTS: InteractionGroups = InteractionGroups::new(
+    GROUND_GROUP,
+    BODY_GROUP.union(LEG_GROUP),
+    InteractionTestMode::And,
+);
+const BODY_CONTACTS: InteractionGroups =
+    InteractionGroups::new(BODY_GROUP, GROUND_GROUP, InteractionTestMode::And);
+const LEG_CONTACTS: InteractionGroups =
+    InteractionGroups::new(LEG_GROUP, GROUND_GROUP, InteractionTestMode::And);
 
 /// A world with the walker's solver settings and the pen's boxes.
 fn world_with_pen() -> PhysicsWorld {
@@ -765,17 +772,12 @@ fn world_with_pen() -> PhysicsWorld {
     let ip = &mut world.integration_parameters;
     ip.dt = SUBSTEP_DT;
     ip.num_solver_iterations = 8;
-    let pen = InteractionGroups::new(
-        GROUND_GROUP,
-        BODY_GROUP | LEG_GROUP,
-        InteractionTestMode::And,
-    );
     for (c, h) in PEN_BOXES {
         world.insert_collider(
             ColliderBuilder::cuboid(h[0], h[1])
                 .translation(Vector::new(c[0], c[1]))
                 .friction(1.0)
-                .collision_groups(pen),
+                .collision_groups(GROUND_CONTACTS),
             None,
         );
     }

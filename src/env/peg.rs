@@ -538,7 +538,7 @@ impl Peg {
                 .density(PEG_MASS / area)
                 .friction(1.0)
                 .restitution(0.0)
-                .collision_groups(groups(PEG_GROUP, HAND_GROUP | STATIC_GROUP))
+                .collision_groups(PEG_CONTACTS)
         };
         let peg = world.insert_body(
             RigidBodyBuilder::dynamic()
@@ -564,7 +564,7 @@ impl Peg {
             ColliderBuilder::cuboid(PALM_HALF[0], PALM_HALF[1])
                 .mass(HAND_MASS)
                 .friction(0.5)
-                .collision_groups(groups(HAND_GROUP, PEG_GROUP | STATIC_GROUP)),
+                .collision_groups(HAND_CONTACTS),
         );
         world.insert_impulse_joint(anchor, hand, mocap_drive(self.mocap, target_vel));
         hand
@@ -598,7 +598,7 @@ impl Peg {
                 ColliderBuilder::cuboid(FINGER_HALF[0], FINGER_HALF[1])
                     .mass(FINGER_MASS)
                     .friction(1.0)
-                    .collision_groups(groups(HAND_GROUP, PEG_GROUP | STATIC_GROUP)),
+                    .collision_groups(HAND_CONTACTS),
             );
             world.insert_impulse_joint(
                 hand,
@@ -678,10 +678,23 @@ const HAND_GROUP: Group = Group::GROUP_1;
 const PEG_GROUP: Group = Group::GROUP_2;
 const STATIC_GROUP: Group = Group::GROUP_3;
 
-/// Collision groups: `me` collides with `with`, both ways.
-fn groups(me: Group, with: Group) -> InteractionGroups {
-    InteractionGroups::new(me, with, InteractionTestMode::And)
-}
+/// What each part collides with: the hand (palm and fingers), the peg and the static boxes
+/// (`static_boxes`) each touch the other two groups.
+const HAND_CONTACTS: InteractionGroups = InteractionGroups::new(
+    HAND_GROUP,
+    PEG_GROUP.union(STATIC_GROUP),
+    InteractionTestMode::And,
+);
+const PEG_CONTACTS: InteractionGroups = InteractionGroups::new(
+    PEG_GROUP,
+    HAND_GROUP.union(STATIC_GROUP),
+    InteractionTestMode::And,
+);
+const STATIC_CONTACTS: InteractionGroups = InteractionGroups::new(
+    STATIC_GROUP,
+    HAND_GROUP.union(PEG_GROUP),
+    InteractionTestMode::And,
+);
 
 /// The handles of one step's bodies.
 struct PegScene {
@@ -709,7 +722,7 @@ fn world_with_statics(slot: Slot) -> PhysicsWorld {
             ColliderBuilder::cuboid(h[0], h[1])
                 .translation(v2(c))
                 .friction(0.5)
-                .collision_groups(groups(STATIC_GROUP, HAND_GROUP | PEG_GROUP)),
+                .collision_groups(STATIC_CONTACTS),
             None,
         );
     }
