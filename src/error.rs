@@ -82,6 +82,20 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+    /// Training diverged: a gradient step gave a NaN or infinite loss, so the agent's
+    /// parameters are no longer finite. The run stops there; its metric files hold every
+    /// step up to it.
+    #[error("run directory {path}: {message}; {kept}")]
+    Diverged {
+        /// The directory.
+        path: PathBuf,
+        /// The 1-based train step whose gradient step diverged.
+        step: u64,
+        /// Which step, which agent and which loss (or α).
+        message: String,
+        /// What is kept: the checkpoint's step, or that none was written yet.
+        kept: String,
+    },
     /// Another live process drives this run directory.
     #[error("run directory {path} is in use by process {pid}")]
     RunBusy {

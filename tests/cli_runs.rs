@@ -2,7 +2,8 @@
 //! `eval.csv`, `phases.csv`, `fig3.jsonl` and `summary.json` (wall-clock fields aside), also
 //! with `--threads 2`; a run killed with SIGKILL or interrupted with Ctrl-C and resumed
 //! gives the same bytes as an uninterrupted one; corrupt checkpoints and bad config values
-//! are refused with errors that name the problem, and nothing already written is lost.
+//! are refused with errors that name the problem, and nothing already written is lost; a
+//! run whose learning diverges stops at that step with an error naming it.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -472,5 +473,68 @@ fn two_threads_give_a_sac_run_the_same_bytes() {
     assert_eq!(deterministic_summary(&one), deterministic_summary(&two));
     for d in [one, two] {
         let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// The step `risc train` says diverged, from its error message.
+fn diverged_step(stderr: &str) -> u64 {
+    let rest = stderr
+        .split("training diverged at step ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no divergence reported: {stderr}"));
+    let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
+    digits.parse().expect("a step number")
+}
+
+#[test]
+fn a_diverging_run_stops_at_the_step_with_an_error_naming_it() {
+    // A learning rate of 1e20 overflows the parameters at the first gradient steps: SAC
+    // on the point mass (learning from step 500) and DQN on 4rooms (from step 200).
+    for (args, learns_from) in [
+        (
+            "--env point-mass --method risc --set sac.critic_lr=1e20",
+            500,
+        ),
+        (
+            "--env four-rooms --method risc --set agent.lr=1e20 --set agent.min_replay_history=200",
+            200,
+        ),
+    ] {
+        let dir = scratch("diverged");
+        let run = |c: &mut Command| {
+            let out = c.env("RUST_BACKTRACE", "0").output().expect("runs");
+            assert!(!out.status.success(), "{args}: a diverging run succeeded");
+            String::from_utf8_lossy(&out.stderr).into_owned()
+        };
+        let mut first = risc();
+        first
+            .arg("train")
+            .args(args.split(' '))
+            .args(["--steps", "3000", "--set", "checkpoint_frequency=100"])
+            .args(["--set", "test_frequency=100"])
+            .arg("--out")
+            .arg(&dir);
+        let err = run(&mut first);
+        assert!(!err.contains("panicked"), "{args}: {err}");
+        let step = diverged_step(&err);
+        assert!(step > learns_from && step < 3000, "{args}: {err}");
+        assert!(err.contains("is NaN or infinite"), "{args}: {err}");
+        assert!(err.contains("lower the learning rates"), "{args}: {err}");
+        let kept = (step - 1) / 100 * 100;
+        assert!(
+            err.contains(&format!("checkpoint.bin is of step {kept} ")),
+            "{args}: {err}"
+        );
+        assert!(
+            !dir.join("summary.json").exists(),
+            "{args}: summary written"
+        );
+        // The eval records through the diverged step are on disk.
+        let evals = std::fs::read_to_string(dir.join("eval.csv")).expect("eval.csv");
+        assert!(evals.lines().count() > 1, "{args}: {evals}");
+        // Resuming from the kept checkpoint diverges again at the same step.
+        let again = run(risc().args(["train", "--resume"]).arg(&dir));
+        assert_eq!(diverged_step(&again), step, "{args}: {again}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

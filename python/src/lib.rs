@@ -7,7 +7,7 @@
 
 mod render;
 
-use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyValueError};
+use pyo3::exceptions::{PyFloatingPointError, PyKeyboardInterrupt, PyOSError, PyValueError};
 use pyo3::prelude::*;
 use risc::config::{ConfigSources, EnvName, ExperimentConfig, Method};
 use risc::env::{Cell, ContinuousTask, FourRooms, FourRoomsLayout, RewardType, TaskKind};
@@ -20,10 +20,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 /// A library error as the Python exception that fits it (never a panic across the
-/// boundary): I/O as `OSError`, everything else (config, data, checkpoints) as `ValueError`.
+/// boundary): I/O as `OSError`, a diverged run (NaN or infinite losses) as
+/// `FloatingPointError`, everything else (config, data, checkpoints) as `ValueError`.
 fn py_err(e: Error) -> PyErr {
     match e {
         Error::Io { .. } => PyOSError::new_err(e.to_string()),
+        Error::Diverged { .. } => PyFloatingPointError::new_err(e.to_string()),
         _ => PyValueError::new_err(e.to_string()),
     }
 }

@@ -143,6 +143,13 @@ def test_train_writes_the_bytes_the_cli_writes(tmp_path):
         risc.train(env="four-rooms", steps=1500, out=tmp_path / "py")
 
 
+def test_a_diverging_run_raises_floating_point_error_naming_the_step(tmp_path):
+    with pytest.raises(FloatingPointError, match=r"training diverged at step \d+: the .* Q loss"):
+        risc.train(env="four-rooms", steps=1500, out=tmp_path / "nan",
+                   sets=_small_4rooms() + ["agent.lr=1e20"])
+    assert not (tmp_path / "nan" / "summary.json").exists()
+
+
 @pytest.mark.parametrize(
     "call, needle",
     [

@@ -142,6 +142,16 @@ pub struct UpdateStats {
     pub unique_inputs: usize,
 }
 
+impl UpdateStats {
+    /// The first of the step's losses that is NaN or infinite, by name (see
+    /// [`crate::agent::sac::SacUpdateStats::non_finite`]).
+    pub fn non_finite(&self) -> Option<&'static str> {
+        [("Q loss", self.q_loss), ("success loss", self.success_loss)]
+            .into_iter()
+            .find_map(|(name, v)| (!v.is_finite()).then_some(name))
+    }
+}
+
 /// Cached `max_a` of a target network per `(s', g)`; cleared at every target copy.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 struct TargetTable {

@@ -12,7 +12,7 @@ use super::records::{Summary, Timing};
 use super::run_files::RunFiles;
 use crate::config::ExperimentConfig;
 use crate::error::{Error, Result};
-use crate::run::{BUILD, Run, StepReport, load_checkpoint, save_checkpoint};
+use crate::run::{BUILD, Divergence, Run, StepReport, load_checkpoint, save_checkpoint};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -75,6 +75,8 @@ pub struct RunDir {
     run: Run,
     files: RunFiles,
     finished: Option<Box<Summary>>,
+    /// The step of the newest checkpoint in the directory (`None` before the first).
+    checkpointed: Option<u64>,
     _lock: RunLock,
 }
 
@@ -114,6 +116,7 @@ impl RunDir {
             run,
             files,
             finished: None,
+            checkpointed: None,
             _lock: lock,
         })
     }
@@ -165,6 +168,7 @@ impl RunDir {
         );
         Ok(Self {
             dir: dir.to_path_buf(),
+            checkpointed: Some(ckpt.trainer.steps_done()),
             run: ckpt.trainer,
             files,
             finished,
@@ -189,7 +193,30 @@ impl RunDir {
 
     fn checkpoint(&mut self) -> Result<()> {
         self.files.sync()?;
-        save_checkpoint(&self.dir.join(CHECKPOINT), &self.run, self.files.offsets())
+        save_checkpoint(&self.dir.join(CHECKPOINT), &self.run, self.files.offsets())?;
+        self.checkpointed = Some(self.run.steps_done());
+        Ok(())
+    }
+
+    /// Flushes the metric files through the diverged step and names what is kept.
+    fn diverged(&mut self, d: Divergence) -> Result<Error> {
+        self.files.sync()?;
+        let kept = match self.checkpointed {
+            Some(step) => format!(
+                "the metric files hold every step through it, and checkpoint.bin is of step \
+                 {step} (resuming from it diverges again at step {}: runs are deterministic)",
+                d.step
+            ),
+            None => {
+                "the metric files hold every step through it; no checkpoint was written yet".into()
+            }
+        };
+        Ok(Error::Diverged {
+            path: self.dir.clone(),
+            step: d.step,
+            message: d.to_string(),
+            kept,
+        })
     }
 
     /// Trains to the end, appending every record and checkpointing every
@@ -197,7 +224,9 @@ impl RunDir {
     /// `progress` sees every step's report. A run found finished returns its summary.
     ///
     /// # Errors
-    /// I/O and checkpoint errors, with the file they concern.
+    /// I/O and checkpoint errors, with the file they concern; [`Error::Diverged`] at the
+    /// first step whose gradient step gives a NaN or infinite loss (nothing after it is
+    /// run or checkpointed).
     pub fn drive(
         &mut self,
         stop: &AtomicBool,
@@ -217,6 +246,9 @@ impl RunDir {
             }
             let report = self.run.step();
             self.record(&report)?;
+            if let Some(d) = report.diverged {
+                return Err(self.diverged(d)?);
+            }
             progress(&self.run, &report);
             let s = self.run.steps_done();
             if cfg.snapshot_frequency > 0

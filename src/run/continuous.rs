@@ -16,7 +16,7 @@
 use super::controller::Controller;
 use super::evaluator::Evaluator;
 use super::snapshot::{Tensor, tensor_values};
-use super::task::{Agents, DemoEpisode, Learner, Task, Transition};
+use super::task::{Agents, DemoEpisode, Learner, NonFinite, Task, Transition};
 use crate::agent::sac::{SacAgent, SacConfig, SacTransition};
 use crate::agent::{Discriminator, Intrinsic, IntrinsicDiagnostics, Novelty};
 use crate::compute::{Input, Job, QEvaluator};
@@ -89,8 +89,15 @@ impl Learner for SacAgent {
         SacAgent::success_prob(self, s, g)
     }
 
-    fn update(&mut self, tr: Transition<Vec<f32>, Vec<f32>, Vec<f32>>) -> bool {
-        SacAgent::update(self, sac_transition(tr)).learned
+    fn update(
+        &mut self,
+        tr: Transition<Vec<f32>, Vec<f32>, Vec<f32>>,
+    ) -> std::result::Result<bool, NonFinite> {
+        let stats = SacAgent::update(self, sac_transition(tr));
+        match stats.non_finite() {
+            Some(what) => Err(NonFinite(what)),
+            None => Ok(stats.learned),
+        }
     }
 
     fn store(&mut self, tr: Transition<Vec<f32>, Vec<f32>, Vec<f32>>) {

@@ -14,7 +14,8 @@
 //!    `truncated = (¬terminated ∧ (failure ∨ switch)) ∨ horizon`.
 //! 5. Every agent sees `s'` ([`Learner::after_env_step`]: MEDAL's and R3L's reward models
 //!    learn there); the acting agent stores `(s, a, reward(s', g), s', g, terminated,
-//!    truncated)` and maybe learns.
+//!    truncated)` and maybe learns. A gradient step whose loss comes out NaN or infinite
+//!    is reported as a [`Divergence`], which the run directory turns into an error.
 //! 6. If the phase ended it is labelled ([`EpisodeEnd`]: `Terminated` on success, else
 //!    `Truncated` by the env horizon, the phase limit or a switch, in that priority) and
 //!    the next phase's direction is chosen ([`MethodParts::next_direction`]). At the env
@@ -28,7 +29,7 @@ use super::counters::Counters;
 use super::hindsight::Hindsight;
 use super::phase::Phase;
 use super::snapshot::{Snapshot, Tensor};
-use super::task::{DemoEpisode, Goal, Learner, State, Task, Transition};
+use super::task::{DemoEpisode, Goal, Learner, NonFinite, State, Task, Transition};
 use crate::config::ExperimentConfig;
 use crate::config::{GoalChoice, MethodParts, Relabel, Resets, SwitchRule};
 use crate::env::{Direction, EpisodeEnd, Truncation};
@@ -50,6 +51,35 @@ pub struct StepReport {
     pub fig3: Option<Fig3Record>,
     /// Whether a gradient step was taken.
     pub learned: bool,
+    /// The gradient step gave a NaN or infinite value (the parameters are no longer
+    /// finite); a run that goes on from here learns nothing.
+    pub diverged: Option<Divergence>,
+}
+
+/// Where and how training diverged: the step whose gradient step gave `quantity` as NaN
+/// or infinite, and the controller that took it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Divergence {
+    /// The 1-based train step.
+    pub step: u64,
+    /// Which controller's agent learned at it.
+    pub direction: Direction,
+    /// The non-finite loss (or α), by name.
+    pub quantity: &'static str,
+}
+
+impl std::fmt::Display for Divergence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "training diverged at step {}: the {} agent's {} is NaN or infinite, so its \
+             parameters are no longer finite (lower the learning rates or the reward scale \
+             and start a new run)",
+            self.step,
+            self.direction.as_str(),
+            self.quantity
+        )
+    }
 }
 
 /// The state of the method's switch rule.
@@ -424,7 +454,7 @@ impl<T: Task> Controller<T> {
             h.record(&s, &action, &s2);
         }
         let _update = zone(Zone::Update);
-        let learned = self.agent_mut(d).update(Transition {
+        let update = self.agent_mut(d).update(Transition {
             obs: s,
             action,
             reward,
@@ -434,10 +464,16 @@ impl<T: Task> Controller<T> {
             truncated,
         });
         drop(_update);
+        let learned = update.unwrap_or(true);
         self.counters.updates += u64::from(learned);
         self.step += 1;
         let mut report = StepReport {
             learned,
+            diverged: update.err().map(|NonFinite(quantity)| Divergence {
+                step: self.step,
+                direction: d,
+                quantity,
+            }),
             ..StepReport::default()
         };
         if terminated || truncated {

@@ -5,7 +5,7 @@
 use super::controller::Controller;
 use super::evaluator::Evaluator;
 use super::snapshot::{Tensor, tensor_values};
-use super::task::{Agents, DemoEpisode, Learner, Task, Transition};
+use super::task::{Agents, DemoEpisode, Learner, NonFinite, Task, Transition};
 use crate::agent::{GridDqn, GridInput, GridTransition, IntrinsicDiagnostics, QOutput};
 use crate::compute::{ComputeError, Input, Job, QEvaluator};
 use crate::config::ExperimentConfig;
@@ -49,8 +49,15 @@ impl Learner for GridDqn {
         ))
     }
 
-    fn update(&mut self, tr: Transition<Cell, Cell, usize>) -> bool {
-        GridDqn::update(self, grid_transition(tr)).learned
+    fn update(
+        &mut self,
+        tr: Transition<Cell, Cell, usize>,
+    ) -> std::result::Result<bool, NonFinite> {
+        let stats = GridDqn::update(self, grid_transition(tr));
+        match stats.non_finite() {
+            Some(what) => Err(NonFinite(what)),
+            None => Ok(stats.learned),
+        }
     }
 
     fn store(&mut self, tr: Transition<Cell, Cell, usize>) {

@@ -29,7 +29,7 @@ pub use checkpoint::{
     BUILD, Checkpoint, Checkpointed, load_checkpoint, load_checkpoint_as, save_checkpoint,
 };
 pub use continuous::{ContinuousTrainer, SacTask};
-pub use controller::{Controller, StepReport};
+pub use controller::{Controller, Divergence, StepReport};
 pub use counters::Counters;
 pub use deployment::Deployment;
 pub use evaluator::Evaluator;
@@ -37,4 +37,4 @@ pub use grid::{GridTask, Trainer, ValueMaps};
 pub use hindsight::Hindsight;
 pub use phase::Phase;
 pub use snapshot::{SNAPSHOT_FORMAT, Snapshot, Tensor, tensor_values};
-pub use task::{Action, Agents, DemoEpisode, Goal, Learner, State, Task, Transition};
+pub use task::{Action, Agents, DemoEpisode, Goal, Learner, NonFinite, State, Task, Transition};

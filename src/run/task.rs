@@ -19,6 +19,11 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 use std::fmt::Debug;
 
+/// A gradient step gave a NaN or infinite value: the named loss (or α). The parameters it
+/// updated are then non-finite too, so the run cannot go on learning.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NonFinite(pub &'static str);
+
 /// One stored transition, labelled by the controller with the phase goal.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Transition<S, G, A> {
@@ -52,7 +57,13 @@ pub trait Learner: Clone + Debug + Serialize + DeserializeOwned {
     /// The success critic's `p(s, g)`; `None` when the agent has no success critic.
     fn success_prob(&mut self, s: &Self::State, g: &Self::Goal) -> Option<f32>;
     /// Stores the transition and maybe takes a gradient step; whether it did.
-    fn update(&mut self, tr: Transition<Self::State, Self::Goal, Self::Action>) -> bool;
+    ///
+    /// # Errors
+    /// [`NonFinite`] when the step's loss (or SAC's α) came out NaN or infinite.
+    fn update(
+        &mut self,
+        tr: Transition<Self::State, Self::Goal, Self::Action>,
+    ) -> std::result::Result<bool, NonFinite>;
     /// Stores a transition without an update call (hindsight relabels).
     fn store(&mut self, tr: Transition<Self::State, Self::Goal, Self::Action>);
     /// After train step `step` (1-based, over the whole run) reached `s2`; `acting` says

@@ -350,6 +350,12 @@ impl Session {
                 self.phase_ends.push_back(p);
             }
             done += 1;
+            if let Some(d) = report.diverged {
+                self.error = Some(d.to_string());
+                self.playing = false;
+                self.pending_steps = 0;
+                break;
+            }
             if done % check_every == 0 && start.elapsed().as_secs_f64() * 1000.0 > budget_ms {
                 break;
             }

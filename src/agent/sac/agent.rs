@@ -214,6 +214,21 @@ pub struct SacUpdateStats {
     pub mean_log_prob: f32,
 }
 
+impl SacUpdateStats {
+    /// The first of the step's losses and α that is NaN or infinite, by name: a step that
+    /// gives one has left non-finite parameters behind, and every later step would too.
+    pub fn non_finite(&self) -> Option<&'static str> {
+        [
+            ("critic loss", self.critic_loss),
+            ("success-critic loss", self.success_loss),
+            ("actor loss", self.actor_loss),
+            ("alpha", self.alpha),
+        ]
+        .into_iter()
+        .find_map(|(name, v)| (!v.is_finite()).then_some(name))
+    }
+}
+
 /// Observation, goal and action widths of the task the agent learns.
 pub use crate::env::TaskDims as SacDims;
 
