@@ -18,6 +18,7 @@
 //! gradients are summed), and the target networks — which change only every 500 update
 //! calls — are evaluated once per distinct `(s', g)` and cached until the next copy.
 
+use super::NonFinite;
 use super::conv_qnet::{ConvQNet, ConvQNetConfig, GridInput, Head, NetCache};
 use super::schedule::{LinearSchedule, PeriodicSchedule, SwitchSchedule};
 use crate::config::Bootstrap;
@@ -143,12 +144,16 @@ pub struct UpdateStats {
 }
 
 impl UpdateStats {
-    /// The first of the step's losses that is NaN or infinite, by name (see
-    /// [`crate::agent::sac::SacUpdateStats::non_finite`]).
-    pub fn non_finite(&self) -> Option<&'static str> {
-        [("Q loss", self.q_loss), ("success loss", self.success_loss)]
-            .into_iter()
-            .find_map(|(name, v)| (!v.is_finite()).then_some(name))
+    /// Whether a gradient step was taken, unless one of its losses is NaN or infinite (see
+    /// [`crate::agent::sac::SacUpdateStats::checked`]).
+    ///
+    /// # Errors
+    /// The first of the Q loss and the success loss that is not finite.
+    pub fn checked(&self) -> Result<bool, NonFinite> {
+        NonFinite::check(
+            self.learned,
+            &[("Q loss", self.q_loss), ("success loss", self.success_loss)],
+        )
     }
 }
 

@@ -5,12 +5,14 @@ mod conv_qnet;
 mod discriminator;
 mod dqn;
 mod intrinsic;
+mod non_finite;
 mod novelty;
 pub mod sac;
 mod schedule;
 
 pub use discriminator::{Discriminator, MedalConfig};
 pub use intrinsic::{Intrinsic, IntrinsicDiagnostics};
+pub use non_finite::NonFinite;
 pub use novelty::{Novelty, R3lConfig};
 
 pub use conv_qnet::{

@@ -16,9 +16,9 @@
 use super::controller::Controller;
 use super::evaluator::Evaluator;
 use super::snapshot::{Tensor, tensor_values};
-use super::task::{Agents, DemoEpisode, Learner, NonFinite, Task, Transition};
+use super::task::{Agents, DemoEpisode, Learner, Task, Transition};
 use crate::agent::sac::{SacAgent, SacConfig, SacTransition};
-use crate::agent::{Discriminator, Intrinsic, IntrinsicDiagnostics, Novelty};
+use crate::agent::{Discriminator, Intrinsic, IntrinsicDiagnostics, NonFinite, Novelty};
 use crate::compute::{Input, Job, QEvaluator};
 use crate::config::{BackwardReward, MethodParts, Relabel, Sharing};
 use crate::config::{Bootstrap, ExperimentConfig};
@@ -93,11 +93,7 @@ impl Learner for SacAgent {
         &mut self,
         tr: Transition<Vec<f32>, Vec<f32>, Vec<f32>>,
     ) -> std::result::Result<bool, NonFinite> {
-        let stats = SacAgent::update(self, sac_transition(tr));
-        match stats.non_finite() {
-            Some(what) => Err(NonFinite(what)),
-            None => Ok(stats.learned),
-        }
+        SacAgent::update(self, sac_transition(tr)).checked()
     }
 
     fn store(&mut self, tr: Transition<Vec<f32>, Vec<f32>, Vec<f32>>) {

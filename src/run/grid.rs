@@ -5,8 +5,8 @@
 use super::controller::Controller;
 use super::evaluator::Evaluator;
 use super::snapshot::{Tensor, tensor_values};
-use super::task::{Agents, DemoEpisode, Learner, NonFinite, Task, Transition};
-use crate::agent::{GridDqn, GridInput, GridTransition, IntrinsicDiagnostics, QOutput};
+use super::task::{Agents, DemoEpisode, Learner, Task, Transition};
+use crate::agent::{GridDqn, GridInput, GridTransition, IntrinsicDiagnostics, NonFinite, QOutput};
 use crate::compute::{ComputeError, Input, Job, QEvaluator};
 use crate::config::ExperimentConfig;
 use crate::config::MethodParts;
@@ -53,11 +53,7 @@ impl Learner for GridDqn {
         &mut self,
         tr: Transition<Cell, Cell, usize>,
     ) -> std::result::Result<bool, NonFinite> {
-        let stats = GridDqn::update(self, grid_transition(tr));
-        match stats.non_finite() {
-            Some(what) => Err(NonFinite(what)),
-            None => Ok(stats.learned),
-        }
+        GridDqn::update(self, grid_transition(tr)).checked()
     }
 
     fn store(&mut self, tr: Transition<Cell, Cell, usize>) {

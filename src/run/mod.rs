@@ -37,4 +37,4 @@ pub use grid::{GridTask, Trainer, ValueMaps};
 pub use hindsight::Hindsight;
 pub use phase::Phase;
 pub use snapshot::{SNAPSHOT_FORMAT, Snapshot, Tensor, tensor_values};
-pub use task::{Action, Agents, DemoEpisode, Goal, Learner, NonFinite, State, Task, Transition};
+pub use task::{Action, Agents, DemoEpisode, Goal, Learner, State, Task, Transition};

@@ -8,7 +8,7 @@
 //! either family is a new [`crate::env`] type behind that family's task; a new family is
 //! one file implementing both traits.
 
-use crate::agent::IntrinsicDiagnostics;
+use crate::agent::{IntrinsicDiagnostics, NonFinite};
 use crate::config::ExperimentConfig;
 use crate::config::MethodParts;
 use crate::env::Direction;
@@ -18,11 +18,6 @@ use crate::seed::{Rng, SeedStream};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use std::fmt::Debug;
-
-/// A gradient step gave a NaN or infinite value: the named loss (or α). The parameters it
-/// updated are then non-finite too, so the run cannot go on learning.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct NonFinite(pub &'static str);
 
 /// One stored transition, labelled by the controller with the phase goal.
 #[derive(Clone, Debug, PartialEq)]

@@ -3,8 +3,8 @@
 use super::critic::{CriticCache, HeadOutput, TrunkPlacement, TwinCritic};
 use super::gaussian::{ActorCache, GaussianActor, squashed_sample};
 use super::mlp::ensure;
-use crate::agent::SwitchSchedule;
 use crate::agent::intrinsic::Intrinsic;
+use crate::agent::{NonFinite, SwitchSchedule};
 use crate::error::{Error, Result};
 use crate::nn::Adam;
 use crate::nn::init::polyak_update;
@@ -215,17 +215,23 @@ pub struct SacUpdateStats {
 }
 
 impl SacUpdateStats {
-    /// The first of the step's losses and α that is NaN or infinite, by name: a step that
-    /// gives one has left non-finite parameters behind, and every later step would too.
-    pub fn non_finite(&self) -> Option<&'static str> {
-        [
-            ("critic loss", self.critic_loss),
-            ("success-critic loss", self.success_loss),
-            ("actor loss", self.actor_loss),
-            ("alpha", self.alpha),
-        ]
-        .into_iter()
-        .find_map(|(name, v)| (!v.is_finite()).then_some(name))
+    /// Whether a gradient step was taken, unless one of its losses or α is NaN or infinite:
+    /// a step that gives one has left non-finite parameters behind, and every later step
+    /// would too.
+    ///
+    /// # Errors
+    /// The first of the critic loss, the success-critic loss, the actor loss and α that is
+    /// not finite.
+    pub fn checked(&self) -> std::result::Result<bool, NonFinite> {
+        NonFinite::check(
+            self.learned,
+            &[
+                ("critic loss", self.critic_loss),
+                ("success-critic loss", self.success_loss),
+                ("actor loss", self.actor_loss),
+                ("alpha", self.alpha),
+            ],
+        )
     }
 }
 
