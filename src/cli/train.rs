@@ -245,40 +245,82 @@ fn drive(
     prepare(run_dir.run_mut(), threads, device)?;
     let cfg = run_dir.run().config().clone();
     let bar = ProgressBar::new(cfg.train_steps).with_position(run_dir.run().steps_done());
+    // Short enough for 80 columns with the longest task and method names; the bar takes
+    // what is left of the terminal's width.
     bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} {prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} ({per_sec}, eta {eta}) {msg}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template("{prefix} {wide_bar} {pos}/{len} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    bar.set_prefix(format!(
-        "{} {} seed {}",
-        cfg.env.as_str(),
-        cfg.method.as_str(),
-        cfg.seed
-    ));
+    let name = format!("{} {} s{}", cfg.env.as_str(), cfg.method.as_str(), cfg.seed);
+    bar.set_prefix(name.clone());
+    let mut pace = Pace::default();
+    let mut eval = String::new();
     let outcome = run_dir.drive(stop, &mut |run, report| {
         if let Some(e) = &report.eval {
-            bar.set_message(format!("eval success {:.1}", e.success));
+            eval = format!(", eval {:.1}", e.success);
         }
         let s = run.steps_done();
+        pace.observe(s, report.learned);
         if s.is_multiple_of(100) {
             bar.set_position(s);
+            bar.set_message(format!("{}{eval}", pace.describe(s, cfg.train_steps)));
         }
     })?;
+    let elapsed = format_duration(bar.elapsed().as_secs());
+    bar.finish_and_clear();
     match &outcome {
-        Outcome::Finished(s) => {
-            bar.finish_with_message(format!("final eval success {:.1}", s.final_eval_success));
-        }
-        Outcome::Interrupted(step) => {
-            bar.abandon_with_message("interrupted; checkpoint written");
-            eprintln!(
-                "interrupted at step {step}; continue with `risc train --resume {}`",
-                run_dir.dir().display()
-            );
-        }
+        Outcome::Finished(s) => eprintln!(
+            "{name}: {} steps in {elapsed}, final eval success {:.2}",
+            cfg.train_steps, s.final_eval_success
+        ),
+        Outcome::Interrupted(step) => eprintln!(
+            "{name}: interrupted at step {step}, checkpoint written; continue with \
+             `risc train --resume {}`",
+            run_dir.dir().display()
+        ),
     }
     Ok(outcome)
+}
+
+/// The progress bar's rate and time left, measured from the first gradient step on: the
+/// steps before it only fill the replay and run many times faster, so an estimate that
+/// counts them promises minutes for what takes hours.
+#[derive(Default)]
+struct Pace {
+    /// When and at which step the first gradient step of this process was taken.
+    learning_since: Option<(std::time::Instant, u64)>,
+}
+
+impl Pace {
+    /// Notes step `step`, at which a gradient step was taken if `learned`.
+    fn observe(&mut self, step: u64, learned: bool) {
+        if learned && self.learning_since.is_none() {
+            self.learning_since = Some((std::time::Instant::now(), step));
+        }
+    }
+
+    /// `412 steps/s, eta 2m05s`, or what is happening while there is no rate to read yet.
+    fn describe(&self, step: u64, total: u64) -> String {
+        let Some((since, first)) = self.learning_since else {
+            return "filling the replay".into();
+        };
+        let seconds = since.elapsed().as_secs_f64();
+        if step <= first || seconds < 1.0 {
+            return "learning".into();
+        }
+        let rate = (step - first) as f64 / seconds;
+        let left = (total.saturating_sub(step) as f64 / rate).round() as u64;
+        format!("{rate:.0} steps/s, eta {}", format_duration(left))
+    }
+}
+
+/// `45s`, `2m05s`, `1h07m`.
+fn format_duration(seconds: u64) -> String {
+    match seconds {
+        s if s < 60 => format!("{s}s"),
+        s if s < 3600 => format!("{}m{:02}s", s / 60, s % 60),
+        s => format!("{}h{:02}m", s / 3600, (s % 3600) / 60),
+    }
 }
 
 /// The default run directory `runs/<env>-<method>-s<seed>`.
@@ -289,4 +331,25 @@ pub fn default_dir(cfg: &ExperimentConfig) -> PathBuf {
         cfg.method.as_str(),
         cfg.seed
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn durations_read_as_seconds_minutes_or_hours() {
+        assert_eq!(format_duration(45), "45s");
+        assert_eq!(format_duration(125), "2m05s");
+        assert_eq!(format_duration(4020), "1h07m");
+    }
+
+    #[test]
+    fn pace_has_no_estimate_before_learning_starts() {
+        let mut pace = Pace::default();
+        pace.observe(100, false);
+        assert_eq!(pace.describe(100, 1000), "filling the replay");
+        pace.observe(101, true);
+        assert_eq!(pace.describe(101, 1000), "learning");
+    }
 }
