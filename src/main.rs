@@ -206,7 +206,9 @@ fn main() -> Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+                // egui_wgpu warns of a software rasterizer, which `risc figure3` names in
+                // its own line.
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,egui_wgpu=error")),
         )
         .with_writer(std::io::stderr)
         .init();
@@ -266,6 +268,9 @@ fn main() -> Result<()> {
             Ok(())
         }
         Command::Figure3 { runs, steps, out } => {
+            if let Some(code) = cli::figure3::in_quiet_child()? {
+                std::process::exit(code);
+            }
             for p in cli::figure3::run(&runs, &steps, &out)? {
                 println!("{}", p.display());
             }
