@@ -447,12 +447,18 @@ fn name_of(dir: &Path) -> String {
         .map_or("run".into(), |n| n.to_string_lossy().to_string())
 }
 
-/// The records closest to each requested step.
+/// The record closest to each requested step, each record once: a step past the run's
+/// end (100 000 on a 50 000-step run) would pick the last record again.
 pub fn pick_steps<'a>(records: &'a [Fig3Record], steps: &[u64]) -> Vec<&'a Fig3Record> {
-    steps
-        .iter()
-        .filter_map(|&s| records.iter().min_by_key(|r| r.step.abs_diff(s)))
-        .collect()
+    let mut picked: Vec<&Fig3Record> = Vec::new();
+    for &s in steps {
+        if let Some(r) = records.iter().min_by_key(|r| r.step.abs_diff(s))
+            && !picked.iter().any(|p| p.step == r.step)
+        {
+            picked.push(r);
+        }
+    }
+    picked
 }
 
 /// The paper's 4rooms optimal-Q gap curves (RISC, Reverse Curriculum), smoothed with the
