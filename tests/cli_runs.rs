@@ -263,6 +263,45 @@ fn presets_list_every_method() {
     for m in ["risc", "fbrl", "naive", "rc", "episodic"] {
         assert!(text.contains(&format!(" {m} ")), "{m} missing:\n{text}");
     }
+    // Each row shows the switcher values its method reads: RC its threshold and no β,
+    // FBRL only the phase limit; the tuned preset's rows its learning rate.
+    let group = |name: &str| {
+        let start = text
+            .find(name)
+            .unwrap_or_else(|| panic!("{name} missing:\n{text}"));
+        text[start..]
+            .split("\n\n")
+            .next()
+            .unwrap_or_default()
+            .to_string()
+    };
+    let row = |group: &str, method: &str| {
+        let prefix = format!("  {method} ");
+        group
+            .lines()
+            .find(|l| l.starts_with(&prefix))
+            .unwrap_or_else(|| panic!("no {method} row in\n{group}"))
+            .to_string()
+    };
+    let paper = group("four-rooms --preset paper");
+    let rc = row(&paper, "rc");
+    assert!(rc.contains("threshold=0.2") && !rc.contains('β'), "{rc}");
+    assert!(row(&paper, "risc").contains("β=0.95"), "{paper}");
+    assert!(row(&paper, "fbrl").contains("never; M=100"), "{paper}");
+    let tuned = group("four-rooms --preset tuned");
+    assert!(row(&tuned, "rc").contains("3e-4"), "{tuned}");
+    // Columns line up: every row of a table has its second column at the same character.
+    let starts: Vec<usize> = paper
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let chars: Vec<char> = l.chars().collect();
+            (3..chars.len())
+                .find(|&i| chars[i - 1] == ' ' && chars[i - 2] == ' ' && chars[i] != ' ')
+                .unwrap_or(0)
+        })
+        .collect();
+    assert!(starts.windows(2).all(|w| w[0] == w[1]), "{paper}");
 }
 
 /// Writes `text` over the run's `config.toml` and returns what was there.

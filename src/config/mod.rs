@@ -460,7 +460,7 @@ pub const PRESETS: &[Preset] = &[
     Preset {
         env: EnvName::FourRooms,
         name: "tuned",
-        description: "a documented variant that solves 4rooms reliably (see README)",
+        description: "the paper preset with MLP [64] and Adam 3e-4 (RISC: eval success 1.00 at 50k in 3 of 3 seeds; four-rooms.tuned.toml says why)",
         toml: include_str!("../../assets/configs/four-rooms.tuned.toml"),
     },
     Preset {
