@@ -115,7 +115,9 @@ class Run:
     """A run directory read back: ``pandas.DataFrame(run.eval)`` and so on."""
 
     path: str
-    #: ``eval.csv``: ``step``, ``success``, ``return``, ``success_all_states`` (None if unset).
+    #: ``eval.csv``: ``step``, ``success``, ``return``, ``success_all_states``
+    #: (None unless the run set ``eval_every_state``, a 4rooms option: the success of one
+    #: episode from every free cell).
     eval: List[Dict[str, Any]] = field(default_factory=list)
     #: ``phases.csv``: ``step``, ``direction``, ``length``, ``end``, ``success_prob``.
     phases: List[Dict[str, Any]] = field(default_factory=list)

@@ -3,7 +3,7 @@
 //!
 //! | file | one row per | columns |
 //! |---|---|---|
-//! | `eval.csv` | evaluation | `step,success,return,success_all_states` |
+//! | `eval.csv` | evaluation | `step,success,return,success_all_states` (the last empty unless `eval_every_state`) |
 //! | `phases.csv` | phase end | `step,direction,length,end,success_prob` |
 //! | `fig3.jsonl` | Figure 3 dump | JSON [`Fig3Record`] |
 //! | `summary.json` | run | JSON [`Summary`] |

@@ -12,7 +12,8 @@ pub struct EvalRecord {
     pub success: f64,
     /// Mean undiscounted env return.
     pub ret: f64,
-    /// Success fraction over one episode from every free cell, if enabled.
+    /// Success fraction over one episode from every free cell, with `eval_every_state`
+    /// (4rooms only, the original's `eval_every`); `None`, an empty CSV cell, otherwise.
     pub success_all_states: Option<f64>,
 }
 
