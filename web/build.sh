@@ -39,4 +39,5 @@ lines = [l for l in src.splitlines() if "data-trunk" not in l]
 open(out, "w").write("\n".join(lines).replace("<!--NO-TRUNK-LOADER-->", loader) + "\n")
 PY
 python3 web/gallery.py "$DIST"   # the viewer's gallery of committed runs (dist/runs/)
+web/book.sh "$DIST"              # the book at dist/docs/
 echo "built $DIST/ ($(du -h "$DIST/playground_bg.wasm" | cut -f1) wasm)"

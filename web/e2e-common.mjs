@@ -12,13 +12,18 @@ const { chromium } = require('playwright-core');
 const types = {
   '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.png': 'image/png',
   '.json': 'application/json', '.csv': 'text/csv', '.toml': 'text/plain', '.jsonl': 'text/plain',
+  '.css': 'text/css', '.svg': 'image/svg+xml', '.woff2': 'font/woff2', '.woff': 'font/woff', '.ttf': 'font/ttf',
 };
 
 /** Serves `dist` on 127.0.0.1; resolves to { base, close }. */
 export async function serve(dist) {
   const server = http.createServer((req, res) => {
     const url = new URL(req.url, 'http://127.0.0.1');
-    const file = path.join(dist, url.pathname === '/' ? 'index.html' : decodeURIComponent(url.pathname));
+    let file = path.join(dist, decodeURIComponent(url.pathname));
+    // A directory serves its index.html (the page itself, the book at docs/).
+    if (file.startsWith(dist) && fs.existsSync(file) && fs.statSync(file).isDirectory()) {
+      file = path.join(file, 'index.html');
+    }
     if (!file.startsWith(dist) || !fs.existsSync(file) || !fs.statSync(file).isFile()) {
       res.writeHead(404); res.end(); return;
     }
@@ -27,6 +32,41 @@ export async function serve(dist) {
   });
   await new Promise(r => server.listen(0, '127.0.0.1', r));
   return { base: `http://127.0.0.1:${server.address().port}/`, close: () => server.close() };
+}
+
+/**
+ * Follows the page's link to the book (`#book_link`, dist/docs/ from web/book.sh) and checks
+ * that the book is there: its title, its table of contents, and a chapter page it links to.
+ * Returns the failures, an empty list when the book is fine.
+ */
+export async function checkBookLink(browser, page) {
+  const failures = [];
+  const href = await page.evaluate(() => {
+    const a = document.getElementById('book_link');
+    return a ? a.href : null;
+  });
+  if (!href) return ['the page has no book link (#book_link)'];
+  const book = await browser.newPage();
+  try {
+    const res = await book.goto(href);
+    if (!res || res.status() !== 200) return [`the book link ${href} answers ${res && res.status()}`];
+    const title = await book.title();
+    if (!/risc/i.test(title)) failures.push(`the book's title is "${title}", not the risc book (was mdbook on PATH?)`);
+    const chapter = await book.evaluate(() => {
+      const a = [...document.querySelectorAll('a')].find(x => x.getAttribute('href') === 'concepts.html');
+      return a ? a.href : null;
+    });
+    if (!chapter) failures.push('the book has no link to its Concepts chapter');
+    else {
+      const res2 = await book.goto(chapter);
+      const h1 = await book.evaluate(() => (document.querySelector('main h1') || {}).textContent || '');
+      if (!res2 || res2.status() !== 200 || !/Concepts/.test(h1)) failures.push(`the Concepts chapter did not load (${res2 && res2.status()}, h1 "${h1}")`);
+      else console.log(`book: ${href} "${title}", chapter "${h1}"`);
+    }
+  } finally {
+    await book.close();
+  }
+  return failures;
 }
 
 /** Headless Chromium with a fresh profile; `webgpu` adds SwiftShader WebGPU flags. */

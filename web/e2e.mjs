@@ -13,12 +13,13 @@
 // run trains (through the URL hash; default: the page's default, a web worker) and the test
 // asserts that the page reports it. --env opens a continuous task with its paper preset;
 // then the checks are that the scene is drawn and the success-critic slice refreshes.
+// Every run also follows the page's link to the book (dist/docs/) and checks it loads.
 // --profile prints where the training thread spent its time once learning has begun: the
 // status's zone totals (the zones of `risc bench train`) differenced between the first poll
 // with a critic update and the last, as CPU-ms per env step, beside the wall time per step.
 import fs from 'node:fs';
 import path from 'node:path';
-import { serve, launch, hook, distinctColours } from './e2e-common.mjs';
+import { serve, launch, hook, distinctColours, checkBookLink } from './e2e-common.mjs';
 
 const args = process.argv.slice(2);
 const opt = (name, def) => {
@@ -60,6 +61,7 @@ try {
   const panel = await page.evaluate(() => getComputedStyle(document.getElementById('error_panel')).display);
   if (panel !== 'none') fail('the error panel is shown');
   if (s0.train_in !== trainIn) fail(`the run trains in ${s0.train_in}, not ${trainIn}`);
+  for (const f of await checkBookLink(browser, page)) fail(f);
   if (device) console.log(`maps device asked: ${device}`);
   await page.evaluate(() => (window.risc || window.wasmBindings).risc_test_play());
   const t0 = Date.now();
