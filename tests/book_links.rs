@@ -1,8 +1,9 @@
 //! The book's internal links (`docs/src/`): every chapter in `SUMMARY.md` exists, every
 //! link between pages names a page of the book and, with `#…`, a heading of that page (as
 //! mdBook makes heading ids), and no page links to a repository file, which would be
-//! broken in the copy of the book that the playground's dist serves at `/docs/`. The
-//! README's relative links must name files of the repository.
+//! broken in the copy of the book that the playground's dist serves at `/docs/` (files
+//! under `docs/src/`, such as its images, are the book's own and fine). The README's
+//! relative links must name files of the repository.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -116,6 +117,10 @@ fn broken_links(src: &Path, page: &Path, pages: &BTreeMap<PathBuf, String>) -> V
             };
             let at = format!("{}:{line}: ({target})", page.display());
             let Some(linked_text) = pages.get(&linked) else {
+                // A file of the book's own (an image under docs/src): mdBook copies it.
+                if !path.ends_with(".md") && src.join(&linked).is_file() {
+                    continue;
+                }
                 let why = if src.join(&linked).exists() || !path.ends_with(".md") {
                     "not a page of the book (write a repository path as `code`: the book is \
                      also served from the playground's dist, without the repository)"
