@@ -82,6 +82,17 @@ fn hash_controls_and_play_through_the_test_hook() {
         status["env_steps_per_s"].as_f64().unwrap_or(0.0) > 0.0,
         "{status}"
     );
+    // The paper's contrast trains beside it: RC on 4rooms, same seed and preset.
+    assert_eq!(status["compare"]["method"], "rc", "{status}");
+    assert!(
+        status["compare"]["step"].as_u64().unwrap_or(0) > 0,
+        "the run beside it trains too: {status}"
+    );
+    assert!(
+        platform::url_hash().contains("compare%22%3A%22rc"),
+        "the run beside it is in the hash: {}",
+        platform::url_hash()
+    );
     assert!(
         platform::url_hash().contains("playing%22%3Atrue"),
         "the play state is in the hash: {}",
@@ -128,7 +139,25 @@ fn hash_controls_and_play_through_the_test_hook() {
         trail >= 40 && trail <= status["step"].as_u64().unwrap_or(0),
         "{status}"
     );
-    let _ = harness.get_by_label("Environment");
+    // Two runs side by side: RISC's scene and critic slice, and FBRL's scene, which has no
+    // success critic to show.
+    assert_eq!(status["compare"]["method"], "fbrl", "{status}");
+    assert_eq!(harness.query_all_by_label("Environment").count(), 2);
+    assert_eq!(harness.query_all_by_label("goal (ghost)").count(), 2);
     let _ = harness.get_by_label("Success critic (forward)");
-    let _ = harness.get_by_label("goal (ghost)");
+    let _ = harness.get_by_label_contains("fbrl trains no success critic");
+    drop(harness);
+
+    // One run alone when nothing is beside it.
+    let alone = Controls {
+        compare: None,
+        ..door
+    };
+    platform::set_url_hash(&alone.to_hash());
+    let mut harness = playground();
+    harness.step();
+    let status: serde_json::Value =
+        serde_json::from_str(&platform::status()).expect("status is JSON");
+    assert!(status["compare"].is_null(), "{status}");
+    assert_eq!(harness.query_all_by_label("Environment").count(), 1);
 }

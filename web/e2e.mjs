@@ -3,7 +3,7 @@
 //
 //   node web/e2e.mjs [--dist target/dist] [--seconds 20] [--until-success 0.9 --timeout 300]
 //                    [--screenshot e2e.png] [--webgpu] [--train-in worker|page] [--device auto|cpu|gpu]
-//                    [--env door|peg|minitaur|tabletop|…] [--profile]
+//                    [--env door|peg|minitaur|tabletop|…] [--compare] [--profile]
 //
 // Serves dist/ on 127.0.0.1, opens the page, presses play through the page's test hook
 // (risc_test_play), waits, and asserts: the step counter advanced, the forward-Q heatmap
@@ -13,7 +13,10 @@
 // run trains (through the URL hash; default: the page's default, a web worker) and the test
 // asserts that the page reports it. --env opens a continuous task with its paper preset;
 // then the checks are that the scene is drawn and the success-critic slice refreshes.
-// Every run also follows the page's link to the book (dist/docs/) and checks it loads.
+// Every run also follows the page's link to the book (dist/docs/) and checks it loads,
+// checks that the run beside it (the paper's contrast, RC or FBRL; --compare: required)
+// trains in its own worker and advances, that the page reports its fps, and that the
+// page's URL hash opens the same setup in a fresh page.
 // --profile prints where the training thread spent its time once learning has begun: the
 // status's zone totals (the zones of `risc bench train`) differenced between the first poll
 // with a critic update and the last, as CPU-ms per env step, beside the wall time per step.
@@ -90,12 +93,35 @@ try {
     if (s.slice_step === null || s.slice_step === s0.slice_step) fail(`the success-critic slice did not refresh: ${s0.slice_step} -> ${s.slice_step}`);
   } else if (s.q_forward_sum === s0.q_forward_sum) fail('the forward-Q heatmap did not change');
   if (s.error) fail(`app error: ${s.error}`);
+  // The run beside it (the paper's contrast, on by default) trains in its own worker.
+  if (s.compare) {
+    const c = s.compare;
+    console.log(`beside it: ${c.method} step=${c.step} (from ${s0.compare ? s0.compare.step : 0}) ` +
+      `env_steps/s=${c.env_steps_per_s.toFixed(0)} train_in=${c.train_in}; page fps=${s.fps.toFixed(1)}`);
+    if (!(c.step > (s0.compare ? s0.compare.step : 0))) fail(`the run beside it did not advance: ${c.step}`);
+    if (c.train_in !== s.train_in) fail(`the run beside it trains in ${c.train_in}, the run in ${s.train_in}`);
+    if (c.task !== s.task) fail(`the run beside it runs ${c.task}, not ${s.task}`);
+    if (c.error) fail(`the run beside it: ${c.error}`);
+  } else if (flag('compare')) fail('--compare: no run beside it');
+  if (!(s.fps > 0)) fail(`the page reports no frames drawn: fps ${s.fps}`);
   if (flag('profile')) printProfile(learning, s);
   console.log(s.maps_source);
   if (device === 'gpu' && flag('webgpu') && /CPU/.test(s.maps_source)) fail(`maps not on the GPU: ${s.maps_source}`);
   if (untilSuccess) {
     if (reached === null) fail(`eval success ${untilSuccess} not reached within ${timeout} s (best ${s.best_eval_success})`);
     else console.log(`ACCEPTANCE: eval success >= ${untilSuccess} after ${reached} s of wall time, step ${s.step}`);
+  }
+  // The URL round-trips: the page's own hash opens the same setup in a fresh page.
+  const hashNow = await page.evaluate(() => window.location.hash);
+  {
+    const again = await browser.newPage({ viewport: { width: 800, height: 600 } });
+    await again.goto(base + hashNow);
+    const statusAgain = await hook(again);
+    const s2 = await statusAgain();
+    const pick = x => JSON.stringify([x.task, x.method, x.preset, x.compare && x.compare.method]);
+    if (pick(s2) !== pick(s)) fail(`the URL did not round-trip: ${pick(s2)} from ${pick(s)}`);
+    else console.log(`URL round-trip: ${pick(s2)}`);
+    await again.close();
   }
   await page.screenshot({ path: shot });
   const colours = await distinctColours(browser, shot);

@@ -21,6 +21,10 @@ pub struct Controls {
     pub env: EnvName,
     /// Method (default `risc`).
     pub method: Method,
+    /// The method of a second run beside it, with the same task, seed, preset and knobs
+    /// (default the paper's contrast for the task, [`Controls::contrast`]: `rc` on 4rooms,
+    /// `fbrl` elsewhere); `null` for one run alone.
+    pub compare: Option<Method>,
     /// Network / hyperparameter preset (default [`DEFAULT_PRESET`]).
     pub preset: String,
     /// Master seed (default 0).
@@ -73,6 +77,7 @@ impl Default for Controls {
         Self {
             env: EnvName::FourRooms,
             method: Method::Risc,
+            compare: Some(Self::contrast(EnvName::FourRooms)),
             preset: DEFAULT_PRESET.to_string(),
             seed: 0,
             beta: 0.95,
@@ -173,6 +178,26 @@ impl Controls {
         })
     }
 
+    /// The method the paper sets beside RISC on `env`: the reverse curriculum on 4rooms
+    /// (its Figure 3), FBRL on the continuous tasks (its Figure 4).
+    pub fn contrast(env: EnvName) -> Method {
+        if env.task_kind().is_some() {
+            Method::Fbrl
+        } else {
+            Method::Rc
+        }
+    }
+
+    /// The controls of the run beside this one (`compare` in place of the method), if
+    /// there is one that runs on this task.
+    pub fn compare_controls(&self) -> Option<Controls> {
+        let method = self.compare.filter(|m| m.refusal_on(self.env).is_none())?;
+        Some(Controls {
+            method,
+            ..self.clone()
+        })
+    }
+
     /// These controls moved to task `env`: its first preset (the small interactive one for
     /// 4rooms, `paper` for the others) with that preset's switcher values (β, m, M, ζ, gate)
     /// and bootstrap; method, seed, speed, play state and devices stay.
@@ -209,6 +234,9 @@ impl Controls {
         }
         if c.method.refusal_on(env).is_some() {
             c.method = Method::Risc;
+        }
+        if c.compare.is_some() {
+            c.compare = Some(Self::contrast(env));
         }
         c
     }
@@ -392,6 +420,24 @@ impl Controls {
                 .response
                 .labelled_by(l.id);
             ui.end_row();
+            let l = ui.label("beside it");
+            egui::ComboBox::from_id_salt("compare")
+                .selected_text(self.compare.map_or("nothing", Method::as_str))
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(&mut self.compare, None, "nothing")
+                        .on_hover_text("one run alone (all the CPU for it)");
+                    let env = self.env;
+                    for m in Method::ALL
+                        .into_iter()
+                        .filter(|m| m.refusal_on(env).is_none())
+                    {
+                        ui.selectable_value(&mut self.compare, Some(m), m.as_str())
+                            .on_hover_text("a second run with this method, same seed and preset, in its own worker");
+                    }
+                })
+                .response
+                .labelled_by(l.id);
+            ui.end_row();
             let l = ui.label("network preset");
             egui::ComboBox::from_id_salt("preset")
                 .selected_text(self.preset.clone())
@@ -451,6 +497,34 @@ impl Controls {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_run_beside_is_the_papers_contrast_and_follows_the_task() {
+        let c = Controls::default();
+        assert_eq!(c.compare, Some(Method::Rc));
+        let beside = c.compare_controls().expect("rc beside risc on 4rooms");
+        assert_eq!(beside.method, Method::Rc);
+        assert_eq!(
+            Controls {
+                method: Method::Risc,
+                ..beside
+            },
+            c,
+            "everything but the method is shared"
+        );
+        let door = c.with_env(EnvName::Door);
+        assert_eq!(door.compare, Some(Method::Fbrl));
+        // A method the task refuses is not started beside it; nothing beside stays nothing.
+        let refused = Controls {
+            compare: Some(Method::Rc),
+            ..door.clone()
+        };
+        assert!(refused.compare_controls().is_none());
+        let alone = Controls { compare: None, ..c };
+        assert_eq!(alone.with_env(EnvName::Door).compare, None);
+        let back = Controls::from_hash(&alone.to_hash()).expect("round trip");
+        assert_eq!(back, alone);
+    }
 
     #[test]
     fn hash_round_trips_and_empty_is_default() {

@@ -27,6 +27,7 @@ pub mod figure3;
 pub mod gallery;
 pub mod grid_maps;
 pub mod heatmap;
+pub mod live_run;
 pub mod run_charts;
 pub mod scene_view;
 pub mod session;

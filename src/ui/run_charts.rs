@@ -29,7 +29,17 @@ pub struct RunCharts<'a> {
     pub x_max: Option<u64>,
     /// The paper's curve, where there is one.
     pub paper: Option<PaperSeries>,
+    /// A line under each chart saying what to look for (the live playground).
+    pub notes: bool,
 }
+
+/// What to look for in each chart, in plain words, in the charts' order.
+const NOTES: [&str; 4] = [
+    "The deployed forward policy, from the start states: the share of evaluation episodes that reach the goal.",
+    "The same evaluation episodes' mean return.",
+    "Steps per phase by direction: they shrink as the controllers learn to reach their goals, or to switch early.",
+    "Red: the share of phases that ended in a switch; green: the success critic's p when a phase ended. RISC switches more as p grows.",
+];
 
 impl RunCharts<'_> {
     fn plot(&self, title: &str, y_label: &str) -> LinePlot {
@@ -130,10 +140,19 @@ impl RunCharts<'_> {
                 &switching,
             ),
         ];
-        for row in charts.chunks(columns.max(1)) {
+        let columns = columns.max(1);
+        for (r, row) in charts.chunks(columns).enumerate() {
             ui.horizontal(|ui| {
-                for (plot, series) in row {
-                    plot.ui(ui, series, size);
+                for (c, (plot, series)) in row.iter().enumerate() {
+                    if self.notes {
+                        ui.vertical(|ui| {
+                            ui.set_max_width(size.x);
+                            plot.ui(ui, series, size);
+                            ui.small(NOTES[r * columns + c]);
+                        });
+                    } else {
+                        plot.ui(ui, series, size);
+                    }
                 }
             });
         }

@@ -372,6 +372,7 @@ impl ViewedRun {
             marker: Some(step),
             x_max: Some(x_max),
             paper,
+            notes: false,
         }
         .ui(ui, size, if narrow { 1 } else { 2 });
     }
