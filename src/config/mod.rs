@@ -445,8 +445,29 @@ pub struct Preset {
     pub name: &'static str,
     /// What it is for.
     pub description: &'static str,
-    /// TOML text (a partial config applied over the defaults).
+    /// TOML text (a partial config applied over the defaults, or over `over`).
     pub toml: &'static str,
+    /// The preset of the same task this one is written over (`None`: the defaults).
+    pub over: Option<&'static str>,
+}
+
+impl Preset {
+    /// The preset's table: its TOML merged over the one it is written over, if any.
+    ///
+    /// # Errors
+    /// A preset file that does not parse, or an `over` that names no preset of the task.
+    pub fn table(&self) -> Result<toml::Table> {
+        let own = parse_table(
+            self.toml,
+            &format!("preset {}/{}", self.env.as_str(), self.name),
+        )?;
+        let Some(base) = self.over else {
+            return Ok(own);
+        };
+        let mut table = preset(self.env, base)?.table()?;
+        merge(&mut table, own);
+        Ok(table)
+    }
 }
 
 /// Every shipped preset.
@@ -456,54 +477,70 @@ pub const PRESETS: &[Preset] = &[
         name: "paper",
         description: "the paper's / risc_4r.yaml settings (default)",
         toml: include_str!("../../assets/configs/four-rooms.paper.toml"),
+        over: None,
     },
     Preset {
         env: EnvName::FourRooms,
         name: "tuned",
         description: "the paper preset with MLP [64] and Adam 3e-4 (RISC: eval success 1.00 at 50k in 3 of 3 seeds; four-rooms.tuned.toml says why)",
         toml: include_str!("../../assets/configs/four-rooms.tuned.toml"),
+        over: None,
     },
     Preset {
         env: EnvName::FourRooms,
         name: "interactive",
         description: "a small exact network for live training in the playground (its default)",
         toml: include_str!("../../assets/configs/four-rooms.interactive.toml"),
+        over: None,
     },
     Preset {
         env: EnvName::Tabletop,
         name: "paper",
         description: "the paper's / risc_tm.yaml settings with timeout-aware bootstrapping (default)",
         toml: include_str!("../../assets/configs/tabletop.paper.toml"),
+        over: None,
+    },
+    Preset {
+        env: EnvName::Tabletop,
+        name: "interactive",
+        description: "the paper preset with [64, 64] heads, batch 64 and every learning rate 1e-3, to learn live in a browser tab (tabletop.interactive.toml says what it reaches)",
+        toml: include_str!("../../assets/configs/tabletop.interactive.toml"),
+        over: Some("paper"),
     },
     Preset {
         env: EnvName::TabletopPhysics,
         name: "paper",
         description: "the tabletop paper settings on the rapier2d variant, scripted demos",
         toml: include_str!("../../assets/configs/tabletop-physics.paper.toml"),
+        over: None,
     },
     Preset {
         env: EnvName::PointMass,
         name: "paper",
         description: "sanity task (no paper counterpart): small SAC, short phases, learns in seconds",
         toml: include_str!("../../assets/configs/tabletop-point-mass.toml"),
+        over: None,
     },
     Preset {
         env: EnvName::Door,
         name: "paper",
         description: "risc_sd.yaml settings on Door2D, scripted demos",
         toml: include_str!("../../assets/configs/door.paper.toml"),
+        over: None,
     },
     Preset {
         env: EnvName::Peg,
         name: "paper",
         description: "risc_sp.yaml settings on Peg2D, scripted demos",
         toml: include_str!("../../assets/configs/peg.paper.toml"),
+        over: None,
     },
     Preset {
         env: EnvName::Minitaur,
         name: "paper",
         description: "risc_minitaur.yaml settings on Minitaur2D, dense reward, no demos",
         toml: include_str!("../../assets/configs/minitaur.paper.toml"),
+        over: None,
     },
 ];
 
@@ -678,7 +715,7 @@ impl ExperimentConfig {
         };
         let name = src.preset.as_deref().unwrap_or("paper");
         let p = preset(env, name)?;
-        let mut table = parse_table(p.toml, &format!("preset {}/{}", env.as_str(), p.name))?;
+        let mut table = p.table()?;
         let method = Self::chosen_method(src, file_table.as_ref(), &table)?;
         if let Some((overlay_name, text)) = method.and_then(Method::overlay) {
             merge(&mut table, parse_table(text, overlay_name)?);

@@ -198,18 +198,15 @@ impl Controls {
         })
     }
 
-    /// These controls moved to task `env`: its first preset (the small interactive one for
-    /// 4rooms, `paper` for the others) with that preset's switcher values (β, m, M, ζ, gate)
-    /// and bootstrap; method, seed, speed, play state and devices stay.
+    /// These controls moved to task `env`: its [`DEFAULT_PRESET`] where it has one (the
+    /// small network that learns live), else its first, with that preset's switcher values
+    /// (β, m, M, ζ, gate) and bootstrap; method, seed, speed, play state and devices stay.
     pub fn with_env(&self, env: EnvName) -> Self {
-        let preset = if env == EnvName::FourRooms {
-            DEFAULT_PRESET
-        } else {
-            PRESETS
-                .iter()
-                .find(|p| p.env == env)
-                .map_or("paper", |p| p.name)
-        };
+        let of_env = || PRESETS.iter().filter(|p| p.env == env);
+        let preset = of_env()
+            .find(|p| p.name == DEFAULT_PRESET)
+            .or_else(|| of_env().next())
+            .map_or("paper", |p| p.name);
         let mut c = Controls {
             env,
             preset: preset.to_string(),
@@ -489,7 +486,7 @@ impl Controls {
         });
         self.min_steps = self.min_steps.min(self.max_steps);
         if self.preset == DEFAULT_PRESET {
-            ui.small("The default preset is a small network for live training; `paper` is the paper's conv net (slow here).");
+            ui.small("The default preset is a small network that learns live; `paper` is the paper's network (slower here).");
         }
     }
 }
