@@ -3,7 +3,8 @@
 //
 //   node web/e2e.mjs [--dist target/dist] [--seconds 20] [--until-success 0.9 --timeout 300]
 //                    [--screenshot e2e.png] [--webgpu] [--train-in worker|page] [--device auto|cpu|gpu]
-//                    [--env door|peg|minitaur|tabletop|…] [--compare] [--profile]
+//                    [--env door|peg|minitaur|tabletop|…] [--preset NAME] [--compare] [--profile]
+//                    [--shot-at-success]
 //
 // Serves dist/ on 127.0.0.1, opens the page, presses play through the page's test hook
 // (risc_test_play), waits, and asserts: the step counter advanced, the forward-Q heatmap
@@ -11,7 +12,8 @@
 // With --until-success it also waits (up to --timeout s) for an eval success >= the value
 // and reports the wall time, fps and env steps/s while training. --train-in picks where the
 // run trains (through the URL hash; default: the page's default, a web worker) and the test
-// asserts that the page reports it. --env opens a continuous task with its paper preset;
+// asserts that the page reports it. --env opens a continuous task with its paper preset
+// (--preset another);
 // then the checks are that the scene is drawn and the success-critic slice refreshes.
 // Every run also follows the page's link to the book (dist/docs/) and checks it loads,
 // checks that the run beside it (the paper's contrast, RC or FBRL; --compare: required)
@@ -38,6 +40,7 @@ const shot = opt('screenshot', 'e2e.png');
 const trainIn = opt('train-in', 'worker');
 const device = opt('device', null);
 const env = opt('env', null);
+const preset = opt('preset', null);
 
 const server = await serve(dist);
 const base = server.base;
@@ -55,7 +58,8 @@ try {
   const controls = {};
   if (trainIn !== 'worker') controls.train_in = trainIn;
   if (device) controls.device = device;
-  if (env) { controls.env = env; controls.preset = 'paper'; }
+  if (env) { controls.env = env; controls.preset = preset || 'paper'; }
+  else if (preset) controls.preset = preset;
   const hash = Object.keys(controls).length ? '#' + encodeURIComponent(JSON.stringify(controls)) : '';
   await page.goto(base + hash);
   const status = await hook(page);
@@ -78,9 +82,15 @@ try {
     s.at = Date.now();
     if (learning === null && s.profile.zones['update: critic'].calls > 0) learning = s;
     const t = ((Date.now() - t0) / 1000).toFixed(0);
-    console.log(`t=${t}s step=${s.step} eval=${s.last_eval_success} best=${s.best_eval_success} ` +
-      `fps=${s.fps.toFixed(1)} env_steps/s=${s.env_steps_per_s.toFixed(0)} updates/s=${s.updates_per_s.toFixed(0)}`);
-    if (untilSuccess && s.best_eval_success >= Number(untilSuccess)) { reached = t; break; }
+    const beside = s.compare ? ` | ${s.compare.method} step=${s.compare.step} eval=${s.compare.last_eval_success} ` +
+      `best=${s.compare.best_eval_success} env_steps/s=${s.compare.env_steps_per_s.toFixed(0)}` : '';
+    console.log(`t=${t}s ${s.method} step=${s.step} eval=${s.last_eval_success} best=${s.best_eval_success} ` +
+      `fps=${s.fps.toFixed(1)} env_steps/s=${s.env_steps_per_s.toFixed(0)} updates/s=${s.updates_per_s.toFixed(0)}${beside}`);
+    if (untilSuccess && s.best_eval_success >= Number(untilSuccess)) {
+      reached = t;
+      if (flag('shot-at-success')) await page.screenshot({ path: shot.replace(/\.png$/, '-success.png') });
+      break;
+    }
   }
   if (!(s.step > 0)) fail(`the step counter did not advance: ${s.step}`);
   // The training thread's zones reach the page: one env-step entry per step trained.
@@ -109,7 +119,8 @@ try {
   if (device === 'gpu' && flag('webgpu') && /CPU/.test(s.maps_source)) fail(`maps not on the GPU: ${s.maps_source}`);
   if (untilSuccess) {
     if (reached === null) fail(`eval success ${untilSuccess} not reached within ${timeout} s (best ${s.best_eval_success})`);
-    else console.log(`ACCEPTANCE: eval success >= ${untilSuccess} after ${reached} s of wall time, step ${s.step}`);
+    else console.log(`ACCEPTANCE: eval success >= ${untilSuccess} after ${reached} s of wall time, step ${s.step}` +
+      (s.compare ? `; beside it ${s.compare.method} at step ${s.compare.step}, best eval success ${s.compare.best_eval_success}` : ''));
   }
   // The URL round-trips: the page's own hash opens the same setup in a fresh page.
   const hashNow = await page.evaluate(() => window.location.hash);

@@ -245,10 +245,10 @@ fn drive(
     prepare(run_dir.run_mut(), threads, device)?;
     let cfg = run_dir.run().config().clone();
     let bar = ProgressBar::new(cfg.train_steps).with_position(run_dir.run().steps_done());
-    // Short enough for 80 columns with the longest task and method names; the bar takes
-    // what is left of the terminal's width.
+    // Never wider than the terminal: the message takes what is left of its width and is
+    // cut there (the longest task and method names leave it 10 of 80 columns).
     bar.set_style(
-        ProgressStyle::with_template("{prefix} {wide_bar} {pos}/{len} {msg}")
+        ProgressStyle::with_template("{prefix} {bar:16} {pos}/{len} {wide_msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let name = format!("{} {} s{}", cfg.env.as_str(), cfg.method.as_str(), cfg.seed);
