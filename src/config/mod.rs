@@ -529,6 +529,13 @@ pub const PRESETS: &[Preset] = &[
         over: None,
     },
     Preset {
+        env: EnvName::Door,
+        name: "interactive",
+        description: "the paper preset with [64, 64] heads, batch 64, every learning rate 1e-3 and learning from step 2 000, to learn live in a browser tab (door.interactive.toml says what it reaches)",
+        toml: include_str!("../../assets/configs/door.interactive.toml"),
+        over: Some("paper"),
+    },
+    Preset {
         env: EnvName::Peg,
         name: "paper",
         description: "risc_sp.yaml settings on Peg2D, scripted demos",

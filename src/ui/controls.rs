@@ -612,10 +612,12 @@ mod tests {
         assert_eq!(cfg.agent.bootstrap, Bootstrap::Terminal);
         let bad = Controls { beta: 2.0, ..c };
         assert!(bad.to_config().is_err());
-        // Moving to another task takes that task's preset and switcher values; the
-        // bootstrap knob reaches SAC's key there.
+        // Moving to another task takes that task's interactive preset where it has one
+        // (else its first) and that preset's switcher values; the bootstrap knob reaches
+        // SAC's key there.
         let door = Controls::default().with_env(EnvName::Door);
-        assert_eq!(door.preset, "paper");
+        assert_eq!(door.preset, "interactive");
+        assert_eq!(door.to_config().expect("valid").sac.hidden_units, [64, 64]);
         assert_eq!((door.max_steps, door.min_steps, door.beta), (300, 225, 0.9));
         let cfg = door.to_config().expect("valid");
         assert_eq!(cfg.env, EnvName::Door);
@@ -633,6 +635,10 @@ mod tests {
         .with_env(EnvName::Minitaur);
         assert_eq!((walker.max_steps, walker.zeta), (1000, 0.25));
         assert_eq!(
+            walker.preset, "paper",
+            "the walker has no interactive preset"
+        );
+        assert_eq!(
             walker.method,
             Method::Risc,
             "rc does not run on a continuous task"
@@ -642,12 +648,12 @@ mod tests {
         assert_eq!((back.max_steps, back.min_steps), (100, 0));
         // A preset of another task is an error naming the preset.
         let e = Controls {
-            preset: "interactive".into(),
+            preset: "tuned".into(),
             ..door
         }
         .to_config()
         .expect_err("rejected")
         .to_string();
-        assert!(e.contains("interactive"), "{e}");
+        assert!(e.contains("tuned"), "{e}");
     }
 }
