@@ -528,9 +528,10 @@ impl Viewer {
         }
     }
 
+    /// The gallery as an exhibition: the featured pairs, each with what to watch, then
+    /// every committed run by task and by method under the paper's names.
     fn gallery_ui(&mut self, ui: &mut Ui) {
-        ui.label(RichText::new("Committed runs").strong());
-        let entries = match &self.gallery {
+        let gallery = match &self.gallery {
             None => {
                 ui.small("reading runs/index.json…");
                 return;
@@ -539,37 +540,49 @@ impl Viewer {
                 ui.small(format!("no gallery: {e}"));
                 return;
             }
-            Some(Ok(g)) => g.runs.clone(),
+            Some(Ok(g)) => g.clone(),
         };
+        let mut open: Vec<(String, bool)> = Vec::new();
+        let featured = gallery.featured();
+        if !featured.is_empty() {
+            ui.label(RichText::new("Featured").strong());
+            for f in featured {
+                ui.horizontal(|ui| {
+                    if ui.small_button("watch").clicked() {
+                        open = vec![(f.runs[0].into(), false), (f.runs[1].into(), true)];
+                    }
+                    ui.label(f.title);
+                });
+                ui.small(f.watch);
+            }
+            ui.separator();
+        }
+        ui.label(RichText::new("Every committed run").strong());
         ui.horizontal(|ui| {
             let label = ui.label("filter");
             ui.text_edit_singleline(&mut self.filter)
                 .labelled_by(label.id);
         });
-        let mut open = None;
+        let filter = self.filter.trim().to_string();
         egui::ScrollArea::vertical()
             .max_height(420.0)
             .show(ui, |ui| {
-                for e in entries
-                    .iter()
-                    .filter(|e| e.path.contains(self.filter.trim()))
-                {
-                    ui.horizontal(|ui| {
-                        if ui.small_button("open").clicked() {
-                            open = Some((e.path.clone(), false));
-                        }
-                        if ui.small_button("beside").clicked() {
-                            open = Some((e.path.clone(), true));
-                        }
-                        let snaps = match e.snapshots() {
-                            0 => String::new(),
-                            n => format!(" · {n} snapshots"),
-                        };
-                        ui.small(format!("{}{snaps}", e.path));
-                    });
+                for (task, methods) in gallery.by_task_and_method(&filter) {
+                    let n: usize = methods.iter().map(|(_, runs)| runs.len()).sum();
+                    egui::CollapsingHeader::new(format!("{task} ({n} runs)"))
+                        .id_salt(("gallery", &task))
+                        .open((!filter.is_empty()).then_some(true))
+                        .show(ui, |ui| {
+                            for (method, runs) in methods {
+                                ui.label(RichText::new(method).italics());
+                                for e in runs {
+                                    gallery_row(ui, e, &mut open);
+                                }
+                            }
+                        });
                 }
             });
-        if let Some((path, beside)) = open {
+        for (path, beside) in open {
             self.open_served(&path, beside);
         }
     }
@@ -649,4 +662,21 @@ impl Viewer {
             "runs": self.runs.iter().map(ViewedRun::status).collect::<Vec<_>>(),
         })
     }
+}
+
+/// One run of the gallery: open (in place of the open runs) or beside, and its path.
+fn gallery_row(ui: &mut Ui, e: &GalleryEntry, open: &mut Vec<(String, bool)>) {
+    ui.horizontal(|ui| {
+        if ui.small_button("open").clicked() {
+            open.push((e.path.clone(), false));
+        }
+        if ui.small_button("beside").clicked() {
+            open.push((e.path.clone(), true));
+        }
+        let snaps = match e.snapshots() {
+            0 => String::new(),
+            n => format!(" · {n} snapshots"),
+        };
+        ui.small(format!("{}{snaps}", e.path));
+    });
 }
