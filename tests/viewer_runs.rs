@@ -182,3 +182,26 @@ fn damaged_or_foreign_files_are_refused_with_their_name() {
         Err(Error::ConfigParse { .. })
     ));
 }
+
+/// Every featured pair of the gallery is committed: both runs read back whole, with their
+/// snapshots, and they are of one task with one seed.
+#[test]
+fn every_featured_pair_of_the_gallery_is_committed_and_reads_back() {
+    for f in risc::ui::gallery::FEATURED {
+        let [a, b] = f
+            .runs
+            .map(|p| RecordedRun::from_dir(&Path::new("assets/results").join(p)).unwrap());
+        for r in [&a, &b] {
+            assert!(
+                r.snapshots.len() >= 2,
+                "{}: {} snapshots",
+                f.title,
+                r.snapshots.len()
+            );
+            assert!(!r.evals.is_empty() && r.phases.len() > 100, "{}", f.title);
+        }
+        assert_eq!(a.config.env, b.config.env, "{}", f.title);
+        assert_eq!(a.config.seed, b.config.seed, "{}", f.title);
+        assert_ne!(a.config.method, b.config.method, "{}", f.title);
+    }
+}

@@ -105,8 +105,8 @@ pub const FEATURED: &[Featured] = &[
         watch: "Move the timeline past 150k: RISC's deployed policy carries the mug to its \
                 goal, FBRL's never does; RISC's phases end in switches, FBRL's at the limit.",
         runs: [
-            "interactive-search/viewer/tabletop-risc-s1",
-            "interactive-search/viewer/tabletop-fbrl-s1",
+            "interactive-search/viewer/tabletop-risc-paper-h64b64lr1e_3-s1",
+            "interactive-search/viewer/tabletop-fbrl-paper-h64b64lr1e_3-s1",
         ],
     },
     Featured {
@@ -123,8 +123,8 @@ pub const FEATURED: &[Featured] = &[
         watch: "RISC closes the door from its first evaluation on; FBRL gets there too, \
                 later: the 2D door is easy for every method.",
         runs: [
-            "interactive-search/viewer/door-risc-s0",
-            "interactive-search/viewer/door-fbrl-s0",
+            "interactive-search/viewer/door-risc-paper-h64b64lr1e_3mrh2k-s0",
+            "interactive-search/viewer/door-fbrl-paper-h64b64lr1e_3mrh2k-s0",
         ],
     },
 ];
