@@ -102,8 +102,9 @@ pub struct Featured {
 pub const FEATURED: &[Featured] = &[
     Featured {
         title: "Tabletop: RISC beside FBRL (interactive preset, seed 1)",
-        watch: "Move the timeline past 150k: RISC's deployed policy carries the mug to its \
-                goal, FBRL's never does; RISC's phases end in switches, FBRL's at the limit.",
+        watch: "Move the timeline to 200k: RISC's deployed policy carries the mug to its goal \
+                in most episodes, FBRL's in none; RISC's phases end in switches, FBRL's at \
+                the phase limit.",
         runs: [
             "interactive-search/viewer/tabletop-risc-paper-h64b64lr1e_3-s1",
             "interactive-search/viewer/tabletop-fbrl-paper-h64b64lr1e_3-s1",
@@ -112,7 +113,7 @@ pub const FEATURED: &[Featured] = &[
     Featured {
         title: "4rooms: RISC beside the reverse curriculum (tuned preset, seed 0)",
         watch: "Play the maps: RISC's Q-values spread over all four rooms while RC's stay \
-                near the goal; RISC succeeds from 32k, RC not at all.",
+                near the goal; at 50k RISC's deployed policy reaches the goal, RC's does not.",
         runs: [
             "four-rooms/viewer/four-rooms-risc-tuned-s0",
             "four-rooms/viewer/four-rooms-rc-tuned-s0",
@@ -120,8 +121,8 @@ pub const FEATURED: &[Featured] = &[
     },
     Featured {
         title: "Door2D: RISC beside FBRL (interactive preset, seed 0)",
-        watch: "RISC closes the door from its first evaluation on; FBRL gets there too, \
-                later: the 2D door is easy for every method.",
+        watch: "At 50k RISC's policy closes the door and FBRL's does not; by 150k both do: \
+                the 2D door is easy for every method.",
         runs: [
             "interactive-search/viewer/door-risc-paper-h64b64lr1e_3mrh2k-s0",
             "interactive-search/viewer/door-fbrl-paper-h64b64lr1e_3mrh2k-s0",

@@ -592,9 +592,9 @@ impl Viewer {
         if self.runs.is_empty() {
             ui.heading("Watch a run");
             ui.label(
-                "Open a run from the list on the left, or drop its files here: the timeline \
-                 then scrubs through its training, and at every step the nearest policy \
-                 snapshot runs live.",
+                "Start with a featured pair on the left, open any committed run, or drop a \
+                 run's files here: the timeline then scrubs through its training, and at \
+                 every step the nearest policy snapshot runs live.",
             );
             return;
         }
