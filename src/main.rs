@@ -92,7 +92,7 @@ enum Command {
         /// The plan (TOML; `assets/sweeps/*.toml` has the paper's experiments).
         plan: PathBuf,
         /// Worker processes (default: one per core, each single-threaded).
-        #[arg(long, conflicts_with = "slurm")]
+        #[arg(long, conflicts_with = "slurm", value_parser = cli::count_parser())]
         workers: Option<usize>,
         /// List the runs and their state without running anything (with `--slurm`: also
         /// the job array that would be submitted, and its script).
@@ -177,7 +177,7 @@ enum Command {
         #[arg(long, default_value = "paper")]
         preset: String,
         /// Threads per gradient step for `train`.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, value_parser = cli::count_parser())]
         threads: usize,
         /// `train`: also write every row to this CSV (`env,method,zone,ms_per_step,share,calls`).
         #[arg(long)]

@@ -250,6 +250,26 @@ fn bad_config_values_name_the_key() {
         .output()
         .expect("runs");
     assert!(String::from_utf8_lossy(&out.stderr).contains("train_steps"));
+    // A count of 0 (threads, workers) is refused by name, before anything is written.
+    for args in [
+        &["train", "--threads", "0", "--steps", "10"][..],
+        &["bench", "train", "--threads", "0"],
+        &[
+            "sweep",
+            "assets/sweeps/slurm-demo.toml",
+            "--workers",
+            "0",
+            "--dry-run",
+        ],
+    ] {
+        let out = risc().args(args).output().expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("at least 1") && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+    }
 }
 
 #[test]

@@ -22,6 +22,15 @@ use risc::env::RewardType;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+/// A count of at least one (threads, workers): 0 would run nothing, or run anyway with a
+/// setting it ignores, so it is refused by name.
+pub fn count_parser() -> impl TypedValueParser<Value = usize> {
+    clap::builder::StringValueParser::new().try_map(|s| match s.parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!("expected a whole number of at least 1, got {s}")),
+    })
+}
+
 /// `--env`: the task names of [`EnvName`].
 pub fn env_parser() -> impl TypedValueParser<Value = EnvName> {
     PossibleValuesParser::new(EnvName::ALL.map(EnvName::as_str)).try_map(|s| s.parse::<EnvName>())

@@ -58,7 +58,7 @@ pub struct TrainArgs {
     /// Threads per gradient step (default 1, so runs side by side use one core each; 2 runs
     /// 4rooms' Q and success-critic steps concurrently and splits a SAC update's large
     /// matrix products, with identical results).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = super::count_parser())]
     pub threads: usize,
     /// Where the lock-step evaluation episodes (and 4rooms' Figure 3 maps) run: `auto` uses
     /// a hardware GPU when one exists, `gpu` any adapter (software ones included), `cpu`
