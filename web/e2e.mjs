@@ -4,7 +4,7 @@
 //   node web/e2e.mjs [--dist target/dist] [--seconds 20] [--until-success 0.9 --timeout 300]
 //                    [--screenshot e2e.png] [--webgpu] [--train-in worker|page] [--device auto|cpu|gpu]
 //                    [--env door|peg|minitaur|tabletop|…] [--preset NAME] [--compare] [--profile]
-//                    [--shot-at-success]
+//                    [--shot-at-success] [--alone]
 //
 // Serves dist/ on 127.0.0.1, opens the page, presses play through the page's test hook
 // (risc_test_play), waits, and asserts: the step counter advanced, the forward-Q heatmap
@@ -17,7 +17,8 @@
 // then the checks are that the scene is drawn and the success-critic slice refreshes.
 // Every run also follows the page's link to the book (dist/docs/) and checks it loads,
 // checks that the run beside it (the paper's contrast, RC or FBRL; --compare: required)
-// trains in its own worker and advances, that the page reports its fps, and that the
+// trains in its own worker and advances (--alone: one run, nothing beside it), that the
+// page reports its fps and the app's own ms per frame (frame_ms), and that the
 // page's URL hash opens the same setup in a fresh page.
 // --profile prints where the training thread spent its time once learning has begun: the
 // status's zone totals (the zones of `risc bench train`) differenced between the first poll
@@ -60,6 +61,7 @@ try {
   if (device) controls.device = device;
   if (env) { controls.env = env; controls.preset = preset || 'paper'; }
   else if (preset) controls.preset = preset;
+  if (flag('alone')) controls.compare = null;
   const hash = Object.keys(controls).length ? '#' + encodeURIComponent(JSON.stringify(controls)) : '';
   await page.goto(base + hash);
   const status = await hook(page);
@@ -85,7 +87,7 @@ try {
     const beside = s.compare ? ` | ${s.compare.method} step=${s.compare.step} eval=${s.compare.last_eval_success} ` +
       `best=${s.compare.best_eval_success} env_steps/s=${s.compare.env_steps_per_s.toFixed(0)}` : '';
     console.log(`t=${t}s ${s.method} step=${s.step} eval=${s.last_eval_success} best=${s.best_eval_success} ` +
-      `fps=${s.fps.toFixed(1)} env_steps/s=${s.env_steps_per_s.toFixed(0)} updates/s=${s.updates_per_s.toFixed(0)}${beside}`);
+      `fps=${s.fps.toFixed(1)} frame_ms=${s.frame_ms.toFixed(1)} env_steps/s=${s.env_steps_per_s.toFixed(0)} updates/s=${s.updates_per_s.toFixed(0)}${beside}`);
     if (untilSuccess && s.best_eval_success >= Number(untilSuccess)) {
       reached = t;
       if (flag('shot-at-success')) await page.screenshot({ path: shot.replace(/\.png$/, '-success.png') });

@@ -27,6 +27,9 @@ pub struct PlaygroundApp {
     compare: Option<LiveRun>,
     last_frame: Option<Instant>,
     fps: Rate,
+    /// Wall-clock ms of the app's own work per frame (training in the page, layout and the
+    /// drawing calls; not the renderer's), a moving average for the status.
+    frame_ms: f64,
     hash_error: Option<String>,
     last_hash: String,
     webgpu: bool,
@@ -57,6 +60,7 @@ impl PlaygroundApp {
             controls,
             last_frame: None,
             fps: Rate::default(),
+            frame_ms: 0.0,
             hash_error,
             last_hash: String::new(),
             webgpu: platform::webgpu_exposed(),
@@ -176,6 +180,7 @@ impl PlaygroundApp {
         let mut status = self.run.status(&gpu);
         if let serde_json::Value::Object(m) = &mut status {
             m.insert("fps".into(), self.fps.per_second.into());
+            m.insert("frame_ms".into(), self.frame_ms.into());
             m.insert("playing".into(), self.controls.playing.into());
             m.insert(
                 "tab".into(),
@@ -313,6 +318,12 @@ impl PlaygroundApp {
             platform::set_url_hash(&hash);
             self.last_hash = hash;
         }
+        let spent = now.elapsed().as_secs_f64() * 1000.0;
+        self.frame_ms = if self.frame_ms == 0.0 {
+            spent
+        } else {
+            0.9 * self.frame_ms + 0.1 * spent
+        };
         platform::publish_status(self.status_json());
         self.sync_controls();
         let busy = self.run.busy()
