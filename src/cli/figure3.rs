@@ -65,11 +65,10 @@ impl Offscreen {
     /// Neither backend has an adapter.
     pub fn new() -> Result<Self> {
         for backends in [wgpu::Backends::VULKAN, wgpu::Backends::GL] {
-            let mut setup = match egui_kittest::wgpu::default_wgpu_setup() {
-                eframe::egui_wgpu::WgpuSetup::CreateNew(new) => new,
-                eframe::egui_wgpu::WgpuSetup::Existing(_) => {
-                    unreachable!("kittest creates its own")
-                }
+            let eframe::egui_wgpu::WgpuSetup::CreateNew(mut setup) =
+                egui_kittest::wgpu::default_wgpu_setup()
+            else {
+                bail!("egui_kittest's wgpu setup reuses an existing device; expected a new one")
             };
             setup.instance_descriptor.backends = backends;
             let setup = eframe::egui_wgpu::WgpuSetup::CreateNew(setup);

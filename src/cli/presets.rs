@@ -84,15 +84,10 @@ fn row(c: &ExperimentConfig) -> [String; 7] {
             lr,
         )
     };
-    let bootstrap = match (grid, c.sac.trunc_as_terminal) {
-        (true, _) => c.agent.bootstrap,
-        (false, true) => Bootstrap::Terminal,
-        (false, false) => Bootstrap::Nonterminal,
-    };
     [
         c.method.as_str().into(),
         switching(c),
-        match bootstrap {
+        match c.bootstrap() {
             Bootstrap::Nonterminal => "bootstrap".into(),
             Bootstrap::Terminal => "terminal".into(),
         },

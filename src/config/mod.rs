@@ -831,6 +831,16 @@ impl ExperimentConfig {
         Self::from_toml(&text, &path.display().to_string())
     }
 
+    /// How this run's Q target treats truncations: `agent.bootstrap` on 4rooms,
+    /// `sac.trunc_as_terminal` on the SAC tasks (after the method's parts have settled it).
+    pub fn bootstrap(&self) -> Bootstrap {
+        match (self.env.task_kind(), self.sac.trunc_as_terminal) {
+            (None, _) => self.agent.bootstrap,
+            (Some(_), true) => Bootstrap::Terminal,
+            (Some(_), false) => Bootstrap::Nonterminal,
+        }
+    }
+
     /// The config as TOML; the tables of the baselines (`[medal]`, `[vaprl]`, `[r3l]`)
     /// only for the method that reads its own.
     pub fn to_toml(&self) -> String {

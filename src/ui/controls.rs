@@ -223,11 +223,7 @@ impl Controls {
             c.max_steps = s.phase_step_limit;
             c.zeta = s.trajectory_proportion;
             c.zeta_gate = s.zeta_gate;
-            c.bootstrap = if env.task_kind().is_some() && cfg.sac.trunc_as_terminal {
-                Bootstrap::Terminal
-            } else {
-                cfg.agent.bootstrap
-            };
+            c.bootstrap = cfg.bootstrap();
         }
         if c.method.refusal_on(env).is_some() {
             c.method = Method::Risc;
