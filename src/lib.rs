@@ -29,6 +29,10 @@
 //! validated TOML; `seed` derives every random stream from one master seed; `report` holds
 //! the paper's statistics; `platform` is the one file that knows native from web; `profile`
 //! times the zones of a train step for `risc bench train`'s cost breakdown.
+//!
+//! Cargo features: the core above builds with `--no-default-features` (the Python package
+//! uses only it); `gpu` adds the WGSL evaluator, `ui` the egui views and `platform` (and
+//! `gpu`), `cli` the `risc` binary. The defaults are all three.
 
 pub mod agent;
 pub mod compute;
@@ -37,6 +41,7 @@ pub mod env;
 pub mod error;
 pub mod metrics;
 pub mod nn;
+#[cfg(feature = "ui")]
 pub mod platform;
 pub mod profile;
 pub mod replay;
@@ -44,6 +49,7 @@ pub mod report;
 pub mod run;
 pub mod seed;
 pub mod switcher;
+#[cfg(feature = "ui")]
 pub mod ui;
 
 pub use error::{Error, Result};

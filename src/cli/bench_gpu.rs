@@ -215,12 +215,8 @@ pub fn run(device: DevicePref, max_batch: usize, budget: f64) -> Result<()> {
             if allow_software { "gpu" } else { "auto" }
         )
     })?;
-    let info = gpu.adapter_info().clone();
     println!("## Batched network evaluation, CPU vs GPU");
-    println!(
-        "adapter: {} ({:?}, {:?}, driver {} {})",
-        info.name, info.backend, info.device_type, info.driver, info.driver_info
-    );
+    println!("adapter: {}", QEvaluator::name(&gpu));
     println!("GPU times include the input upload and the readback; parameters are cached.");
     let (rooms, mut dqn) = four_rooms()?;
     table(&rooms, &mut gpu, Some(&mut dqn), max_batch, budget)?;

@@ -3,6 +3,11 @@
 pub mod bench;
 pub mod bench_gpu;
 pub mod bench_train;
+// Figure 3 renders through egui; without `ui` the command says so (`figure3_absent.rs`).
+#[cfg(feature = "ui")]
+pub mod figure3;
+#[cfg(not(feature = "ui"))]
+#[path = "figure3_absent.rs"]
 pub mod figure3;
 pub mod figure_files;
 pub mod figures;

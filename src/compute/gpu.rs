@@ -11,20 +11,10 @@ use super::program::{InputKind, Op, Program, Slice};
 use super::shaders::{
     self, CONV_CHANNELS, Kernel, LINEAR_ROWS_MAX, LINEAR_TILE, OpParams, WORKGROUP,
 };
-use super::{ComputeError, Input, Job, QEvaluator};
+use super::{ComputeError, GpuOptions, Input, Job, QEvaluator};
 use std::collections::HashMap;
 use std::hash::{Hash, Hasher};
 use std::sync::{Arc, Mutex};
-
-/// How [`GpuEvaluator::new`] picks an adapter.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct GpuOptions {
-    /// Accept a software adapter (lavapipe, llvmpipe, SwiftShader, WARP).
-    pub allow_software: bool,
-    /// Most samples per chunk, below what the binding limit allows (tests use it to cross
-    /// chunk boundaries with small batches); `None` for the limit alone.
-    pub chunk_limit: Option<usize>,
-}
 
 /// Distinct parameter vectors kept on the GPU (two agents × Q and success nets, twice over).
 const WEIGHT_CACHE: usize = 16;
@@ -528,8 +518,12 @@ impl GpuEvaluator {
 impl QEvaluator for GpuEvaluator {
     fn name(&self) -> String {
         format!(
-            "gpu: {} ({:?}, {:?}, {})",
-            self.info.name, self.info.backend, self.info.device_type, self.info.driver_info
+            "gpu: {} ({:?}, {:?}, driver {} {})",
+            self.info.name,
+            self.info.backend,
+            self.info.device_type,
+            self.info.driver,
+            self.info.driver_info
         )
     }
 

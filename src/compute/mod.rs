@@ -12,13 +12,19 @@
 //! This module is a leaf: it depends on `nn` only.
 
 mod cpu;
+// Without the `gpu` feature, `GpuEvaluator` is a type with no values whose constructor says
+// which feature it needs: callers compile unchanged and get that error at run time.
+#[cfg(feature = "gpu")]
+mod gpu;
+#[cfg(not(feature = "gpu"))]
+#[path = "gpu_absent.rs"]
 mod gpu;
 pub mod program;
 pub mod shaders;
 mod slice;
 
 pub use cpu::CpuEvaluator;
-pub use gpu::{GpuEvaluator, GpuOptions};
+pub use gpu::GpuEvaluator;
 pub use program::{Act, InputKind, Op, Program, ProgramBuilder, Slice};
 pub use slice::StateSlice;
 
@@ -146,6 +152,16 @@ pub trait QEvaluator {
 
     /// The result of the last [`QEvaluator::submit`], if it is ready; never blocks.
     fn try_collect(&mut self) -> Option<Result<Vec<Vec<f32>>, ComputeError>>;
+}
+
+/// How [`GpuEvaluator::new`] picks an adapter.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct GpuOptions {
+    /// Accept a software adapter (lavapipe, llvmpipe, SwiftShader, WARP).
+    pub allow_software: bool,
+    /// Most samples per chunk, below what the binding limit allows (tests use it to cross
+    /// chunk boundaries with small batches); `None` for the limit alone.
+    pub chunk_limit: Option<usize>,
 }
 
 /// Which evaluator to use (`--device`, the playground's toggle).
