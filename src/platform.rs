@@ -35,6 +35,31 @@ static HOOK: Mutex<Hook> = Mutex::new(Hook {
     hash: String::new(),
 });
 
+/// The app's context, so that a worker's message can ask for a frame ([`set_waker`]).
+static WAKER: Mutex<Option<egui::Context>> = Mutex::new(None);
+
+/// The shortest wait between frames that only show a worker's news: its updates come every
+/// 50 ms (`web/worker.js`), so a frame per update and no more.
+pub const DATA_FRAME: std::time::Duration = std::time::Duration::from_millis(50);
+
+/// Lets the training workers' messages wake `ctx` (the app calls this once).
+pub fn set_waker(ctx: &egui::Context) {
+    if let Ok(mut w) = WAKER.lock() {
+        *w = Some(ctx.clone());
+    }
+}
+
+/// Asks for a frame within [`DATA_FRAME`]: new data from a worker is drawn, and repeated
+/// messages before that frame do not ask for more.
+#[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
+fn wake() {
+    if let Ok(w) = WAKER.lock()
+        && let Some(ctx) = w.as_ref()
+    {
+        ctx.request_repaint_after(DATA_FRAME);
+    }
+}
+
 fn with_hook<T>(f: impl FnOnce(&mut Hook) -> T) -> T {
     match HOOK.lock() {
         Ok(mut h) => f(&mut h),
@@ -287,6 +312,7 @@ impl TrainingWorker {
                 .map_err(|e| format!("cannot start the training worker {script}: {e:?}"))?;
             let push = |inbox: &Rc<RefCell<VecDeque<WorkerMessage>>>, m| {
                 inbox.borrow_mut().push_back(m);
+                wake();
             };
             let q = Rc::clone(&inbox);
             let on_message = Closure::<dyn FnMut(web_sys::Event)>::new(move |e: web_sys::Event| {

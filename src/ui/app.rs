@@ -117,6 +117,11 @@ impl PlaygroundApp {
     }
 
     /// The live runs: the controls' run, then the one beside it.
+    fn runs(&self) -> impl Iterator<Item = &LiveRun> {
+        std::iter::once(&self.run).chain(self.compare.as_ref())
+    }
+
+    /// The live runs, to change: the controls' run, then the one beside it.
     fn runs_mut(&mut self) -> impl Iterator<Item = &mut LiveRun> {
         std::iter::once(&mut self.run).chain(self.compare.as_mut())
     }
@@ -269,6 +274,9 @@ impl PlaygroundApp {
         let budget = self.last_frame.map_or(FRAME_BUDGET_MS, |prev| {
             (0.5 * now.duration_since(prev).as_secs_f64() * 1000.0).clamp(FRAME_BUDGET_MS, 250.0)
         });
+        if self.last_frame.is_none() {
+            platform::set_waker(ui.ctx());
+        }
         self.fps.add(1.0);
         self.last_frame = Some(now);
         if platform::take_play_request() {
@@ -326,10 +334,13 @@ impl PlaygroundApp {
         };
         platform::publish_status(self.status_json());
         self.sync_controls();
-        let busy = self.run.busy()
-            || self.compare.as_ref().is_some_and(LiveRun::busy)
+        // Draw only what changed: a run training in the page, or the viewer's animation,
+        // needs every frame; runs in workers wake the page when their news arrives
+        // (`platform::set_waker`), so the page does not draw the same data again and leaves
+        // the cores to the training.
+        let busy_here = self.runs().any(LiveRun::trains_in_page)
             || (watching && (self.viewer.animating() || self.viewer.loading()));
-        if busy {
+        if busy_here {
             ui.ctx().request_repaint();
         } else {
             // Idle: look at the test hook a few times a second.

@@ -236,6 +236,12 @@ impl LiveRun {
         }
     }
 
+    /// Whether the run trains in the page and has work queued: then every frame trains a
+    /// share of it (a run in a worker wakes the page when it has news).
+    pub fn trains_in_page(&self) -> bool {
+        matches!(self.engine, Engine::Page(_)) && self.busy()
+    }
+
     /// Runs `n` more single steps.
     pub fn step(&mut self, n: u64) {
         self.engine.send(Command::Steps(n));
