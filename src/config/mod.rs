@@ -515,6 +515,13 @@ pub const PRESETS: &[Preset] = &[
         over: None,
     },
     Preset {
+        env: EnvName::TabletopPhysics,
+        name: "interactive",
+        description: "the paper preset with [128, 128] heads, batch 128 and every learning rate 1e-3, for a browser tab; 1 of 3 seeds reaches 0.9 within 200k (tabletop-physics.interactive.toml)",
+        toml: include_str!("../../assets/configs/tabletop-physics.interactive.toml"),
+        over: Some("paper"),
+    },
+    Preset {
         env: EnvName::PointMass,
         name: "paper",
         description: "sanity task (no paper counterpart): small SAC, short phases, learns in seconds",
@@ -543,11 +550,25 @@ pub const PRESETS: &[Preset] = &[
         over: None,
     },
     Preset {
+        env: EnvName::Peg,
+        name: "interactive",
+        description: "the paper preset with [128, 128] heads, batch 128, every learning rate 1e-3 and learning from step 2 000, for a browser tab (peg.interactive.toml says what it reaches)",
+        toml: include_str!("../../assets/configs/peg.interactive.toml"),
+        over: Some("paper"),
+    },
+    Preset {
         env: EnvName::Minitaur,
         name: "paper",
         description: "risc_minitaur.yaml settings on Minitaur2D, dense reward, no demos",
         toml: include_str!("../../assets/configs/minitaur.paper.toml"),
         over: None,
+    },
+    Preset {
+        env: EnvName::Minitaur,
+        name: "interactive",
+        description: "the paper preset with [64, 64] heads, batch 64, every learning rate 1e-3 and learning from step 2 000, for a browser tab; the walker does not learn at it in 200k steps (minitaur.interactive.toml)",
+        toml: include_str!("../../assets/configs/minitaur.interactive.toml"),
+        over: Some("paper"),
     },
 ];
 

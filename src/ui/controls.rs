@@ -630,9 +630,10 @@ mod tests {
         }
         .with_env(EnvName::Minitaur);
         assert_eq!((walker.max_steps, walker.zeta), (1000, 0.25));
+        assert_eq!(walker.preset, "interactive");
         assert_eq!(
-            walker.preset, "paper",
-            "the walker has no interactive preset"
+            walker.to_config().expect("valid").sac.hidden_units,
+            [64, 64]
         );
         assert_eq!(
             walker.method,
