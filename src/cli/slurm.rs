@@ -15,87 +15,10 @@
 
 use super::sweep::{self, RunSpec, Status, Sweep};
 use anyhow::{Context, Result, bail};
-use serde::Deserialize;
+use risc::config::{SlurmOptions, check_sbatch_word};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-/// The `[slurm]` table of a plan: how its runs are submitted (all optional).
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SlurmOptions {
-    /// `--partition`.
-    pub partition: Option<String>,
-    /// `--account`.
-    pub account: Option<String>,
-    /// `--qos`.
-    pub qos: Option<String>,
-    /// `--time` of each run, in Slurm's formats (`"12:00:00"`, `"2-00:00:00"`).
-    pub time_limit: Option<String>,
-    /// `--mem` of each run (`"4G"`).
-    pub memory: Option<String>,
-    /// `--cpus-per-task` (default 1: a run trains on one thread).
-    pub cpus_per_run: Option<u32>,
-    /// At most this many runs at once (the array's `%N` throttle).
-    pub max_parallel: Option<u32>,
-    /// Seconds before the time limit at which a run is told to checkpoint, and its task
-    /// requeued (default 120).
-    pub signal_seconds: Option<u32>,
-    /// Further `#SBATCH` options, one per line (`"--constraint=avx2"`).
-    #[serde(default)]
-    pub extra_sbatch: Vec<String>,
-    /// The `risc` binary the tasks run, on a filesystem every node sees (default: the one
-    /// that submits).
-    pub binary: Option<PathBuf>,
-}
-
-/// A value that goes into an `#SBATCH` line: one word, printable.
-fn check_word(field: &str, value: &str) -> Result<()> {
-    if value.is_empty() || value.chars().any(|c| c.is_whitespace() || c.is_control()) {
-        bail!("{field} = {value:?}: must be one word without spaces");
-    }
-    Ok(())
-}
-
-impl SlurmOptions {
-    /// Refuses values that `sbatch` would misread or that would break the script.
-    ///
-    /// # Errors
-    /// Naming the field.
-    pub fn validate(&self) -> Result<()> {
-        let words = [
-            ("partition", &self.partition),
-            ("account", &self.account),
-            ("qos", &self.qos),
-            ("time_limit", &self.time_limit),
-            ("memory", &self.memory),
-        ];
-        for (field, value) in words {
-            if let Some(v) = value {
-                check_word(field, v)?;
-            }
-        }
-        for (field, value) in [
-            ("cpus_per_run", self.cpus_per_run),
-            ("max_parallel", self.max_parallel),
-        ] {
-            if value == Some(0) {
-                bail!("{field} = 0: must be at least 1");
-            }
-        }
-        if let Some(s) = self.signal_seconds
-            && !(1..=65_535).contains(&s)
-        {
-            bail!("signal_seconds = {s}: must be 1 to 65535");
-        }
-        for (i, line) in self.extra_sbatch.iter().enumerate() {
-            if !line.starts_with('-') || line.chars().any(char::is_control) {
-                bail!("extra_sbatch[{i}] = {line:?}: must be one sbatch option (`--name=value`)");
-            }
-        }
-        Ok(())
-    }
-}
 
 /// Absolute paths the array tasks use.
 struct Target {
@@ -127,7 +50,7 @@ impl Target {
             cwd,
         };
         for (what, p) in [("sweep directory", &t.out), ("working directory", &t.cwd)] {
-            check_word(what, &p.display().to_string())
+            check_sbatch_word(what, &p.display().to_string())
                 .context("#SBATCH lines cannot hold paths with spaces")?;
         }
         Ok(t)
@@ -563,25 +486,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn options_that_would_break_the_script_are_refused_by_name() {
-        let bad = |text: &str| {
-            let opts: SlurmOptions = toml::from_str(text).expect("parses");
-            format!("{:#}", opts.validate().expect_err(text))
-        };
-        assert!(bad("partition = \"a b\"").contains("partition"));
-        assert!(bad("memory = \"4G\\n#SBATCH --x\"").contains("memory"));
-        assert!(bad("cpus_per_run = 0").contains("cpus_per_run"));
-        assert!(bad("signal_seconds = 0").contains("signal_seconds"));
-        assert!(bad("extra_sbatch = [\"gres=gpu:1\"]").contains("extra_sbatch[0]"));
-        let unknown = toml::from_str::<SlurmOptions>("partiton = \"cpu\"").expect_err("typo");
-        assert!(unknown.to_string().contains("partiton"), "{unknown}");
-    }
-
-    #[test]
     fn the_script_is_one_array_over_the_given_runs() {
         let text = "name = \"x\"\nout = \"/s/out\"\n[slurm]\nqos = \"long\"\nmax_parallel = 3\n\
                     [[group]]\nmethods = [\"risc\", \"rc\"]\nseeds = [0]\nsteps = 10\n";
-        let plan = sweep::Plan::parse(text, "x.toml").expect("plan");
+        let plan = sweep::SweepPlan::parse(text, "x.toml").expect("plan");
         let runs = plan.expand();
         let opts = plan.slurm.clone().expect("[slurm]");
         let sweep = Sweep {

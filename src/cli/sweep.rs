@@ -11,179 +11,12 @@
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+pub use risc::config::{RunSpec, SweepPlan};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-
-/// A sweep plan.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Plan {
-    /// Sweep name (the default output directory is `runs/sweeps/<name>`).
-    pub name: String,
-    /// Output directory.
-    #[serde(default)]
-    pub out: Option<PathBuf>,
-    /// Groups of runs.
-    #[serde(rename = "group")]
-    pub groups: Vec<Group>,
-    /// Settings of `risc sweep --slurm` (read only there: the same plan runs locally too).
-    #[serde(default)]
-    pub slurm: Option<super::slurm::SlurmOptions>,
-}
-
-/// One group: the product of methods × seeds × grid, with shared settings.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Group {
-    /// Task (default `four-rooms`).
-    #[serde(default = "default_env")]
-    pub env: String,
-    /// Methods.
-    pub methods: Vec<String>,
-    /// Seeds.
-    pub seeds: Vec<u64>,
-    /// Train steps per run.
-    pub steps: u64,
-    /// Preset (default `paper`).
-    #[serde(default = "default_preset")]
-    pub preset: String,
-    /// `key=value` overrides shared by the group.
-    #[serde(default)]
-    pub set: Vec<String>,
-    /// Extra name part that tells this group's runs apart (needed when `set` differs
-    /// between groups that share method, preset and grid).
-    #[serde(default)]
-    pub label: Option<String>,
-    /// Settings to sweep: each key with its list of values (cartesian product).
-    #[serde(default)]
-    pub grid: BTreeMap<String, Vec<toml::Value>>,
-}
-
-fn default_env() -> String {
-    "four-rooms".into()
-}
-
-fn default_preset() -> String {
-    "paper".into()
-}
-
-/// One expanded run.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
-pub struct RunSpec {
-    /// Directory name.
-    pub name: String,
-    /// Arguments after `risc train`.
-    pub args: Vec<String>,
-}
-
-fn value_text(v: &toml::Value) -> String {
-    match v {
-        toml::Value::String(s) => s.clone(),
-        other => other.to_string(),
-    }
-}
-
-fn slug(s: &str) -> String {
-    s.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '.' || c == '=' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
-}
-
-impl Plan {
-    /// Parses a plan.
-    pub fn parse(text: &str, source: &str) -> Result<Self> {
-        let plan: Plan =
-            toml::from_str(text).with_context(|| format!("parsing sweep plan {source}"))?;
-        if plan.groups.is_empty() {
-            bail!("{source}: a plan needs at least one [[group]]");
-        }
-        for (i, g) in plan.groups.iter().enumerate() {
-            if g.methods.is_empty() || g.seeds.is_empty() || g.steps == 0 {
-                bail!("{source}: group {i} needs methods, seeds and steps > 0");
-            }
-        }
-        if let Some(opts) = &plan.slurm {
-            opts.validate()
-                .with_context(|| format!("{source}: [slurm]"))?;
-        }
-        let runs = plan.expand();
-        let mut names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
-        names.sort_unstable();
-        if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
-            bail!(
-                "{source}: two runs are both named `{}`; give one group a `label`",
-                w[0]
-            );
-        }
-        Ok(plan)
-    }
-
-    /// Every run of the plan, in a stable order.
-    pub fn expand(&self) -> Vec<RunSpec> {
-        let mut runs = Vec::new();
-        for g in &self.groups {
-            let mut combos: Vec<Vec<(String, String)>> = vec![Vec::new()];
-            for (k, vals) in &g.grid {
-                combos = combos
-                    .into_iter()
-                    .flat_map(|c| {
-                        vals.iter().map(move |v| {
-                            let mut c = c.clone();
-                            c.push((k.clone(), value_text(v)));
-                            c
-                        })
-                    })
-                    .collect();
-            }
-            for m in &g.methods {
-                for combo in &combos {
-                    for &seed in &g.seeds {
-                        let mut name = format!("{}-{}-{}", g.env, m, g.preset);
-                        if let Some(l) = &g.label {
-                            name.push_str(&format!("-{}", slug(l)));
-                        }
-                        for (k, v) in combo {
-                            let short = k.rsplit('.').next().unwrap_or(k);
-                            name.push_str(&format!("-{}", slug(&format!("{short}={v}"))));
-                        }
-                        name.push_str(&format!("-s{seed}"));
-                        let mut args = vec![
-                            "--env".into(),
-                            g.env.clone(),
-                            "--method".into(),
-                            m.clone(),
-                            "--seed".into(),
-                            seed.to_string(),
-                            "--steps".into(),
-                            g.steps.to_string(),
-                            "--preset".into(),
-                            g.preset.clone(),
-                        ];
-                        for s in &g.set {
-                            args.push("--set".into());
-                            args.push(s.clone());
-                        }
-                        for (k, v) in combo {
-                            args.push("--set".into());
-                            args.push(format!("{k}={v}"));
-                        }
-                        runs.push(RunSpec { name, args });
-                    }
-                }
-            }
-        }
-        runs
-    }
-}
 
 /// What happened to each run.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -227,7 +60,7 @@ pub fn error_text(text: &str, lines: usize) -> String {
 /// A plan read from its file, with its runs and output directory.
 pub struct Sweep {
     /// The plan.
-    pub plan: Plan,
+    pub plan: SweepPlan,
     /// Its runs, in the plan's order.
     pub runs: Vec<RunSpec>,
     /// The sweep directory (the plan's `out`, else `runs/sweeps/<name>`).
@@ -239,7 +72,7 @@ impl Sweep {
     pub fn load(plan_path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(plan_path)
             .with_context(|| format!("reading {}", plan_path.display()))?;
-        let plan = Plan::parse(&text, &plan_path.display().to_string())?;
+        let plan = SweepPlan::parse(&text, &plan_path.display().to_string())?;
         let out = plan
             .out
             .clone()

@@ -10,11 +10,15 @@
 mod keys;
 mod method;
 pub mod rlhive;
+mod slurm_options;
+mod sweep_plan;
 
 pub use keys::WrittenKeys;
 pub use method::{
     BackwardReward, Directions, GoalChoice, MethodParts, Relabel, Resets, Sharing, SwitchRule,
 };
+pub use slurm_options::{SlurmOptions, check_sbatch_word};
+pub use sweep_plan::{RunSpec, SweepGroup, SweepPlan};
 
 use crate::agent::sac::SacConfig;
 use crate::agent::{DqnConfig, MedalConfig, R3lConfig};
