@@ -84,9 +84,10 @@ try {
     s.at = Date.now();
     if (learning === null && s.profile.zones['update: critic'].calls > 0) learning = s;
     const t = ((Date.now() - t0) / 1000).toFixed(0);
-    const beside = s.compare ? ` | ${s.compare.method} step=${s.compare.step} eval=${s.compare.last_eval_success} ` +
+    const ret = r => (r === null || r === undefined ? 'null' : r.toFixed(0));
+    const beside = s.compare ? ` | ${s.compare.method} step=${s.compare.step} eval=${s.compare.last_eval_success} return=${ret(s.compare.last_eval_return)} ` +
       `best=${s.compare.best_eval_success} env_steps/s=${s.compare.env_steps_per_s.toFixed(0)}` : '';
-    console.log(`t=${t}s ${s.method} step=${s.step} eval=${s.last_eval_success} best=${s.best_eval_success} ` +
+    console.log(`t=${t}s ${s.method} step=${s.step} eval=${s.last_eval_success} return=${ret(s.last_eval_return)} best=${s.best_eval_success} ` +
       `fps=${s.fps.toFixed(1)} frame_ms=${s.frame_ms.toFixed(1)} env_steps/s=${s.env_steps_per_s.toFixed(0)} updates/s=${s.updates_per_s.toFixed(0)}${beside}`);
     if (untilSuccess && s.best_eval_success >= Number(untilSuccess)) {
       reached = t;

@@ -678,6 +678,7 @@ impl LiveRun {
             "evals": evals.len(),
             "last_eval_success": last.map(|e| e.1),
             "last_eval_step": last.map(|e| e.0),
+            "last_eval_return": last.map(|e| e.2),
             "best_eval_success": evals.iter().map(|e| e.1).fold(0.0, f64::max),
             "q_forward_sum": q_sum,
             "maps_step": self.maps.step,
