@@ -8,7 +8,7 @@ use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 use risc::config::{ExperimentConfig, Method};
 use risc::env::{FourRoomsLayout, GRID_CELLS, GRID_SIZE};
-use risc::metrics::Fig3Record;
+use risc::metrics::{EvalRecord, Fig3Record, parse_evals, parse_fig3};
 use std::path::{Path, PathBuf};
 
 /// Colours per method, the same in every figure; a name that is not one of our methods
@@ -407,35 +407,28 @@ fn draw_map_sheet(
     Ok(())
 }
 
-/// Reads a run's `fig3.jsonl`.
+/// Reads a run's `fig3.jsonl` ([`risc::metrics::parse_fig3`]).
 pub fn read_fig3(dir: &Path) -> Result<Vec<Fig3Record>> {
     let path = dir.join("fig3.jsonl");
     let text =
         std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    text.lines()
-        .enumerate()
-        .map(|(i, l)| {
-            serde_json::from_str(l).with_context(|| format!("{} line {}", path.display(), i + 1))
-        })
-        .collect()
+    Ok(parse_fig3(&path.display().to_string(), &text)?)
+}
+
+/// Reads a run's `eval.csv` ([`risc::metrics::parse_evals`]).
+pub fn read_evals(dir: &Path) -> Result<Vec<EvalRecord>> {
+    let path = dir.join("eval.csv");
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(parse_evals(&path.display().to_string(), &text)?)
 }
 
 /// Reads `(step, success)` from a run's `eval.csv`.
 pub fn read_eval(dir: &Path) -> Result<Vec<(f64, f64)>> {
-    let path = dir.join("eval.csv");
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let mut out = Vec::new();
-    for (i, line) in text.lines().enumerate().skip(1) {
-        let mut f = line.split(',');
-        let mut next = || -> Result<f64> {
-            f.next()
-                .and_then(|v| v.parse().ok())
-                .with_context(|| format!("{} line {}: bad number", path.display(), i + 1))
-        };
-        out.push((next()?, next()?));
-    }
-    Ok(out)
+    Ok(read_evals(dir)?
+        .iter()
+        .map(|e| (e.step as f64, e.success))
+        .collect())
 }
 
 fn method_of(dir: &Path) -> String {

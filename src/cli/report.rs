@@ -1,10 +1,10 @@
 //! `risc report`: the paper's own numbers (`--paper DIR`) and tables of our runs.
 
+use super::figures::{read_evals, read_fig3};
 use super::report_figures::{self, FigureOptions, GroupRuns, SeedRun};
 use anyhow::{Context, Result};
 use rand::SeedableRng;
 use risc::config::ExperimentConfig;
-use risc::metrics::Fig3Record;
 use risc::report::{
     ConfidenceInterval, CurveMetric, PaperReport, mean, percentile_bootstrap_ci, standard_error,
 };
@@ -61,29 +61,18 @@ fn expand_sweeps(dirs: &[PathBuf]) -> Result<Vec<PathBuf>> {
 fn load_run(dir: &Path) -> Result<RunData> {
     let config = ExperimentConfig::from_run_dir(dir)
         .with_context(|| format!("{}: not a run directory", dir.display()))?;
-    let eval_path = dir.join("eval.csv");
-    let text = std::fs::read_to_string(&eval_path)
-        .with_context(|| format!("reading {}", eval_path.display()))?;
-    let mut evals = Vec::new();
-    for (i, line) in text.lines().enumerate().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        let parse = |k: usize| -> Result<f64> {
-            f.get(k)
-                .and_then(|v| v.parse::<f64>().ok())
-                .with_context(|| format!("{} line {}: bad column {k}", eval_path.display(), i + 1))
-        };
-        evals.push((parse(0)? as u64, parse(1)?, parse(2)?));
-    }
-    let mut gaps = Vec::new();
-    if let Ok(text) = std::fs::read_to_string(dir.join("fig3.jsonl")) {
-        for line in text.lines() {
-            let r: Fig3Record = serde_json::from_str(line)
-                .with_context(|| format!("{}: bad fig3.jsonl line", dir.display()))?;
-            if let Some(g) = r.optimal_q_gap_pct {
-                gaps.push((r.step, g));
-            }
-        }
-    }
+    let evals = read_evals(dir)?
+        .iter()
+        .map(|e| (e.step, e.success, e.ret))
+        .collect();
+    let gaps = if dir.join("fig3.jsonl").exists() {
+        read_fig3(dir)?
+            .iter()
+            .filter_map(|r| r.optimal_q_gap_pct.map(|g| (r.step, g)))
+            .collect()
+    } else {
+        Vec::new()
+    };
     Ok(RunData {
         dir: dir.to_path_buf(),
         config,

@@ -85,30 +85,44 @@ fn bad_line(file: &str, line: usize, field: &str, message: impl Into<String>) ->
     }
 }
 
-/// The data rows of a CSV file whose header must be `header`, as `(line number, fields)`.
-fn csv_rows<'a>(name: &str, text: &'a str, header: &str) -> Result<Vec<(usize, Vec<&'a str>)>> {
-    let mut lines = text.lines();
-    let first = lines.next().unwrap_or("");
-    if first != header.trim_end() {
+/// The data rows of a CSV file whose header must be `header`, as `(line number, fields)`,
+/// read by the `csv` crate (blank lines skipped, rows of any width: the fields name what is
+/// missing).
+fn csv_rows(name: &str, text: &str, header: &str) -> Result<Vec<(usize, csv::StringRecord)>> {
+    let bad_csv = |e: csv::Error| {
+        let line = e.position().map_or(0, |p| p.line() as usize);
+        bad_line(name, line, "row", e.to_string())
+    };
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let first = reader.headers().map_err(bad_csv)?;
+    let found: Vec<&str> = first.iter().collect();
+    if found.join(",") != header.trim_end() {
         return Err(Error::RunFile {
             file: name.to_string(),
             reason: format!(
-                "expected the header `{}`, found `{first}`",
-                header.trim_end()
+                "expected the header `{}`, found `{}`",
+                header.trim_end(),
+                found.join(",")
             ),
         });
     }
-    Ok(lines
-        .enumerate()
-        .filter(|(_, l)| !l.is_empty())
-        .map(|(i, l)| (i + 2, l.split(',').collect()))
-        .collect())
+    reader
+        .records()
+        .map(|r| {
+            let r = r.map_err(bad_csv)?;
+            let line = r.position().map_or(0, |p| p.line() as usize);
+            Ok((line, r))
+        })
+        .collect()
 }
 
 fn field<T: std::str::FromStr>(
     name: &str,
     line: usize,
-    fields: &[&str],
+    fields: &csv::StringRecord,
     k: usize,
     label: &str,
 ) -> Result<T> {
@@ -122,12 +136,12 @@ fn field<T: std::str::FromStr>(
 fn optional<T: std::str::FromStr>(
     name: &str,
     line: usize,
-    fields: &[&str],
+    fields: &csv::StringRecord,
     k: usize,
     label: &str,
 ) -> Result<Option<T>> {
     match fields.get(k) {
-        None | Some(&"") => Ok(None),
+        None | Some("") => Ok(None),
         Some(_) => field(name, line, fields, k, label).map(Some),
     }
 }
@@ -152,7 +166,7 @@ pub fn parse_phases(name: &str, text: &str) -> Result<Vec<PhaseRecord>> {
     csv_rows(name, text, PhaseRecord::HEADER)?
         .into_iter()
         .map(|(line, f)| {
-            let label = |k: usize| f.get(k).copied().unwrap_or("");
+            let label = |k: usize| f.get(k).unwrap_or("");
             Ok(PhaseRecord {
                 step: field(name, line, &f, 0, "step")?,
                 direction: Direction::from_label(label(1)).ok_or_else(|| {
