@@ -12,6 +12,7 @@ from .envs import ContinuousGoalEnv, FourRoomsEnv, register_envs
 from .runs import Run, check_config, load_run, train
 
 __all__ = [
+    "__version__",
     "ContinuousGoalEnv",
     "FourRoomsEnv",
     "Run",
@@ -25,6 +26,10 @@ __all__ = [
 ]
 
 TASKS, METHODS = (tuple(v) for v in _native.names())
+
+#: The version of the compiled core, as ``risc --version`` prints it (:func:`build` adds the
+#: commit).
+__version__: str = _native.build().split()[1]
 
 
 def build() -> str:

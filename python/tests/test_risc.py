@@ -106,6 +106,13 @@ def test_earl_tabletop_demos_replay_to_their_recorded_observations():
     assert replayed == 1278 + 1256
 
 
+def test_version_names_the_build_like_the_cli():
+    cli = subprocess.run([RISC_BIN, "--version"], check=True, capture_output=True, text=True)
+    name, version = cli.stdout.split()
+    assert name == "risc" and risc.__version__ == version
+    assert risc.build().startswith(f"risc {version} (") and risc.build().endswith(")")
+
+
 def _small_4rooms():
     return ["test_frequency=500", "vis_frequency=1000", "agent.min_replay_history=200"]
 
