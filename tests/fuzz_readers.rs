@@ -5,7 +5,7 @@
 //! `Err`, never panic. Checkpoints and snapshots get their checksum recomputed after the
 //! mutation, so that the decoder itself is reached, not only the CRC check.
 //!
-//! `PROPTEST_CASES` sets every test's case count (CI runs the defaults below, 3 400 cases in
+//! `PROPTEST_CASES` sets every test's case count (CI runs the defaults below, 3 800 cases in
 //! all); a failure prints the shrunk input that panicked.
 
 use proptest::prelude::*;
