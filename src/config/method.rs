@@ -4,7 +4,7 @@
 //! [`Method`] does not compile until it says what it is made of). The controller reads
 //! only the parts, never the method's name.
 
-use super::{Bootstrap, Method};
+use super::{Bootstrap, EnvName, Method};
 use crate::env::Direction;
 use serde::{Deserialize, Serialize};
 
@@ -87,6 +87,19 @@ pub enum Resets {
     EveryPhase,
 }
 
+/// What a task lacks for a method's parts ([`MethodParts::unmet_on`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Need {
+    /// The reverse curriculum's switch rule reads the 4rooms agents' success critic over
+    /// grid cells.
+    GridTask,
+    /// A learned backward reward (MEDAL's discriminator, R3L's novelty) trains beside SAC
+    /// agents; the 4rooms trainer has none.
+    SacTask,
+    /// MEDAL's discriminator and VaPRL's curriculum learn from the forward demos' states.
+    Demonstrations,
+}
+
 /// What a method is made of.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct MethodParts {
@@ -165,6 +178,29 @@ impl MethodParts {
         }
     }
 
+    /// What `env` lacks for these parts, if anything: the capability check behind
+    /// [`Method::refusal_on`].
+    pub fn unmet_on(&self, env: EnvName) -> Option<Need> {
+        let continuous = env.task_kind().is_some();
+        if self.switch == SwitchRule::ReverseCurriculum && continuous {
+            return Some(Need::GridTask);
+        }
+        if self.backward_reward != BackwardReward::Task && !continuous {
+            return Some(Need::SacTask);
+        }
+        if self.needs_demos() && !env.has_demos() {
+            return Some(Need::Demonstrations);
+        }
+        None
+    }
+
+    /// Whether a part learns from demonstrations: MEDAL's discriminator (the forward demos'
+    /// states are its positives) or VaPRL's curriculum (demo states are its subgoals).
+    pub fn needs_demos(&self) -> bool {
+        self.backward_reward == BackwardReward::Discriminator
+            || self.goals == GoalChoice::Curriculum
+    }
+
     /// Whether success ends (and is terminal in) a phase in `d`: not for a backward
     /// controller with its own reward, which has no goal.
     pub fn success_ends(&self, d: Direction) -> bool {
@@ -209,6 +245,74 @@ impl MethodParts {
         match self.directions {
             Directions::ForwardOnly => Direction::Forward,
             Directions::ForwardBackward => d.flip(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What a task refuses follows from the parts, whatever the method is called: a made-up
+    /// combination is judged by the same rules as the paper's methods.
+    #[test]
+    fn refusals_come_from_the_parts_and_the_task() {
+        let risc = |continuous| MethodParts::of(Method::Risc, continuous);
+        let with_reward = |r| MethodParts {
+            backward_reward: r,
+            ..risc(true)
+        };
+        // A learned backward reward needs the SAC trainer; novelty needs nothing else.
+        assert_eq!(
+            with_reward(BackwardReward::Novelty).unmet_on(EnvName::FourRooms),
+            Some(Need::SacTask)
+        );
+        assert_eq!(
+            with_reward(BackwardReward::Novelty).unmet_on(EnvName::PointMass),
+            None
+        );
+        // The discriminator and the curriculum need demonstrations.
+        assert_eq!(
+            with_reward(BackwardReward::Discriminator).unmet_on(EnvName::Minitaur),
+            Some(Need::Demonstrations)
+        );
+        let curriculum = MethodParts {
+            goals: GoalChoice::Curriculum,
+            ..risc(true)
+        };
+        assert_eq!(curriculum.unmet_on(EnvName::Peg), None);
+        assert_eq!(
+            curriculum.unmet_on(EnvName::FourRooms),
+            Some(Need::Demonstrations)
+        );
+        // The reverse curriculum's switch rule needs the grid.
+        let rc = MethodParts {
+            switch: SwitchRule::ReverseCurriculum,
+            ..risc(true)
+        };
+        assert_eq!(rc.unmet_on(EnvName::Door), Some(Need::GridTask));
+        assert_eq!(
+            MethodParts {
+                switch: SwitchRule::ReverseCurriculum,
+                ..risc(false)
+            }
+            .unmet_on(EnvName::FourRooms),
+            None
+        );
+        // Every method's refusal on every task is its parts' verdict, but for the two
+        // ablations that are other methods' runs on 4rooms.
+        for env in EnvName::ALL {
+            let continuous = env.task_kind().is_some();
+            for m in Method::ALL {
+                let alias =
+                    !continuous && matches!(m, Method::RiscNoBootstrap | Method::RiscNoSwitching);
+                let by_parts = MethodParts::of(m, continuous).unmet_on(env).is_some();
+                assert_eq!(
+                    m.refusal_on(env).is_some(),
+                    alias || by_parts,
+                    "{m:?} on {env:?}"
+                );
+            }
         }
     }
 }

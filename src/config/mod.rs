@@ -15,7 +15,7 @@ mod sweep_plan;
 
 pub use keys::WrittenKeys;
 pub use method::{
-    BackwardReward, Directions, GoalChoice, MethodParts, Relabel, Resets, Sharing, SwitchRule,
+    BackwardReward, Directions, GoalChoice, MethodParts, Need, Relabel, Resets, Sharing, SwitchRule,
 };
 pub use slurm_options::{SlurmOptions, check_sbatch_word};
 pub use sweep_plan::{RunSpec, SweepGroup, SweepPlan};
@@ -184,45 +184,59 @@ impl Method {
     }
 
     /// Why this method does not run on task `env` (what is expected instead), or `None`
-    /// when it does: the one place that pairs methods with tasks.
+    /// when it does: the one place that pairs methods with tasks. Two ablations are names
+    /// of other runs on 4rooms; every other refusal comes from the method's parts
+    /// ([`MethodParts::unmet_on`]), not from its name.
     pub fn refusal_on(self, env: EnvName) -> Option<String> {
         let continuous = env.task_kind().is_some();
-        match self {
-            Method::Rc if continuous => {
+        if let Some(why) = self.alias_on(continuous) {
+            return Some(why.into());
+        }
+        match MethodParts::of(self, continuous).unmet_on(env)? {
+            Need::GridTask => {
+                // Not through `refusal_on`: two methods needing a grid would recurse.
                 let runs: Vec<&str> = Self::ALL
                     .into_iter()
-                    .filter(|&m| m != Method::Rc && m.refusal_on(env).is_none())
+                    .filter(|&m| {
+                        m.alias_on(continuous).is_none()
+                            && MethodParts::of(m, continuous).unmet_on(env).is_none()
+                    })
                     .map(Method::as_str)
                     .collect();
                 Some(format!("one of {} for {}", runs.join(", "), env.as_str()))
             }
+            Need::SacTask => Some(format!(
+                "a continuous task: {}'s backward reward is a learned model that only the SAC \
+                 trainer runs",
+                self.as_str()
+            )),
+            Need::Demonstrations => {
+                let with: Vec<&str> = EnvName::ALL
+                    .into_iter()
+                    .filter(|e| e.has_demos())
+                    .map(EnvName::as_str)
+                    .collect();
+                Some(format!(
+                    "a task with demonstrations ({}): {} learns from the forward demos' states",
+                    with.join(", "),
+                    self.as_str()
+                ))
+            }
+        }
+    }
+
+    /// Why this method's name is refused on 4rooms (`continuous` false): there the two
+    /// ablations name runs that other methods already are.
+    fn alias_on(self, continuous: bool) -> Option<&'static str> {
+        match self {
             Method::RiscNoBootstrap if !continuous => {
-                Some("a continuous task (for four-rooms use agent.bootstrap = \"terminal\")".into())
+                Some("a continuous task (for four-rooms use agent.bootstrap = \"terminal\")")
             }
             Method::RiscNoSwitching if !continuous => Some(
                 "a continuous task: on four-rooms it is the same run as fbrl (phases end only on \
-                 success or the phase limit and bootstrap as agent.bootstrap says), so use fbrl"
-                    .into(),
+                 success or the phase limit and bootstrap as agent.bootstrap says), so use fbrl",
             ),
-            Method::Medal | Method::Vaprl | Method::R3l if !continuous => Some(format!(
-                "a continuous task: {} is a SAC baseline of the paper's EARL experiments",
-                self.as_str()
-            )),
-            Method::Medal | Method::Vaprl if !env.has_demos() => Some(format!(
-                "a task with demonstrations (tabletop, tabletop-physics, door, peg): {} \
-                 learns from the forward demos' states",
-                self.as_str()
-            )),
-            Method::Risc
-            | Method::Fbrl
-            | Method::Naive
-            | Method::Rc
-            | Method::Episodic
-            | Method::RiscNoSwitching
-            | Method::RiscNoBootstrap
-            | Method::Medal
-            | Method::Vaprl
-            | Method::R3l => None,
+            _ => None,
         }
     }
 
