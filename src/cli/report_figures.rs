@@ -105,18 +105,7 @@ fn paper_method(method: &str) -> Option<&'static str> {
 
 /// The paper's 4rooms gap-curve name of our method.
 fn paper_gap_method(method: &str) -> Option<&'static str> {
-    match method.parse::<Method>().ok()? {
-        Method::Risc => Some("RISC"),
-        Method::Rc => Some("Reverse Curriculum"),
-        Method::Fbrl
-        | Method::Naive
-        | Method::Episodic
-        | Method::RiscNoSwitching
-        | Method::RiscNoBootstrap
-        | Method::Medal
-        | Method::Vaprl
-        | Method::R3l => None,
-    }
+    method.parse::<Method>().ok()?.row().gap_name
 }
 
 fn last_n_mean(curve: &[(f64, f64)], upto: f64) -> Option<f64> {

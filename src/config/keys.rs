@@ -124,7 +124,7 @@ fn unread(cfg: &ExperimentConfig, parts: &MethodParts) -> Vec<(&'static str, Str
             format!("{method} has no backward controller"),
         ));
     }
-    for m in [Method::Medal, Method::Vaprl, Method::R3l] {
+    for m in Method::with_own_table() {
         if cfg.method != m {
             out.push((
                 m.as_str(),

@@ -9,6 +9,7 @@
 
 mod keys;
 mod method;
+mod method_row;
 pub mod rlhive;
 mod slurm_options;
 mod sweep_plan;
@@ -17,6 +18,7 @@ pub use keys::WrittenKeys;
 pub use method::{
     BackwardReward, Directions, GoalChoice, MethodParts, Need, Relabel, Resets, Sharing, SwitchRule,
 };
+pub use method_row::{METHODS, MethodRow};
 pub use slurm_options::{SlurmOptions, check_sbatch_word};
 pub use sweep_plan::{RunSpec, SweepGroup, SweepPlan};
 
@@ -153,34 +155,17 @@ pub enum Method {
 }
 
 impl Method {
-    /// Every method.
-    pub const ALL: [Method; 10] = [
-        Method::Risc,
-        Method::Fbrl,
-        Method::Naive,
-        Method::Rc,
-        Method::Episodic,
-        Method::RiscNoSwitching,
-        Method::RiscNoBootstrap,
-        Method::Medal,
-        Method::Vaprl,
-        Method::R3l,
-    ];
+    /// Every method, in the method table's order ([`METHODS`]).
+    pub const ALL: [Method; METHODS.len()] = method_row::ALL;
+
+    /// The method's row of the method table.
+    pub fn row(self) -> &'static MethodRow {
+        &METHODS[self as usize]
+    }
 
     /// The CLI name.
     pub fn as_str(self) -> &'static str {
-        match self {
-            Method::Risc => "risc",
-            Method::Fbrl => "fbrl",
-            Method::Naive => "naive",
-            Method::Rc => "rc",
-            Method::Episodic => "episodic",
-            Method::RiscNoSwitching => "risc_no_switching",
-            Method::RiscNoBootstrap => "risc_no_bootstrap",
-            Method::Medal => "medal",
-            Method::Vaprl => "vaprl",
-            Method::R3l => "r3l",
-        }
+        self.row().name
     }
 
     /// Why this method does not run on task `env` (what is expected instead), or `None`
@@ -243,43 +228,21 @@ impl Method {
     /// The settings a method brings over any task's preset (`assets/configs/<method>.toml`,
     /// applied between the preset and the user's file), with its name.
     pub fn overlay(self) -> Option<(&'static str, &'static str)> {
-        match self {
-            Method::Medal => Some((
-                "assets/configs/medal.toml",
-                include_str!("../../assets/configs/medal.toml"),
-            )),
-            Method::Vaprl => Some((
-                "assets/configs/vaprl.toml",
-                include_str!("../../assets/configs/vaprl.toml"),
-            )),
-            Method::R3l => Some((
-                "assets/configs/r3l.toml",
-                include_str!("../../assets/configs/r3l.toml"),
-            )),
-            Method::Risc
-            | Method::Fbrl
-            | Method::Naive
-            | Method::Rc
-            | Method::Episodic
-            | Method::RiscNoSwitching
-            | Method::RiscNoBootstrap => None,
-        }
+        self.row().overlay
     }
 
     /// The method's colour (sRGB) in every figure and the playground's curves.
     pub fn colour(self) -> [u8; 3] {
-        match self {
-            Method::Risc => [31, 119, 180],
-            Method::Rc => [214, 39, 40],
-            Method::Fbrl => [44, 160, 44],
-            Method::Naive => [148, 103, 189],
-            Method::Episodic => [127, 127, 127],
-            Method::RiscNoSwitching => [23, 190, 207],
-            Method::RiscNoBootstrap => [188, 189, 34],
-            Method::Medal => [255, 127, 14],
-            Method::Vaprl => [140, 86, 75],
-            Method::R3l => [227, 119, 194],
-        }
+        self.row().colour
+    }
+
+    /// The methods with a config table of their own (`[medal]`, `[vaprl]`, `[r3l]`): those
+    /// with an overlay.
+    pub fn with_own_table() -> impl Iterator<Item = Method> {
+        METHODS
+            .iter()
+            .filter(|r| r.overlay.is_some())
+            .map(|r| r.method)
     }
 }
 
@@ -892,9 +855,7 @@ impl ExperimentConfig {
                 let name = line.trim().trim_matches(['[', ']']);
                 let own =
                     |m: Method| name == m.as_str() || name.starts_with(&format!("{}.", m.as_str()));
-                skipping = [Method::Medal, Method::Vaprl, Method::R3l]
-                    .into_iter()
-                    .any(|m| m != self.method && own(m));
+                skipping = Method::with_own_table().any(|m| m != self.method && own(m));
             }
             if !skipping {
                 out.push_str(line);

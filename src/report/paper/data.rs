@@ -30,19 +30,7 @@ pub mod methods {
     pub const NAIVE: &str = "Naive";
     /// The paper's name of our method on the EARL tasks (none for RC, a 4rooms method).
     pub fn of(method: crate::config::Method) -> Option<&'static str> {
-        use crate::config::Method;
-        match method {
-            Method::Risc => Some(RISC),
-            Method::RiscNoSwitching => Some(RISC_NO_SWITCHING),
-            Method::RiscNoBootstrap => Some(RISC_NO_BOOTSTRAP),
-            Method::Episodic => Some(EPISODIC),
-            Method::Fbrl => Some(FBRL),
-            Method::Naive => Some(NAIVE),
-            Method::Medal => Some(MEDAL),
-            Method::Vaprl => Some(VAPRL),
-            Method::R3l => Some(R3L),
-            Method::Rc => None,
-        }
+        method.row().earl_name
     }
 
     /// Display order of the per-environment table (`assets/results/paper/paper.md`).
