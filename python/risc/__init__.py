@@ -1,13 +1,14 @@
 """risc: reset-free RL with an intelligently switching controller (Patil et al., ICLR 2024).
 
 The tasks of the Rust implementation as Gymnasium environments (``gymnasium.make("risc/Tabletop-v0")``
-and so on, registered on import), EARL's interface (:mod:`risc.earl`), and the reset-free trainer
+and so on, registered on import; ``gymnasium.make_vec`` gives :class:`risc.vector.ContinuousVectorEnv`,
+N copies stepped in one call), EARL's interface (:mod:`risc.earl`), and the reset-free trainer
 (:func:`train`, which runs exactly what ``risc train`` runs, and :func:`load_run`).
 """
 
 from __future__ import annotations
 
-from . import _native
+from . import _native, vector
 from .envs import ContinuousGoalEnv, FourRoomsEnv, register_envs
 from .runs import Run, check_config, load_run, train
 
@@ -23,6 +24,7 @@ __all__ = [
     "load_run",
     "register_envs",
     "train",
+    "vector",
 ]
 
 TASKS, METHODS = (tuple(v) for v in _native.names())

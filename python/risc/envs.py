@@ -233,5 +233,8 @@ def register_envs() -> None:
             gym.register(id=env_id, entry_point="risc.envs:FourRoomsEnv")
         else:
             gym.register(
-                id=env_id, entry_point="risc.envs:ContinuousGoalEnv", kwargs={"task": task}
+                id=env_id,
+                entry_point="risc.envs:ContinuousGoalEnv",
+                vector_entry_point="risc.vector:ContinuousVectorEnv",
+                kwargs={"task": task},
             )

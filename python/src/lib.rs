@@ -52,12 +52,7 @@ fn check_len(what: &str, v: &[f32], want: usize) -> PyResult<()> {
             v.len()
         )));
     }
-    if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
-        return Err(PyValueError::new_err(format!(
-            "{what}: {bad} is not finite"
-        )));
-    }
-    Ok(())
+    check_finite(what, v)
 }
 
 /// A continuous task (tabletop, tabletop-physics, point-mass, door, peg, minitaur): state,
@@ -200,6 +195,124 @@ impl PyContinuousTask {
         }
         let scene = risc::env::scene::Scene::of(&self.task, goal.as_deref());
         render::scene(&scene, width, height).map_err(PyValueError::new_err)
+    }
+}
+
+/// Little-endian `f32`s from a byte buffer (`numpy.ndarray.tobytes()` of `float32`).
+fn floats(what: &str, bytes: &[u8], want: usize) -> PyResult<Vec<f32>> {
+    if bytes.len() != 4 * want {
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected {want} float32 values ({} bytes), got {} bytes",
+            4 * want,
+            bytes.len()
+        )));
+    }
+    let v: Vec<f32> = bytes
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    check_finite(what, &v)?;
+    Ok(v)
+}
+
+fn check_finite(what: &str, v: &[f32]) -> PyResult<()> {
+    match v.iter().find(|x| !x.is_finite()) {
+        Some(bad) => Err(PyValueError::new_err(format!(
+            "{what}: {bad} is not finite"
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// `n` copies of a continuous task stepped in one call (`risc.vector` drives it): each copy
+/// is what `ContinuousTask(task, reward_type)` is, so copy `i` reset with seed `s` and
+/// given the same actions follows the single task exactly.
+#[pyclass(name = "VectorTask", module = "risc._native")]
+struct PyVectorTask {
+    copies: Vec<PyContinuousTask>,
+}
+
+#[pymethods]
+impl PyVectorTask {
+    /// `VectorTask(task, reward_type, n)`.
+    #[new]
+    fn new(task: &str, reward_type: &str, n: usize) -> PyResult<Self> {
+        if n == 0 {
+            return Err(PyValueError::new_err("num_envs: 0: expected at least 1"));
+        }
+        let copies = (0..n)
+            .map(|_| PyContinuousTask::new(task, reward_type, 0))
+            .collect::<PyResult<Vec<_>>>()?;
+        Ok(Self { copies })
+    }
+
+    /// `(state, goal, action)` widths.
+    #[getter]
+    fn dims(&self) -> (usize, usize, usize) {
+        self.copies[0].dims()
+    }
+
+    /// The forward goals.
+    fn goal_states(&self) -> Vec<Vec<f32>> {
+        self.copies[0].goal_states()
+    }
+
+    /// Resets copy `i` with `seed` (as `ContinuousTask.reset(seed)`); its state.
+    fn reset_one(&mut self, i: usize, seed: u64) -> PyResult<Vec<f32>> {
+        let n = self.copies.len();
+        let copy = self
+            .copies
+            .get_mut(i)
+            .ok_or_else(|| PyValueError::new_err(format!("i: {i}: expected 0..{}", n - 1)))?;
+        Ok(copy.reset(Some(seed)))
+    }
+
+    /// Steps the copies whose `active` byte is non-zero with their row of `actions` (`n ×
+    /// action` float32, each clipped to `[−1, 1]` by the caller) and judges every copy's
+    /// state against its row of `goals` (`n × goal`). Returns the states (`n × state`
+    /// float32), rewards (`n` float32) and successes (`n` bytes, 0 or 1) as bytes.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &[u8],
+        goals: &[u8],
+        active: &[u8],
+    ) -> PyResult<(
+        Bound<'py, pyo3::types::PyBytes>,
+        Bound<'py, pyo3::types::PyBytes>,
+        Bound<'py, pyo3::types::PyBytes>,
+    )> {
+        let n = self.copies.len();
+        let d = self.copies[0].task.dims();
+        let actions = floats("actions", actions, n * d.action)?;
+        let goals = floats("goals", goals, n * d.goal)?;
+        if active.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "active: expected {n} bytes, got {}",
+                active.len()
+            )));
+        }
+        let mut states = Vec::with_capacity(4 * n * d.obs);
+        let mut rewards = Vec::with_capacity(4 * n);
+        let mut success = Vec::with_capacity(n);
+        for (i, copy) in self.copies.iter_mut().enumerate() {
+            let state = if active[i] != 0 {
+                copy.task.step(&actions[i * d.action..(i + 1) * d.action])
+            } else {
+                copy.task.state()
+            };
+            let goal = &goals[i * d.goal..(i + 1) * d.goal];
+            rewards.extend_from_slice(&copy.task.reward(&state, goal).to_le_bytes());
+            success.push(u8::from(copy.task.success(&state, goal)));
+            for x in state {
+                states.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        Ok((
+            pyo3::types::PyBytes::new(py, &states),
+            pyo3::types::PyBytes::new(py, &rewards),
+            pyo3::types::PyBytes::new(py, &success),
+        ))
     }
 }
 
@@ -486,6 +599,7 @@ fn build() -> &'static str {
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyContinuousTask>()?;
     m.add_class::<PyFourRooms>()?;
+    m.add_class::<PyVectorTask>()?;
     m.add_function(wrap_pyfunction!(train, m)?)?;
     m.add_function(wrap_pyfunction!(check_config, m)?)?;
     m.add_function(wrap_pyfunction!(run_config, m)?)?;

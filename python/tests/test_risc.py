@@ -16,7 +16,7 @@ from gymnasium.utils.env_checker import check_env
 
 import risc
 from risc.earl import EARLEnvs
-from risc.envs import ENV_IDS
+from risc.envs import ENV_IDS, ContinuousGoalEnv
 
 RISC_BIN = os.environ.get("RISC_BIN", "risc")
 REPO = Path(__file__).resolve().parents[2]
@@ -111,6 +111,36 @@ def test_version_names_the_build_like_the_cli():
     name, version = cli.stdout.split()
     assert name == "risc" and risc.__version__ == version
     assert risc.build().startswith(f"risc {version} (") and risc.build().endswith(")")
+
+
+@pytest.mark.parametrize("task", ["tabletop", "door", "minitaur", "point-mass"])
+def test_the_vector_env_is_gymnasiums_sync_vector_env_of_the_single_envs(task):
+    n, horizon = 4, 25
+    env_id = next(k for k, v in ENV_IDS.items() if v == task)
+    vec = gym.make_vec(env_id, num_envs=n, max_episode_steps=horizon)
+    assert isinstance(vec, risc.vector.ContinuousVectorEnv)
+    ref = gym.vector.SyncVectorEnv(
+        [lambda: ContinuousGoalEnv(task, max_episode_steps=horizon) for _ in range(n)],
+        autoreset_mode=gym.vector.AutoresetMode.NEXT_STEP,
+    )
+    assert vec.single_observation_space == ref.single_observation_space
+    assert vec.single_action_space == ref.single_action_space
+    (o1, i1), (o2, i2) = vec.reset(seed=5), ref.reset(seed=5)
+    assert np.array_equal(o1, o2) and np.array_equal(i1["is_success"], i2["is_success"])
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(3 * horizon):
+        a = rng.uniform(-1, 1, size=vec.action_space.shape).astype(np.float32)
+        got, want = vec.step(a), ref.step(a)
+        for x, y, what in zip(got[:4], want[:4], ["obs", "reward", "terminated", "truncated"]):
+            assert x.dtype == y.dtype and np.array_equal(x, y), what
+        assert np.array_equal(got[4]["is_success"], want[4]["is_success"])
+        ends += int(np.sum(got[2] | got[3]))
+    assert ends >= 2 * n, "the autoreset path was taken"
+    with pytest.raises(ValueError, match="actions"):
+        vec.step(np.zeros((n + 1, vec.single_action_space.shape[0]), dtype=np.float32))
+    with pytest.raises(ValueError, match="num_envs"):
+        risc.vector.ContinuousVectorEnv(task, 0)
 
 
 def _small_4rooms():
