@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from . import _native, vector
 from .envs import ContinuousGoalEnv, FourRoomsEnv, register_envs
-from .runs import Run, check_config, load_run, train
+from .runs import Run, check_config, load_run, load_runs, score, score_matrices, train
 
 __all__ = [
     "__version__",
@@ -22,7 +22,10 @@ __all__ = [
     "build",
     "check_config",
     "load_run",
+    "load_runs",
     "register_envs",
+    "score",
+    "score_matrices",
     "train",
     "vector",
 ]

@@ -144,3 +144,70 @@ def load_run(path: PathLike) -> Run:
         summary=summary,
         config=json.loads(_native.run_config(p)),
     )
+
+
+def load_runs(paths: Union[PathLike, Sequence[PathLike]]) -> List[Run]:
+    """Every run directory among ``paths``, in path order. A directory that is not a run
+    (a sweep's output) stands for the run directories inside it, as ``risc report`` reads it."""
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    out: List[Run] = []
+    for path in paths:
+        p = os.fspath(path)
+        if os.path.exists(os.path.join(p, "config.toml")):
+            out.append(load_run(p))
+            continue
+        if not os.path.isdir(p):
+            raise FileNotFoundError(f"{p}: no such run or sweep directory")
+        inner = sorted(
+            os.path.join(p, d)
+            for d in os.listdir(p)
+            if os.path.exists(os.path.join(p, d, "config.toml"))
+        )
+        if not inner:
+            raise FileNotFoundError(f"{p}: holds no run directory (no */config.toml)")
+        out.extend(load_run(d) for d in inner)
+    return out
+
+
+def score(run: Run, upto: Optional[int] = None, last: int = 5) -> float:
+    """A run's score as ``risc report`` gives it: the mean of its last ``last`` evaluations at
+    or before step ``upto`` (all by default) of eval success, or of the return on the walker
+    (the paper scores Minitaur by return)."""
+    key = "return" if run.config.get("env") == "minitaur" else "success"
+    values = [e[key] for e in run.eval if upto is None or e["step"] <= upto]
+    if not values:
+        raise ValueError(f"{run.path}: no evaluation at or before step {upto}")
+    tail = values[-last:]
+    return float(sum(tail) / len(tail))
+
+
+def score_matrices(
+    runs: Union[PathLike, Sequence[Union[PathLike, Run]]],
+    upto: Optional[int] = None,
+    last: int = 5,
+) -> Dict[str, "Any"]:
+    """Method → a ``(runs per task, tasks)`` array of :func:`score` values, tasks in name
+    order and runs in seed order: the dict ``rliable.library.get_interval_estimates`` takes.
+    Every task of a method must have the same number of runs (a ``ValueError`` names them)."""
+    import numpy as np
+
+    if isinstance(runs, (str, os.PathLike)):
+        runs = [runs]
+    loaded: List[Run] = []
+    for r in runs:
+        loaded.extend([r] if isinstance(r, Run) else load_runs(r))
+    by_method: Dict[str, Dict[str, List[tuple]]] = {}
+    for r in loaded:
+        method, task = r.config["method"], r.config["env"]
+        by_method.setdefault(method, {}).setdefault(task, []).append(
+            (r.config.get("seed", 0), score(r, upto, last))
+        )
+    out = {}
+    for method, tasks in sorted(by_method.items()):
+        counts = {t: len(v) for t, v in tasks.items()}
+        if len(set(counts.values())) != 1:
+            raise ValueError(f"{method}: tasks have different numbers of runs: {counts}")
+        columns = [[s for _, s in sorted(tasks[t])] for t in sorted(tasks)]
+        out[method] = np.array(columns, dtype=np.float64).T
+    return out

@@ -65,6 +65,28 @@ def test_rliable_agrees_with_risc_report(figure):
         assert abs(lo - rlo) <= tol and abs(hi - rhi) <= tol, (m, metric, (lo, hi), (rlo, rhi))
 
 
+def test_score_matrices_are_what_rliable_takes_from_run_directories():
+    import risc
+
+    viewer = NUMBERS.parents[1] / "interactive-search" / "viewer"
+    runs = risc.load_runs(viewer)
+    assert len(runs) == 4
+    matrices = risc.score_matrices(viewer)
+    assert sorted(matrices) == ["fbrl", "risc"]
+    for method, m in matrices.items():
+        assert m.shape == (1, 2), method  # one seed; door, tabletop
+        for j, task in enumerate(["door", "tabletop"]):
+            (run,) = [r for r in runs if r.config["method"] == method and r.config["env"] == task]
+            evals = pd.read_csv(Path(run.path) / "eval.csv")
+            assert m[0, j] == pytest.approx(evals["success"].tail(5).mean(), abs=1e-12)
+    points, cis = rly.get_interval_estimates(
+        matrices, lambda x: np.array([metrics.aggregate_mean(x)]), reps=50
+    )
+    assert set(points) == {"fbrl", "risc"} and cis["risc"].shape == (2, 1)
+    with pytest.raises(ValueError, match="different numbers of runs"):
+        risc.score_matrices(runs + runs[:1])
+
+
 if __name__ == "__main__":
     for figure, title in [("fig4", "Figure 4 (left)"), ("fig6", "Figure 6")]:
         print(f"### {title}: IQM and mean of normalised scores, 95 % stratified-bootstrap CIs\n")
