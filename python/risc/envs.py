@@ -41,6 +41,21 @@ def _rgb(data: bytes, width: int, height: int) -> np.ndarray:
     return np.frombuffer(bytes(data), dtype=np.uint8).reshape(height, width, 3).copy()
 
 
+def goal_spaces(obs_dim: int, goal_dim: int, act_dim: int):
+    """A continuous task's observation space (``state ⊕ goal``) and action space (``[-1, 1]``)."""
+    observation = spaces.Box(-np.inf, np.inf, shape=(obs_dim + goal_dim,), dtype=np.float32)
+    return observation, spaces.Box(-1.0, 1.0, shape=(act_dim,), dtype=np.float32)
+
+
+def episode_horizon(task: str, max_episode_steps: Optional[int]) -> int:
+    """``max_episode_steps``, by default the task's EARL eval horizon; positive."""
+    if max_episode_steps is None:
+        max_episode_steps = _native.horizons(task)[1]
+    if max_episode_steps <= 0:
+        raise ValueError(f"max_episode_steps: {max_episode_steps}: expected a positive number")
+    return int(max_episode_steps)
+
+
 class ContinuousGoalEnv(gym.Env):
     """A continuous task of ``risc`` as a goal-conditioned Gymnasium env (see the module docs)."""
 
@@ -60,16 +75,9 @@ class ContinuousGoalEnv(gym.Env):
         self.task_name = task
         obs_dim, goal_dim, act_dim = self._task.dims
         self._obs_dim, self._goal_dim = obs_dim, goal_dim
-        self.observation_space = spaces.Box(
-            -np.inf, np.inf, shape=(obs_dim + goal_dim,), dtype=np.float32
-        )
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(act_dim,), dtype=np.float32)
+        self.observation_space, self.action_space = goal_spaces(obs_dim, goal_dim, act_dim)
         self._goals = np.asarray(self._task.goal_states(), dtype=np.float32)
-        if max_episode_steps is None:
-            max_episode_steps = _native.horizons(task)[1]
-        if max_episode_steps <= 0:
-            raise ValueError(f"max_episode_steps: {max_episode_steps}: expected a positive number")
-        self.max_episode_steps = int(max_episode_steps)
+        self.max_episode_steps = episode_horizon(task, max_episode_steps)
         self.terminate_on_success = terminate_on_success
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: {render_mode!r}: expected None or 'rgb_array'")

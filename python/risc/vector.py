@@ -17,12 +17,12 @@ from __future__ import annotations
 from typing import Any, List, Optional, Sequence, Union
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _native
+from .envs import episode_horizon, goal_spaces
 
 
 class ContinuousVectorEnv(VectorEnv):
@@ -47,17 +47,12 @@ class ContinuousVectorEnv(VectorEnv):
         self.num_envs = num_envs
         obs_dim, goal_dim, act_dim = self._vec.dims
         self._obs_dim, self._goal_dim, self._act_dim = obs_dim, goal_dim, act_dim
-        self.single_observation_space = spaces.Box(
-            -np.inf, np.inf, shape=(obs_dim + goal_dim,), dtype=np.float32
+        self.single_observation_space, self.single_action_space = goal_spaces(
+            obs_dim, goal_dim, act_dim
         )
-        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(act_dim,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
-        if max_episode_steps is None:
-            max_episode_steps = _native.horizons(task)[1]
-        if max_episode_steps <= 0:
-            raise ValueError(f"max_episode_steps: {max_episode_steps}: expected a positive number")
-        self.max_episode_steps = int(max_episode_steps)
+        self.max_episode_steps = episode_horizon(task, max_episode_steps)
         self.terminate_on_success = terminate_on_success
         self._goal_table = np.asarray(self._vec.goal_states(), dtype=np.float32)
         self._rngs: List[Optional[np.random.Generator]] = [None] * num_envs

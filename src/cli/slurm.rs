@@ -130,14 +130,7 @@ fn sbatch_lines(sweep: &Sweep, opts: &SlurmOptions, t: &Target, count: usize) ->
         "--ntasks=1".into(),
         format!("--cpus-per-task={}", opts.cpus_per_run.unwrap_or(1)),
     ];
-    let optional = [
-        ("partition", &opts.partition),
-        ("account", &opts.account),
-        ("qos", &opts.qos),
-        ("time", &opts.time_limit),
-        ("mem", &opts.memory),
-    ];
-    for (flag, value) in optional {
+    for (flag, _, value) in opts.word_options() {
         if let Some(v) = value {
             lines.push(format!("--{flag}={v}"));
         }

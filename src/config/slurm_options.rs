@@ -49,19 +49,23 @@ pub fn check_sbatch_word(key: &str, value: &str) -> Result<()> {
 }
 
 impl SlurmOptions {
+    /// The one-word `#SBATCH` options: `(sbatch flag, key in [slurm], value)`.
+    pub fn word_options(&self) -> [(&'static str, &'static str, Option<&str>); 5] {
+        [
+            ("partition", "partition", self.partition.as_deref()),
+            ("account", "account", self.account.as_deref()),
+            ("qos", "qos", self.qos.as_deref()),
+            ("time", "time_limit", self.time_limit.as_deref()),
+            ("mem", "memory", self.memory.as_deref()),
+        ]
+    }
+
     /// Refuses values that `sbatch` would misread or that would break the script.
     ///
     /// # Errors
     /// [`Error::Config`] naming the field.
     pub fn validate(&self) -> Result<()> {
-        let words = [
-            ("partition", &self.partition),
-            ("account", &self.account),
-            ("qos", &self.qos),
-            ("time_limit", &self.time_limit),
-            ("memory", &self.memory),
-        ];
-        for (field, value) in words {
+        for (_, field, value) in self.word_options() {
             if let Some(v) = value {
                 check_sbatch_word(&format!("slurm.{field}"), v)?;
             }
