@@ -146,34 +146,52 @@ fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
 }
 
-/// Every complete config this repository holds: the committed runs' `config.toml`s.
-fn complete_configs() -> Vec<String> {
-    [GRID_RUN, SAC_RUN]
-        .iter()
-        .map(|d| std::fs::read_to_string(root().join(d).join("config.toml")).expect("committed"))
-        .collect()
+/// The committed inputs the cases damage, read from disk once per process.
+struct Fixtures {
+    /// The committed runs' complete `config.toml`s.
+    configs: Vec<String>,
+    /// Every committed sweep plan.
+    plans: Vec<String>,
+    /// The original's five YAML configs.
+    yamls: Vec<String>,
+    /// The 4rooms run's files and the SAC run's.
+    grid_run: Vec<RunFile>,
+    sac_run: Vec<RunFile>,
+    /// The 4rooms run's `phases.csv`, gunzipped.
+    phases: String,
 }
 
-fn sweep_plans() -> Vec<String> {
-    let mut plans: Vec<String> = std::fs::read_dir(root().join("assets/sweeps"))
-        .expect("committed plans")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .map(|p| std::fs::read_to_string(p).expect("readable"))
-        .collect();
-    plans.sort();
-    assert!(plans.len() >= 5, "the committed sweep plans");
-    plans
-}
-
-fn yamls() -> Vec<String> {
-    ["risc_4r", "risc_tm", "risc_sd", "risc_sp", "risc_minitaur"]
-        .iter()
-        .map(|n| {
-            std::fs::read_to_string(root().join(format!("assets/rlhive/{n}.yaml")))
-                .expect("committed")
-        })
-        .collect()
+fn fixtures() -> &'static Fixtures {
+    static F: std::sync::OnceLock<Fixtures> = std::sync::OnceLock::new();
+    F.get_or_init(|| {
+        let read = |p: PathBuf| std::fs::read_to_string(&p).expect("committed");
+        let mut plans: Vec<String> = std::fs::read_dir(root().join("assets/sweeps"))
+            .expect("committed plans")
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .map(read)
+            .collect();
+        plans.sort();
+        assert!(plans.len() >= 5, "the committed sweep plans");
+        let gz = std::fs::read(root().join(GRID_RUN).join("phases.csv.gz")).expect("committed");
+        let mut phases = String::new();
+        std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(&gz[..]), &mut phases)
+            .expect("gzip");
+        Fixtures {
+            configs: [GRID_RUN, SAC_RUN]
+                .iter()
+                .map(|d| read(root().join(d).join("config.toml")))
+                .collect(),
+            plans,
+            yamls: ["risc_4r", "risc_tm", "risc_sd", "risc_sp", "risc_minitaur"]
+                .iter()
+                .map(|n| read(root().join(format!("assets/rlhive/{n}.yaml"))))
+                .collect(),
+            grid_run: run_files(GRID_RUN),
+            sac_run: run_files(SAC_RUN),
+            phases,
+        }
+    })
 }
 
 proptest! {
@@ -182,7 +200,7 @@ proptest! {
     /// A damaged `config.toml` (a run directory's, or `--config`'s) is read or refused.
     #[test]
     fn damaged_complete_configs(which in 0..2usize, e in edits()) {
-        let cfg = &complete_configs()[which];
+        let cfg = &fixtures().configs[which];
         let _ = ExperimentConfig::from_toml(&text(&apply(cfg.as_bytes(), &e)), "fuzz.toml");
     }
 
@@ -227,7 +245,7 @@ proptest! {
     /// A damaged sweep plan (any committed one) parses and expands, or is refused.
     #[test]
     fn damaged_sweep_plans(which in any::<prop::sample::Index>(), e in edits()) {
-        let plans = sweep_plans();
+        let plans = &fixtures().plans;
         let plan = &plans[which.index(plans.len())];
         if let Ok(p) = SweepPlan::parse(&text(&apply(plan.as_bytes(), &e)), "fuzz.toml") {
             prop_assert_eq!(p.expand().len() as u64, p.run_count().expect("checked"));
@@ -237,15 +255,14 @@ proptest! {
     /// The original's YAML configs, damaged, convert or are refused.
     #[test]
     fn damaged_rlhive_yaml(which in 0..5usize, e in edits()) {
-        let y = &yamls()[which];
+        let y = &fixtures().yamls[which];
         let _ = from_rlhive_yaml(&text(&apply(y.as_bytes(), &e)), "fuzz.yaml");
     }
 
     /// Damaged run files parse or are refused, one reader at a time.
     #[test]
     fn damaged_run_records(e in edits()) {
-        let files = run_files(GRID_RUN);
-        for f in &files {
+        for f in &fixtures().grid_run {
             let damaged = text(&apply(&f.bytes, &e));
             match f.name.as_str() {
                 "eval.csv" => { let _ = parse_evals(&f.name, &damaged); }
@@ -253,21 +270,15 @@ proptest! {
                 _ => {}
             }
         }
-        let phases = std::fs::read(root().join(GRID_RUN).join("phases.csv.gz")).expect("committed");
-        let plain = {
-            use std::io::Read;
-            let mut s = String::new();
-            flate2::read::GzDecoder::new(&phases[..]).read_to_string(&mut s).expect("gzip");
-            s
-        };
-        let _ = parse_phases("phases.csv", &text(&apply(plain.as_bytes(), &e)));
+        let _ = parse_phases("phases.csv", &text(&apply(fixtures().phases.as_bytes(), &e)));
     }
 
     /// A run whose files were damaged (any one of them, gzip and snapshots included) opens
     /// or is refused naming the file: what the viewer gets from a drop or a download.
     #[test]
     fn damaged_runs(sac in any::<bool>(), which in any::<prop::sample::Index>(), e in edits()) {
-        let mut files = run_files(if sac { SAC_RUN } else { GRID_RUN });
+        let f = fixtures();
+        let mut files = if sac { f.sac_run.clone() } else { f.grid_run.clone() };
         let i = which.index(files.len());
         files[i].bytes = apply(&files[i].bytes, &e);
         let _ = RecordedRun::from_files("fuzz", &files);
@@ -276,8 +287,7 @@ proptest! {
     /// A damaged snapshot whose header and checksum were made to match reaches the decoder.
     #[test]
     fn damaged_snapshots(e in edits()) {
-        let files = run_files(SAC_RUN);
-        let snap = files.iter().find(|f| f.name.ends_with(".bin")).expect("a snapshot");
+        let snap = fixtures().sac_run.iter().find(|f| f.name.ends_with(".bin")).expect("a snapshot");
         let bytes = reseal(&snap.bytes, SNAPSHOT_HEADER, &e);
         let _ = Snapshot::from_bytes(&bytes, "fuzz.bin");
     }
