@@ -1,5 +1,6 @@
 //! Contract of `risc train` run directories: the same config and seed give byte-identical
-//! `eval.csv`, `phases.csv`, `fig3.jsonl` and `summary.json` (wall-clock fields aside), also
+//! `eval.csv`, `phases.csv`, `fig3.jsonl` and `summary.json` (wall-clock fields aside) and
+//! the same TensorBoard events in `tb/` (wall times aside), also
 //! with `--threads 2`; a run killed with SIGKILL or interrupted with Ctrl-C and resumed
 //! gives the same bytes as an uninterrupted one; corrupt checkpoints and bad config values
 //! are refused with errors that name the problem, and nothing already written is lost; a
@@ -85,7 +86,30 @@ fn deterministic_summary(dir: &Path) -> serde_json::Value {
     v
 }
 
+/// The events of a run's `tb/` (one file) without their wall times: what two runs of one
+/// seed share.
+fn tensorboard_events(dir: &Path) -> Vec<risc::metrics::tensorboard::Event> {
+    use risc::metrics::tensorboard::{event_files, read_events};
+    let files = event_files(&dir.join("tb")).expect("tb/");
+    assert_eq!(files.len(), 1, "one event file in {}", dir.display());
+    let mut events = read_events(&files[0]).expect("events decode");
+    for e in &mut events {
+        e.wall_time = 0.0;
+    }
+    events
+}
+
 fn assert_same_outputs(a: &Path, b: &Path) {
+    let (x, y) = (tensorboard_events(a), tensorboard_events(b));
+    assert!(x.len() > 50, "{} events", x.len());
+    assert!(
+        x == y,
+        "tb/ differs between {} and {} ({} and {} events)",
+        a.display(),
+        b.display(),
+        x.len(),
+        y.len()
+    );
     for f in ["eval.csv", "phases.csv", "fig3.jsonl", "config.toml"] {
         let x = std::fs::read(a.join(f)).expect("read a");
         let y = std::fs::read(b.join(f)).expect("read b");
@@ -231,6 +255,7 @@ fn bad_config_values_name_the_key() {
         ("agent.batch_size=0", "agent.batch_size"),
         ("agent.representation_net.channels=[]", "channels"),
         ("method=dqn", "method"),
+        ("tensorboard_frequency=0", "tensorboard_frequency"),
     ] {
         let dir = scratch("bad");
         let out = risc()
@@ -270,6 +295,32 @@ fn bad_config_values_name_the_key() {
             "{args:?}: {err}"
         );
     }
+}
+
+#[test]
+fn tensorboard_off_writes_no_event_file_and_refuses_its_frequency() {
+    let dir = scratch("tb-off");
+    assert_success(train(&dir, 300, &["--set", "tensorboard=false"]));
+    assert!(dir.join("eval.csv").exists() && !dir.join("tb").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = train(
+        &dir,
+        300,
+        &[
+            "--set",
+            "tensorboard=false",
+            "--set",
+            "tensorboard_frequency=500",
+        ],
+    )
+    .output()
+    .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("tensorboard_frequency"),
+        "{err}"
+    );
+    assert!(!dir.exists(), "nothing written for a rejected config");
 }
 
 #[test]

@@ -131,7 +131,7 @@ pub enum ActMode {
 }
 
 /// What one `update` call did.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct UpdateStats {
     /// Whether a gradient step was taken.
     pub learned: bool,
@@ -317,6 +317,9 @@ pub struct GridDqn {
     target_update: PeriodicSchedule,
     act_rng: Rng,
     replay_rng: Rng,
+    /// The last gradient step's losses (what TensorBoard logs; `learned` false before the
+    /// first).
+    last_update: UpdateStats,
     #[serde(skip)]
     batch: Vec<GridTransition>,
     #[serde(skip)]
@@ -357,6 +360,7 @@ impl GridDqn {
             target_update: PeriodicSchedule::new(config.target_net_update_period),
             act_rng,
             replay_rng,
+            last_update: UpdateStats::default(),
             batch: Vec::new(),
             threads: 1,
             config: config.clone(),
@@ -495,6 +499,11 @@ impl GridDqn {
         self.replay.add(tr);
     }
 
+    /// The last gradient step's losses (`learned` false before the first).
+    pub fn last_update(&self) -> UpdateStats {
+        self.last_update
+    }
+
     /// Adds a transition and, when the schedules say so, learns (see the module docs).
     pub fn update(&mut self, tr: GridTransition) -> UpdateStats {
         {
@@ -504,6 +513,7 @@ impl GridDqn {
         let mut stats = UpdateStats::default();
         if self.learn.update() && !self.replay.is_empty() {
             stats = self.learn_step();
+            self.last_update = stats;
         }
         if self.target_update.update() {
             let _z = zone(Zone::Target);

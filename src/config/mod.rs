@@ -354,6 +354,12 @@ pub struct ExperimentConfig {
     /// and the success critics in half precision) every this many train steps, at step 0
     /// and at the end; 0 = none (default 50 000).
     pub snapshot_frequency: u64,
+    /// Write TensorBoard event files to `tb/` of the run directory: every row of the CSVs,
+    /// the Figure 3 maps as images, and a periodic summary (default true).
+    pub tensorboard: bool,
+    /// The periodic TensorBoard summary (switch rate, counts, the agents' losses and α,
+    /// the baselines' diagnostics) every this many train steps (default 1 000).
+    pub tensorboard_frequency: u64,
     /// Separate forward and backward agents, each with its own replay (default true for
     /// 4rooms, `separate_agents` in `risc_4r.yaml`).
     pub separate_agents: bool,
@@ -401,6 +407,8 @@ impl Default for ExperimentConfig {
             visitation_window: 2_000,
             checkpoint_frequency: 10_000,
             snapshot_frequency: 50_000,
+            tensorboard: true,
+            tensorboard_frequency: 1_000,
             separate_agents: true,
             agent: DqnConfig::default(),
             switcher: SwitcherConfig::default(),
@@ -895,6 +903,15 @@ impl ExperimentConfig {
         positive("test_max_steps", self.test_max_steps as u64)?;
         positive("vis_frequency", self.vis_frequency)?;
         positive("visitation_window", self.visitation_window as u64)?;
+        positive("tensorboard_frequency", self.tensorboard_frequency)?;
+        if !self.tensorboard && self.tensorboard_frequency != Self::default().tensorboard_frequency
+        {
+            return Err(Error::config(
+                "tensorboard_frequency",
+                self.tensorboard_frequency,
+                "no value with tensorboard = false (nothing would read it)",
+            ));
+        }
         self.validate_agent()
     }
 

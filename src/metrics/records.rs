@@ -102,6 +102,10 @@ pub struct Timing {
     pub cpu_ms_per_step: f64,
     /// Peak resident memory in MB (`VmHWM`).
     pub peak_rss_mb: f64,
+    /// Wall seconds of this process spent writing `tb/` (part of `wall_seconds`; 0 with
+    /// `tensorboard = false`).
+    #[serde(default)]
+    pub tensorboard_seconds: f64,
 }
 
 /// `summary.json`.

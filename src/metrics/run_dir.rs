@@ -107,7 +107,7 @@ impl RunDir {
         write_atomic(&dir.join("config.toml"), &(header + &config.to_toml()))?;
         let run = Run::new(config)?;
         let snapshots = run.config().snapshot_frequency > 0;
-        let mut files = RunFiles::create(dir, run.has_fig3(), snapshots)?;
+        let mut files = RunFiles::create(dir, &run)?;
         if snapshots {
             files.snapshot(&run.snapshot())?;
         }
@@ -159,8 +159,7 @@ impl RunDir {
         } else {
             None
         };
-        let with_snapshots = ckpt.trainer.config().snapshot_frequency > 0;
-        let files = RunFiles::resume(dir, ckpt.offsets, ckpt.trainer.has_fig3(), with_snapshots)?;
+        let files = RunFiles::resume(dir, ckpt.offsets, &ckpt.trainer)?;
         tracing::info!(
             step = ckpt.trainer.steps_done(),
             kind = ckpt.kind,
@@ -251,6 +250,9 @@ impl RunDir {
             }
             progress(&self.run, &report);
             let s = self.run.steps_done();
+            if cfg.tensorboard && s.is_multiple_of(cfg.tensorboard_frequency) {
+                self.files.periodic(s, &self.run)?;
+            }
             if cfg.snapshot_frequency > 0
                 && (s.is_multiple_of(cfg.snapshot_frequency) || s == cfg.train_steps)
             {
@@ -278,6 +280,7 @@ impl RunDir {
                 updates_per_second: updates / wall.max(1e-9),
                 cpu_ms_per_step: 1000.0 * cpu / steps.max(1.0),
                 peak_rss_mb: process::peak_rss_mb(),
+                tensorboard_seconds: self.files.tensorboard_seconds(),
             },
         );
         self.checkpoint()?;

@@ -1,8 +1,9 @@
 //! Append-only metric files of a run directory, with checkpointable offsets.
 
 use super::records::{EvalRecord, Fig3Record, PhaseRecord};
+use super::tensorboard::{TensorBoardCursor, TensorBoardLog};
 use crate::error::{Error, Result};
-use crate::run::Snapshot;
+use crate::run::{Run, Snapshot};
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -19,6 +20,8 @@ pub struct FileOffsets {
     pub fig3: u64,
     /// `snapshots/index.csv`.
     pub snapshots: u64,
+    /// `tb/`'s event file.
+    pub tensorboard: TensorBoardCursor,
 }
 
 /// The header of `snapshots/index.csv`.
@@ -39,6 +42,8 @@ pub struct RunFiles {
     fig3: Option<File>,
     /// `snapshots/index.csv`, for runs that take policy snapshots.
     snapshots: Option<File>,
+    /// `tb/`, unless the run's config turns TensorBoard off.
+    tensorboard: Option<TensorBoardLog>,
     offsets: FileOffsets,
 }
 
@@ -61,6 +66,10 @@ fn open_append(path: &Path, truncate_to: Option<u64>) -> Result<File> {
     Ok(f)
 }
 
+fn takes_snapshots(run: &Run) -> bool {
+    run.config().snapshot_frequency > 0
+}
+
 /// `snapshots/index.csv` (creating `snapshots/`), truncated to `len`.
 fn open_snapshot_index(dir: &Path, len: u64) -> Result<File> {
     let sub = dir.join("snapshots");
@@ -69,21 +78,31 @@ fn open_snapshot_index(dir: &Path, len: u64) -> Result<File> {
 }
 
 impl RunFiles {
-    /// Creates the files of a new run (with headers); `fig3.jsonl` only `with_fig3`,
-    /// `snapshots/` only `with_snapshots`.
+    /// Creates the files of a new run of `run` (with headers): `fig3.jsonl` for a task
+    /// with Figure 3 maps, `snapshots/` for a run that takes snapshots, `tb/` unless its
+    /// config turns TensorBoard off.
     ///
     /// # Errors
     /// I/O errors with the path.
-    pub fn create(dir: &Path, with_fig3: bool, with_snapshots: bool) -> Result<Self> {
+    pub fn create(dir: &Path, run: &Run) -> Result<Self> {
         let fig3 = dir.join("fig3.jsonl");
+        let tensorboard = run
+            .config()
+            .tensorboard
+            .then(|| TensorBoardLog::create(&dir.join("tb"), run.fig3_cells()))
+            .transpose()?;
         let mut files = Self {
             dir: dir.to_path_buf(),
             eval: open_append(&dir.join("eval.csv"), Some(0))?,
             phases: open_append(&dir.join("phases.csv"), Some(0))?,
-            fig3: with_fig3.then(|| open_append(&fig3, Some(0))).transpose()?,
-            snapshots: with_snapshots
+            fig3: run
+                .has_fig3()
+                .then(|| open_append(&fig3, Some(0)))
+                .transpose()?,
+            snapshots: takes_snapshots(run)
                 .then(|| open_snapshot_index(dir, 0))
                 .transpose()?,
+            tensorboard,
             offsets: FileOffsets::default(),
         };
         files.write_eval_raw(EvalRecord::HEADER)?;
@@ -94,34 +113,63 @@ impl RunFiles {
         Ok(files)
     }
 
-    /// Re-opens the files of a run being resumed, truncated to the checkpoint's offsets.
+    /// Re-opens the files of `run` being resumed, truncated to the checkpoint's offsets.
     ///
     /// # Errors
     /// If a file is shorter than its offset (it was damaged) or on I/O errors.
-    pub fn resume(
-        dir: &Path,
-        offsets: FileOffsets,
-        with_fig3: bool,
-        with_snapshots: bool,
-    ) -> Result<Self> {
+    pub fn resume(dir: &Path, offsets: FileOffsets, run: &Run) -> Result<Self> {
         let fig3 = dir.join("fig3.jsonl");
+        let tb = dir.join("tb");
+        let tensorboard = run
+            .config()
+            .tensorboard
+            .then(|| TensorBoardLog::resume(&tb, offsets.tensorboard, run.fig3_cells()))
+            .transpose()?;
         Ok(Self {
             dir: dir.to_path_buf(),
             eval: open_append(&dir.join("eval.csv"), Some(offsets.eval))?,
             phases: open_append(&dir.join("phases.csv"), Some(offsets.phases))?,
-            fig3: with_fig3
+            fig3: run
+                .has_fig3()
                 .then(|| open_append(&fig3, Some(offsets.fig3)))
                 .transpose()?,
-            snapshots: with_snapshots
+            snapshots: takes_snapshots(run)
                 .then(|| open_snapshot_index(dir, offsets.snapshots))
                 .transpose()?,
+            tensorboard,
             offsets,
         })
     }
 
     /// Current offsets (to store in a checkpoint).
     pub fn offsets(&self) -> FileOffsets {
-        self.offsets
+        FileOffsets {
+            tensorboard: self
+                .tensorboard
+                .as_ref()
+                .map(TensorBoardLog::cursor)
+                .unwrap_or_default(),
+            ..self.offsets
+        }
+    }
+
+    /// Wall seconds this process spent writing `tb/` (0 without it).
+    pub fn tensorboard_seconds(&self) -> f64 {
+        self.tensorboard
+            .as_ref()
+            .map_or(0.0, TensorBoardLog::seconds)
+    }
+
+    /// The periodic TensorBoard summary of `run` at `step` ([`TensorBoardLog::periodic`]);
+    /// nothing without `tb/`.
+    ///
+    /// # Errors
+    /// I/O errors with the path.
+    pub fn periodic(&mut self, step: u64, run: &Run) -> Result<()> {
+        match self.tensorboard.as_mut() {
+            Some(tb) => tb.periodic(step, run),
+            None => Ok(()),
+        }
     }
 
     fn write_eval_raw(&mut self, s: &str) -> Result<()> {
@@ -145,6 +193,9 @@ impl RunFiles {
     /// # Errors
     /// I/O errors with the path.
     pub fn eval(&mut self, r: &EvalRecord) -> Result<()> {
+        if let Some(tb) = self.tensorboard.as_mut() {
+            tb.eval(r)?;
+        }
         self.write_eval_raw(&r.csv())
     }
 
@@ -153,6 +204,9 @@ impl RunFiles {
     /// # Errors
     /// I/O errors with the path.
     pub fn phase(&mut self, r: &PhaseRecord) -> Result<()> {
+        if let Some(tb) = self.tensorboard.as_mut() {
+            tb.phase(r)?;
+        }
         self.write_phase_raw(&r.csv())
     }
 
@@ -167,6 +221,9 @@ impl RunFiles {
                 reason: "this run's task has no Figure 3 maps".into(),
             });
         };
+        if let Some(tb) = self.tensorboard.as_mut() {
+            tb.fig3(r)?;
+        }
         let mut line = serde_json::to_string(r).unwrap_or_default();
         line.push('\n');
         fig3.write_all(line.as_bytes())
@@ -221,6 +278,9 @@ impl RunFiles {
             f.sync_data()
                 .map_err(|e| Error::io(self.dir.join(name), e))?;
         }
-        Ok(())
+        match self.tensorboard.as_mut() {
+            Some(tb) => tb.sync(),
+            None => Ok(()),
+        }
     }
 }

@@ -139,6 +139,18 @@ impl Run {
         with_controller!(self, c => c.baseline())
     }
 
+    /// The agents' last gradient-step scalars, by agent and name
+    /// ([`Controller::agent_scalars`]).
+    pub fn agent_scalars(&self) -> Vec<(String, f32)> {
+        with_controller!(self, c => c.agent_scalars())
+    }
+
+    /// The `(x, y)` of each entry of the Figure 3 maps, in order (4rooms only).
+    pub fn fig3_cells(&self) -> Option<Vec<(u8, u8)>> {
+        let layout = self.grid()?.layout();
+        Some(layout.free_cells().iter().map(|c| (c.x, c.y)).collect())
+    }
+
     /// Whether the run writes Figure 3 records (`fig3.jsonl`): 4rooms only.
     pub fn has_fig3(&self) -> bool {
         match self {

@@ -118,6 +118,23 @@ impl Learner for SacAgent {
         SacAgent::intrinsic(self).map(Intrinsic::diagnostics)
     }
 
+    fn update_scalars(&self) -> Vec<(&'static str, f32)> {
+        let u = self.last_update();
+        if !u.learned {
+            return Vec::new();
+        }
+        let mut out = vec![("critic_loss", u.critic_loss)];
+        if self.success_critic().is_some() {
+            out.push(("success_loss", u.success_loss));
+        }
+        out.extend([
+            ("actor_loss", u.actor_loss),
+            ("alpha", u.alpha),
+            ("entropy", -u.mean_log_prob),
+        ]);
+        out
+    }
+
     /// The actor (the deployed policy is its mean) and, when built, the success critic.
     fn snapshot_tensors(&self) -> Vec<(&'static str, &[f32])> {
         let mut out = vec![("actor", self.actor_params())];

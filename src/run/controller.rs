@@ -333,6 +333,25 @@ impl<T: Task> Controller<T> {
         })
     }
 
+    /// The agents' last gradient-step scalars ([`Learner::update_scalars`]) as
+    /// `forward/<name>` and `backward/<name>`; an agent that acts in both directions is
+    /// `shared/<name>`.
+    pub fn agent_scalars(&self) -> Vec<(String, f32)> {
+        let shared = self.backward.is_none() && self.parts.has_backward();
+        let first = if shared { "shared" } else { "forward" };
+        let agents = [
+            (first, Some(&self.forward)),
+            ("backward", self.backward.as_ref()),
+        ];
+        let mut out = Vec::new();
+        for (name, agent) in agents {
+            let Some(agent) = agent else { continue };
+            let scalars = agent.update_scalars().into_iter();
+            out.extend(scalars.map(|(k, v)| (format!("{name}/{k}"), v)));
+        }
+        out
+    }
+
     /// The forward agent (shared by both directions unless agents are separate).
     pub fn forward_agent(&self) -> &T::Agent {
         &self.forward

@@ -76,6 +76,19 @@ impl Learner for GridDqn {
         None
     }
 
+    fn update_scalars(&self) -> Vec<(&'static str, f32)> {
+        let u = self.last_update();
+        if !u.learned {
+            return Vec::new();
+        }
+        let mut out = vec![("q_loss", u.q_loss)];
+        if self.trains_success() {
+            out.push(("success_loss", u.success_loss));
+        }
+        out.push(("unique_inputs", u.unique_inputs as f32));
+        out
+    }
+
     /// The Q-net and, when it learns, the success net.
     fn snapshot_tensors(&self) -> Vec<(&'static str, &[f32])> {
         let mut out = vec![("q", self.q_params())];

@@ -71,6 +71,9 @@ pub trait Learner: Clone + Debug + Serialize + DeserializeOwned {
     fn values(&mut self, states: &[Self::State], goal: &Self::Goal) -> Option<Vec<f32>>;
     /// What the agent's own reward model reports (MEDAL, R3L), if it has one.
     fn intrinsic(&self) -> Option<IntrinsicDiagnostics>;
+    /// The last gradient step's scalars by name (its losses; SAC's α and entropy), empty
+    /// before the first: what a run's TensorBoard log shows of the agent.
+    fn update_scalars(&self) -> Vec<(&'static str, f32)>;
     /// The parameters a viewer needs to run this agent and draw its maps, each named
     /// (`actor`, `success`, `q`): what a [`super::Snapshot`] stores.
     fn snapshot_tensors(&self) -> Vec<(&'static str, &[f32])>;

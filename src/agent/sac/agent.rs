@@ -198,7 +198,7 @@ pub struct SacTransition {
 }
 
 /// What one `update` call did.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SacUpdateStats {
     /// Whether a gradient step was taken.
     pub learned: bool,
@@ -329,6 +329,10 @@ pub struct SacAgent {
     /// replay's first items, which `demo_batch_share` draws from.
     #[serde(default)]
     demo_items: usize,
+    /// The last gradient step's losses and α (what TensorBoard logs; `learned` false before
+    /// the first).
+    #[serde(default)]
+    last_update: SacUpdateStats,
     #[serde(skip)]
     scratch: Scratch,
     /// Threads of the gradient step's matrix products (not part of the state: results do
@@ -414,6 +418,7 @@ impl SacAgent {
             intrinsic: None,
             global_seed_frames: false,
             demo_items: 0,
+            last_update: SacUpdateStats::default(),
             scratch: Scratch::default(),
             threads: 1,
             config: config.clone(),
@@ -717,10 +722,17 @@ impl SacAgent {
             self.replay.add(tr);
         }
         if self.learn.update() && !self.replay.is_empty() {
-            crate::nn::gemm::with_threads(self.threads, || self.learn_step())
+            let stats = crate::nn::gemm::with_threads(self.threads, || self.learn_step());
+            self.last_update = stats;
+            stats
         } else {
             SacUpdateStats::default()
         }
+    }
+
+    /// The last gradient step's losses and α (`learned` false before the first).
+    pub fn last_update(&self) -> SacUpdateStats {
+        self.last_update
     }
 
     /// Threads of the gradient step: its matrix products split their output rows over up
