@@ -104,6 +104,17 @@ pub enum Error {
         /// The process holding `run.lock`.
         pid: u32,
     },
+    /// Loading the paper's data or computing a statistic failed.
+    #[error(transparent)]
+    Report(#[from] crate::report::ReportError),
+    /// A figure or a report could not be made: what was being done, and why.
+    #[error("{what}: {reason}")]
+    Figure {
+        /// What was being done (`reading runs/x/eval.csv`, `drawing failed`).
+        what: String,
+        /// The underlying error.
+        reason: String,
+    },
     /// An I/O error, with the path it happened on.
     #[error("{path}: {source}")]
     Io {
@@ -119,6 +130,14 @@ pub enum Error {
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
+    /// Shorthand for a [`Error::Figure`] error.
+    pub fn figure(what: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::Figure {
+            what: what.into(),
+            reason: reason.into(),
+        }
+    }
+
     /// Shorthand for a [`Error::Config`] error.
     pub fn config(key: &str, value: impl std::fmt::Display, expected: &str) -> Self {
         Error::Config {

@@ -30,15 +30,21 @@
 //! the paper's statistics; `platform` is the one file that knows native from web; `profile`
 //! times the zones of a train step for `risc bench train`'s cost breakdown.
 //!
-//! Cargo features: the core above builds with `--no-default-features` (the Python package
-//! uses only it); `gpu` adds the WGSL evaluator, `ui` the egui views and `platform` (and
-//! `gpu`), `cli` the `risc` binary. The defaults are all three.
+//! [`figures`] draws run directories and writes `risc report`'s tables (after `metrics` and
+//! `report` on the flow).
+//!
+//! Cargo features: the core above builds with `--no-default-features`; `figures` adds
+//! [`figures`] (plotters, resvg; native only; the Python package uses the core and it),
+//! `gpu` the WGSL evaluator, `ui` the egui views and `platform` (and `gpu`), `cli` the
+//! `risc` binary (and `figures`). The defaults are `cli`, `ui` and `gpu`.
 
 pub mod agent;
 pub mod compute;
 pub mod config;
 pub mod env;
 pub mod error;
+#[cfg(all(feature = "figures", not(target_arch = "wasm32")))]
+pub mod figures;
 pub mod metrics;
 pub mod nn;
 #[cfg(feature = "ui")]

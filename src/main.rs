@@ -262,7 +262,7 @@ fn main() -> Result<()> {
             steps,
             compare_paper,
         } => {
-            for p in cli::figures::write_all(&runs, &out, &steps, compare_paper.as_deref())? {
+            for p in risc::figures::write_all(&runs, &out, &steps, compare_paper.as_deref())? {
                 println!("{}", p.display());
             }
             Ok(())
@@ -287,17 +287,24 @@ fn main() -> Result<()> {
             compare_paper,
         } => {
             if let Some(dir) = paper {
-                cli::report::paper(&dir, &out)?;
+                println!("{}", risc::figures::write_paper_report(&dir, &out)?);
+                eprintln!("wrote {}/paper.md and paper_numbers.csv", out.display());
             }
             if !runs.is_empty() {
-                let opts = cli::report::RunsOptions {
+                let opts = risc::figures::RunsOptions {
                     gap_step,
                     upto,
                     base: base.as_deref(),
                     window,
                     compare_paper: compare_paper.as_deref(),
                 };
-                cli::report::runs(&runs, &out, &opts)?;
+                let report = risc::figures::write_runs_report(&runs, &out, &opts)?;
+                println!("{}", report.markdown);
+                eprintln!(
+                    "wrote {}/runs.md, runs_long.csv and {} figure files",
+                    out.display(),
+                    report.files.len() - 2
+                );
             }
             Ok(())
         }

@@ -1,12 +1,12 @@
 //! Contract of `risc report RUNS… --out DIR [--compare-paper assets/paper]` on small synthetic
-//! run directories: the learning-curve and IQM-progress figures exist as SVG and PNG, the PNGs
+//! run directories, through the library function the command calls
+//! ([`risc::figures::write_runs_report`]): the learning-curve and IQM-progress figures exist as SVG and PNG, the PNGs
 //! decode and show the curves, the area under each curve and the IQM-progress numbers equal
 //! hand computations, and the paper's 4rooms optimal-Q gap is tabulated beside ours.
-#![cfg(not(target_arch = "wasm32"))] // runs the CLI; `image` is a native dependency
+#![cfg(not(target_arch = "wasm32"))] // `risc::figures` and `image` are native
 #![allow(clippy::unwrap_used)]
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 const CONFIG: &str = "assets/results/four-rooms/runs/four-rooms-risc-tuned-s0/config.toml";
 
@@ -58,22 +58,20 @@ fn run_dir(
     dir
 }
 
-/// Pixels that are not (nearly) white, and pixels close to `rgb`.
-/// `risc report DIRS --out OUT [--compare-paper PAPER]`, asserting it succeeds.
+/// The report of `risc report DIRS --out OUT [--compare-paper PAPER]`, through the library
+/// function the command calls.
 fn report(dirs: &[PathBuf], out: &Path, compare_paper: Option<&Path>) {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_risc"));
-    cmd.arg("report").args(dirs).arg("--out").arg(out);
-    if let Some(p) = compare_paper {
-        cmd.arg("--compare-paper").arg(p);
-    }
-    let status = cmd.output().unwrap();
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
-    );
+    let opts = risc::figures::RunsOptions {
+        gap_step: 50_000,
+        upto: u64::MAX,
+        base: None,
+        window: None,
+        compare_paper,
+    };
+    risc::figures::write_runs_report(dirs, out, &opts).unwrap();
 }
 
+/// Pixels that are not (nearly) white, and pixels close to `rgb`.
 fn pixel_counts(path: &Path, rgb: [u8; 3]) -> (usize, usize) {
     let img = image::open(path).unwrap().to_rgb8();
     assert!(

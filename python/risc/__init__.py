@@ -3,13 +3,16 @@
 The tasks of the Rust implementation as Gymnasium environments (``gymnasium.make("risc/Tabletop-v0")``
 and so on, registered on import; ``gymnasium.make_vec`` gives :class:`risc.vector.ContinuousVectorEnv`,
 N copies stepped in one call), EARL's interface (:mod:`risc.earl`), and the reset-free trainer
-(:func:`train`, which runs exactly what ``risc train`` runs, and :func:`load_run`).
+(:func:`train`, which runs exactly what ``risc train`` runs, and :func:`load_run`), and the report
+and figures of run directories (:func:`report`, :func:`plot`: what ``risc report`` and ``risc plot``
+write).
 """
 
 from __future__ import annotations
 
 from . import _native, vector
 from .envs import ContinuousGoalEnv, FourRoomsEnv, register_envs
+from .figures import plot, report
 from .runs import Run, check_config, load_run, load_runs, score, score_matrices, train
 
 __all__ = [
@@ -23,7 +26,9 @@ __all__ = [
     "check_config",
     "load_run",
     "load_runs",
+    "plot",
     "register_envs",
+    "report",
     "score",
     "score_matrices",
     "train",

@@ -1,11 +1,13 @@
 //! `risc._native`: the Python package's compiled core (PyO3, abi3).
 //!
 //! The tasks as steppable objects ([`PyContinuousTask`], [`PyFourRooms`]), their scenes
-//! rasterised to RGB ([`render`]), and the trainer ([`train`]): the same
+//! rasterised to RGB ([`render`]), the report and figures of run directories ([`report`]),
+//! and the trainer ([`train`]): the same
 //! [`risc::metrics::RunDir`] that `risc train` drives, run without the GIL. The Gymnasium
 //! and EARL interfaces are Python (`python/risc/`) over these.
 
 mod render;
+mod report;
 
 use pyo3::exceptions::{PyFloatingPointError, PyKeyboardInterrupt, PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -606,5 +608,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(horizons, m)?)?;
     m.add_function(wrap_pyfunction!(names, m)?)?;
     m.add_function(wrap_pyfunction!(build, m)?)?;
+    m.add_function(wrap_pyfunction!(report::report, m)?)?;
+    m.add_function(wrap_pyfunction!(report::plot, m)?)?;
     Ok(())
 }

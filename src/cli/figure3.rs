@@ -3,12 +3,12 @@
 //! sheet (Q-values and local visitation of both runs at the chosen steps) and the bottom
 //! plot (optimal-Q gap vs step) as a second image.
 
-use super::figures::{pick_steps, read_fig3};
 use anyhow::{Context, Result, bail};
 use egui::{Color32, Frame, Margin, Vec2};
 use egui_kittest::Harness;
 use risc::config::{ExperimentConfig, Method};
 use risc::env::FourRoomsLayout;
+use risc::figures::{pick_steps, read_fig3};
 use risc::metrics::Fig3Record;
 use risc::ui::env_view::{BACKWARD, FORWARD};
 use risc::ui::figure3::{Figure3Sheet, gap_plot, gap_series};

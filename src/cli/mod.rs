@@ -9,11 +9,7 @@ pub mod figure3;
 #[cfg(not(feature = "ui"))]
 #[path = "figure3_absent.rs"]
 pub mod figure3;
-pub mod figure_files;
-pub mod figures;
 pub mod presets;
-pub mod report;
-pub mod report_figures;
 pub mod rollout;
 pub mod slurm;
 pub mod sweep;

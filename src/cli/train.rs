@@ -125,7 +125,7 @@ pub fn command(args: TrainArgs) -> Result<()> {
             let figs = dir.join("figures");
             let steps = [2000, 10000, 18000, 26000, 34000, 50000, 100000];
             let written =
-                super::figures::write_all(std::slice::from_ref(&dir), &figs, &steps, None)?;
+                risc::figures::write_all(std::slice::from_ref(&dir), &figs, &steps, None)?;
             println!("{}", serde_json::to_string_pretty(&s)?);
             for p in written {
                 eprintln!("wrote {}", p.display());

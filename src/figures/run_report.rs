@@ -1,28 +1,46 @@
-//! `risc report`: the paper's own numbers (`--paper DIR`) and tables of our runs.
+//! The report of `risc report` and `risc.report`: the paper's own numbers (`--paper DIR`) and
+//! the tables and figures of our runs.
 
-use super::figures::{read_evals, read_fig3};
-use super::report_figures::{self, FigureOptions, GroupRuns, SeedRun};
-use anyhow::{Context, Result};
-use rand::SeedableRng;
-use risc::config::ExperimentConfig;
-use risc::report::{
+use super::Context;
+use super::charts::{read_evals, read_fig3};
+use super::group_figures::{self, FigureOptions, GroupRuns, SeedRun};
+use crate::config::ExperimentConfig;
+use crate::error::Result;
+use crate::report::{
     ConfidenceInterval, CurveMetric, PaperReport, mean, percentile_bootstrap_ci, standard_error,
 };
+use rand::SeedableRng;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// Reproduces the paper's table and aggregates from its raw curves.
-pub fn paper(dir: &Path, out: &Path) -> Result<()> {
+fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Reproduces the paper's table and aggregates from its raw curves in `dir` (the paper's
+/// data, `assets/paper`): writes `paper.md` and `paper_numbers.csv` to `out` and returns
+/// the markdown.
+///
+/// # Errors
+/// [`crate::Error::Figure`] naming the file that could not be read or written.
+pub fn write_paper_report(dir: &Path, out: &Path) -> Result<String> {
     let report =
         PaperReport::from_dir(dir).with_context(|| format!("reading {}", dir.display()))?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let md = report.to_markdown();
-    std::fs::write(out.join("paper.md"), &md)?;
-    std::fs::write(out.join("paper_numbers.csv"), report.to_long_csv())?;
-    println!("{md}");
-    eprintln!("wrote {}/paper.md and paper_numbers.csv", out.display());
-    Ok(())
+    write(&out.join("paper.md"), &md)?;
+    write(&out.join("paper_numbers.csv"), &report.to_long_csv())?;
+    Ok(md)
+}
+
+/// What [`write_runs_report`] wrote.
+#[derive(Clone, Debug)]
+pub struct RunsReport {
+    /// `runs.md`'s text.
+    pub markdown: String,
+    /// Every file written: `runs.md`, `runs_long.csv`, `iqm_progress.csv` and the figures.
+    pub files: Vec<PathBuf>,
 }
 
 /// One run directory's data.
@@ -102,7 +120,8 @@ fn last5(r: &RunData, upto: u64) -> Option<f64> {
     mean(tail)
 }
 
-/// Options of [`runs`] (the `risc report RUNS…` flags).
+/// Options of [`write_runs_report`] (the `risc report RUNS…` flags).
+#[derive(Clone, Copy, Debug)]
 pub struct RunsOptions<'a> {
     /// Step at which the optimal-Q gap of 4rooms runs is read (the window `(gap_step − 10k, gap_step]`).
     pub gap_step: u64,
@@ -120,13 +139,22 @@ pub struct RunsOptions<'a> {
 /// walker's return) (mean over
 /// seeds with a 95 % bootstrap interval), per-seed scores, the optimal-Q gap near `gap_step`,
 /// the aggregates, learning curves, areas under them and the IQM-progress curve (see
-/// [`super::report_figures`]); plus a long CSV `task,method,preset_dir,seed,step,metric,value`
-/// of every per-run number.
-pub fn runs(dirs: &[PathBuf], out: &Path, opts: &RunsOptions<'_>) -> Result<()> {
+/// [`super::group_figures`]); plus a long CSV `task,method,preset_dir,seed,step,metric,value`
+/// of every per-run number. `dirs` are run directories or sweep directories (one holding
+/// `sweep_status.json` stands for its runs).
+///
+/// # Errors
+/// [`crate::Error::Figure`] naming a directory that is not a run directory, or a file
+/// that could not be read, drawn or written.
+pub fn write_runs_report(
+    dirs: &[PathBuf],
+    out: &Path,
+    opts: &RunsOptions<'_>,
+) -> Result<RunsReport> {
     let (gap_step, upto, base) = (opts.gap_step, opts.upto, opts.base);
     let dirs = expand_sweeps(dirs)?;
     let runs: Vec<RunData> = dirs.iter().map(|d| load_run(d)).collect::<Result<_>>()?;
-    std::fs::create_dir_all(out)?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let mut long = long_rows(&runs);
     let mut groups: Groups<'_> = BTreeMap::new();
     for r in &runs {
@@ -137,7 +165,7 @@ pub fn runs(dirs: &[PathBuf], out: &Path, opts: &RunsOptions<'_>) -> Result<()> 
     let mut md = score_table(&groups, gap_step, upto, &mut rng);
     md.push_str(&aggregate_table(&groups, &mut rng, upto, base));
     let figure_groups = figure_groups(&groups, upto);
-    let figures = report_figures::write(
+    let figures = group_figures::write(
         &figure_groups,
         out,
         &FigureOptions {
@@ -147,15 +175,14 @@ pub fn runs(dirs: &[PathBuf], out: &Path, opts: &RunsOptions<'_>) -> Result<()> 
     )?;
     md.push_str(&figures.markdown);
     long.push_str(&figures.long_rows);
-    std::fs::write(out.join("runs.md"), &md)?;
-    std::fs::write(out.join("runs_long.csv"), long)?;
-    println!("{md}");
-    eprintln!(
-        "wrote {}/runs.md, runs_long.csv and {} figure files",
-        out.display(),
-        figures.files.len()
-    );
-    Ok(())
+    write(&out.join("runs.md"), &md)?;
+    write(&out.join("runs_long.csv"), &long)?;
+    let mut files = vec![out.join("runs.md"), out.join("runs_long.csv")];
+    files.extend(figures.files);
+    Ok(RunsReport {
+        markdown: md,
+        files,
+    })
 }
 
 /// The runs grouped by (task, label), each group's runs in the order given.
@@ -330,7 +357,7 @@ fn aggregate_table(
     upto: u64,
     base: Option<&str>,
 ) -> String {
-    use risc::report::{
+    use crate::report::{
         aggregate_iqm, aggregate_mean, probability_of_improvement, stratified_bootstrap_ci,
     };
     let scales = TaskScales::of(groups);
@@ -341,8 +368,9 @@ fn aggregate_table(
     let mut md = String::new();
     let _ = writeln!(md, "\n| method | tasks | IQM [95% CI] | mean [95% CI] |");
     let _ = writeln!(md, "|---|---|---|---|");
-    let fmt_ci =
-        |c: Result<ConfidenceInterval, _>| c.map_or_else(|_| String::new(), |c| ci_text(c, 3));
+    let fmt_ci = |c: std::result::Result<ConfidenceInterval, _>| {
+        c.map_or_else(|_| String::new(), |c| ci_text(c, 3))
+    };
     for m in &methods {
         let Some(x) = matrix(m) else { continue };
         let iqm = aggregate_iqm(&x).unwrap_or(f64::NAN);

@@ -2,13 +2,14 @@
 //! the Figure 3 maps (Q values, success probabilities, local visitation) at chosen steps, the
 //! optimal-Q gap, and the mean ± s.e. band charts of `risc report`.
 
-use super::figure_files::write_svg_png;
-use anyhow::{Context, Result, anyhow};
+use super::Context;
+use super::svg_png::write_svg_png;
+use crate::config::{ExperimentConfig, Method};
+use crate::env::{FourRoomsLayout, GRID_CELLS, GRID_SIZE};
+use crate::error::{Error, Result};
+use crate::metrics::{EvalRecord, Fig3Record, parse_evals, parse_fig3};
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
-use risc::config::{ExperimentConfig, Method};
-use risc::env::{FourRoomsLayout, GRID_CELLS, GRID_SIZE};
-use risc::metrics::{EvalRecord, Fig3Record, parse_evals, parse_fig3};
 use std::path::{Path, PathBuf};
 
 /// Colours per method, the same in every figure; a name that is not one of our methods
@@ -38,8 +39,8 @@ pub fn group_colour(method: &str, variant: usize) -> RGBColor {
     }
 }
 
-fn plot_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
-    anyhow!("drawing failed: {e:?}")
+fn plot_err<E: std::fmt::Debug>(e: E) -> Error {
+    Error::figure("drawing failed", format!("{e:?}"))
 }
 
 /// Chart size in SVG pixels.
@@ -407,20 +408,20 @@ fn draw_map_sheet(
     Ok(())
 }
 
-/// Reads a run's `fig3.jsonl` ([`risc::metrics::parse_fig3`]).
+/// Reads a run's `fig3.jsonl` ([`crate::metrics::parse_fig3`]).
 pub fn read_fig3(dir: &Path) -> Result<Vec<Fig3Record>> {
     let path = dir.join("fig3.jsonl");
     let text =
         std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    Ok(parse_fig3(&path.display().to_string(), &text)?)
+    parse_fig3(&path.display().to_string(), &text)
 }
 
-/// Reads a run's `eval.csv` ([`risc::metrics::parse_evals`]).
+/// Reads a run's `eval.csv` ([`crate::metrics::parse_evals`]).
 pub fn read_evals(dir: &Path) -> Result<Vec<EvalRecord>> {
     let path = dir.join("eval.csv");
     let text =
         std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    Ok(parse_evals(&path.display().to_string(), &text)?)
+    parse_evals(&path.display().to_string(), &text)
 }
 
 /// Reads `(step, success)` from a run's `eval.csv`.
@@ -458,12 +459,12 @@ pub fn pick_steps<'a>(records: &'a [Fig3Record], steps: &[u64]) -> Vec<&'a Fig3R
 /// paper's centred rolling window of 50, as faded reference series.
 pub fn paper_gap_series(paper_dir: &Path) -> Result<Vec<Series>> {
     let path = paper_dir.join("minigrid_optimal_pd.csv");
-    let curves = risc::report::PaperData::load_four_rooms_csv(&path)
+    let curves = crate::report::PaperData::load_four_rooms_csv(&path)
         .with_context(|| format!("reading {}", path.display()))?;
     curves
         .into_iter()
         .map(|c| {
-            let smooth = risc::report::rolling_mean_centred(&c.values, 50)?;
+            let smooth = crate::report::rolling_mean_centred(&c.values, 50)?;
             let method = if c.method == "RISC" { "risc" } else { "rc" };
             Ok(Series {
                 label: format!("paper: {}", c.method),

@@ -3,15 +3,16 @@
 //! the 4rooms optimal-Q gap, and with `--compare-paper` the paper's curves and scores beside
 //! ours. Every figure is written as SVG and PNG under `<out>/figures/`.
 
-use super::figure_files::write_svg_png;
-use super::figures::{Band, ChartText, band_chart, group_colour, paper_gap_series, step_label};
-use anyhow::{Context, Result};
-use risc::config::{EnvName, Method};
-use risc::report::{
+use super::Context;
+use super::charts::{Band, ChartText, band_chart, group_colour, paper_gap_series, step_label};
+use super::svg_png::write_svg_png;
+use crate::config::{EnvName, Method};
+use crate::error::Result;
+use crate::report::{
     CurveMetric, MeanCurve, PaperData, PaperEnv, ProgressPoint, ProgressTask, curve_area,
     iqm_progress, mean, progress_fractions, standard_error,
 };
-use risc::seed::SeedStream;
+use crate::seed::SeedStream;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -100,7 +101,7 @@ fn colours(groups: &[GroupRuns]) -> BTreeMap<String, plotters::style::RGBColor> 
 
 /// The paper's name of our method, on the EARL tasks.
 fn paper_method(method: &str) -> Option<&'static str> {
-    risc::report::paper::methods::of(method.parse::<Method>().ok()?)
+    crate::report::paper::methods::of(method.parse::<Method>().ok()?)
 }
 
 /// The paper's 4rooms gap-curve name of our method.

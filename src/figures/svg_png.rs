@@ -5,7 +5,8 @@
 //! Hack for monospace and as the fallback for glyphs Ubuntu lacks), so no system fonts are
 //! needed and the PNG looks the same on every machine.
 
-use anyhow::{Context, Result, anyhow};
+use super::Context;
+use crate::error::{Error, Result};
 use image::ImageEncoder as _;
 use resvg::{tiny_skia, usvg};
 use std::path::{Path, PathBuf};
@@ -65,8 +66,8 @@ pub fn svg_to_png(svg: &str) -> Result<Vec<u8>> {
         (size.width() * PNG_SCALE).ceil() as u32,
         (size.height() * PNG_SCALE).ceil() as u32,
     );
-    let mut pixmap =
-        tiny_skia::Pixmap::new(w, h).ok_or_else(|| anyhow!("empty figure ({w} × {h})"))?;
+    let mut pixmap = tiny_skia::Pixmap::new(w, h)
+        .ok_or_else(|| Error::figure("empty figure", format!("{w} × {h} pixels")))?;
     pixmap.fill(tiny_skia::Color::WHITE);
     resvg::render(
         &tree,
