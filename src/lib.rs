@@ -31,7 +31,8 @@
 //! times the zones of a train step for `risc bench train`'s cost breakdown.
 //!
 //! [`figures`] draws run directories and writes `risc report`'s tables (after `metrics` and
-//! `report` on the flow).
+//! `report` on the flow); [`sweep`] runs a plan's runs on N workers (after `metrics`: each
+//! worker drives a run directory).
 //!
 //! Cargo features: the core above builds with `--no-default-features`; `figures` adds
 //! [`figures`] (plotters, resvg; native only; the Python package uses the core and it),
@@ -54,6 +55,7 @@ pub mod replay;
 pub mod report;
 pub mod run;
 pub mod seed;
+pub mod sweep;
 pub mod switcher;
 #[cfg(feature = "ui")]
 pub mod ui;

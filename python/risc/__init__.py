@@ -13,7 +13,7 @@ from __future__ import annotations
 from . import _native, vector
 from .envs import ContinuousGoalEnv, FourRoomsEnv, register_envs
 from .figures import plot, report
-from .runs import Run, check_config, load_run, load_runs, score, score_matrices, train
+from .runs import Run, check_config, load_run, load_runs, score, score_matrices, sweep, train
 
 __all__ = [
     "__version__",
@@ -31,6 +31,7 @@ __all__ = [
     "report",
     "score",
     "score_matrices",
+    "sweep",
     "train",
     "vector",
 ]

@@ -69,6 +69,21 @@ def train(
     return json.loads(text)
 
 
+def sweep(plan: PathLike, workers: Optional[int] = None) -> Dict[str, str]:
+    """Runs a sweep plan (``assets/sweeps/*.toml``) as ``risc sweep`` does and returns
+    ``sweep_status.json``'s runs (name → ``done (N s)``, ``failed: …``, ``interrupted``).
+
+    Each run is a thread of this process (one per core unless ``workers`` says otherwise), each
+    writing the run directory ``risc train`` writes under the plan's ``out`` (default
+    ``runs/sweeps/<name>``). Finished runs are skipped and interrupted ones resumed, so calling it
+    again continues a sweep; a failing run is recorded without stopping the others. Ctrl-C
+    checkpoints the running runs and raises ``KeyboardInterrupt``. ``risc.report(<sweep dir>)``
+    tabulates the result.
+    """
+    text = _native.sweep(os.fspath(plan), workers=workers)
+    return json.loads(text)["runs"]
+
+
 def check_config(
     env: Optional[str] = None,
     method: Optional[str] = None,

@@ -2,12 +2,13 @@
 //!
 //! The tasks as steppable objects ([`PyContinuousTask`], [`PyFourRooms`]), their scenes
 //! rasterised to RGB ([`render`]), the report and figures of run directories ([`report`]),
-//! and the trainer ([`train`]): the same
+//! sweeps on threads ([`sweep`]), and the trainer ([`train`]): the same
 //! [`risc::metrics::RunDir`] that `risc train` drives, run without the GIL. The Gymnasium
 //! and EARL interfaces are Python (`python/risc/`) over these.
 
 mod render;
 mod report;
+mod sweep;
 
 use pyo3::exceptions::{PyFloatingPointError, PyKeyboardInterrupt, PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -610,5 +611,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(build, m)?)?;
     m.add_function(wrap_pyfunction!(report::report, m)?)?;
     m.add_function(wrap_pyfunction!(report::plot, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     Ok(())
 }

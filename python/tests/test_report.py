@@ -1,5 +1,6 @@
-"""``risc.report`` and ``risc.plot`` write the bytes ``risc report`` and ``risc plot`` write (the
-same library code behind both), and refuse what is not a run directory by name."""
+"""``risc.report``, ``risc.plot`` and ``risc.sweep`` write the bytes ``risc report``, ``risc plot``
+and ``risc sweep`` write (the same library code behind both), and refuse what is not a run directory
+by name."""
 
 import os
 import subprocess
@@ -47,3 +48,41 @@ def test_report_refuses_a_directory_that_is_not_a_run(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(ValueError, match="empty: not a run directory"):
         risc.report([tmp_path / "empty"], tmp_path / "out")
+
+
+def test_sweep_on_threads_writes_what_the_cli_sweep_writes(tmp_path):
+    body = """
+[[group]]
+methods = ["risc", "fbrl"]
+seeds = [3]
+steps = 800
+set = ["agent.min_replay_history=200", "test_frequency=400", "vis_frequency=400",
+       "agent.representation_net.channels=[4]", "agent.representation_net.mlp_layers=[8]"]
+
+[[group]]
+methods = ["risc"]
+seeds = [4]
+steps = 100
+set = ["agent.batch_size=0"]
+"""
+    for name in ("py", "cli"):
+        (tmp_path / f"{name}.toml").write_text(
+            f'name = "{name}"\nout = "{tmp_path / name}"\n' + body)
+    status = risc.sweep(tmp_path / "py.toml", workers=2)
+    ok = ["four-rooms-fbrl-paper-s3", "four-rooms-risc-paper-s3"]
+    assert all(status[r].startswith("done (") for r in ok), status
+    bad = status["four-rooms-risc-paper-s4"]
+    assert bad.startswith("failed: ") and "agent.batch_size" in bad, bad
+    cli = subprocess.run([RISC_BIN, "sweep", str(tmp_path / "cli.toml"), "--workers", "2"],
+                         capture_output=True, text=True)
+    assert cli.returncode != 0 and "1 run(s) failed" in cli.stderr
+    for r in ok:
+        for f in ("eval.csv", "phases.csv", "fig3.jsonl"):
+            assert (tmp_path / "py" / r / f).read_bytes() == (tmp_path / "cli" / r / f).read_bytes()
+        # config.toml: the same but for its first line, which names the build that wrote it.
+        py, cli_cfg = ((tmp_path / d / r / "config.toml").read_text().splitlines()[1:]
+                       for d in ("py", "cli"))
+        assert py == cli_cfg
+    # Called again, a sweep skips what is done (and keeps recording the failure).
+    again = risc.sweep(tmp_path / "py.toml")
+    assert [again[r] for r in ok] == ["done", "done"] and again["four-rooms-risc-paper-s4"] == bad

@@ -3,7 +3,7 @@
 //! Submission writes `<sweep>/slurm/sweep.sbatch` and submits it with `sbatch`: one array
 //! task per run that is neither done nor already queued or running. Task `i` runs the
 //! script's `RUNS[i]` through `risc sweep-task`, which is the local workers' per-run step
-//! ([`super::sweep::run_command`]: done → nothing, partial → resume, new → start). The task's
+//! ([`risc::sweep::Launcher::command`]: done → nothing, partial → resume, new → start). The task's
 //! output goes to `<run>/slurm.log` (appended, one `==` line per attempt) and its exit
 //! status to `<run>/slurm.exit`; `<sweep>/slurm/<job>.runs` maps the job's array indices to
 //! run names, so that `--status` can join `squeue`'s view to the run directories.
@@ -301,7 +301,7 @@ pub fn submit(plan_path: &Path, dry_run: bool) -> Result<()> {
     let skipped = sweep.runs.len() - pending.len();
     let text = script(&sweep, &opts, &target, &pending);
     if dry_run {
-        let invalid = sweep::list(&sweep)?;
+        let invalid = sweep::list(&sweep);
         println!(
             "would submit {} runs ({skipped} done or queued):",
             pending.len()
@@ -482,7 +482,7 @@ mod tests {
     fn the_script_is_one_array_over_the_given_runs() {
         let text = "name = \"x\"\nout = \"/s/out\"\n[slurm]\nqos = \"long\"\nmax_parallel = 3\n\
                     [[group]]\nmethods = [\"risc\", \"rc\"]\nseeds = [0]\nsteps = 10\n";
-        let plan = sweep::SweepPlan::parse(text, "x.toml").expect("plan");
+        let plan = risc::config::SweepPlan::parse(text, "x.toml").expect("plan");
         let runs = plan.expand();
         let opts = plan.slurm.clone().expect("[slurm]");
         let sweep = Sweep {

@@ -10,8 +10,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-/// Exit status of `risc train` when another live process holds the run directory.
-pub const EXIT_BUSY: i32 = 75;
+pub use risc::sweep::EXIT_BUSY;
 
 pub use risc::metrics::CHECKPOINT;
 
@@ -132,7 +131,7 @@ pub fn command(args: TrainArgs) -> Result<()> {
             }
             Ok(())
         }
-        Outcome::Interrupted(_) => std::process::exit(130),
+        Outcome::Interrupted(_) => std::process::exit(risc::sweep::EXIT_INTERRUPTED),
     }
 }
 

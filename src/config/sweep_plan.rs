@@ -1,9 +1,9 @@
 //! Sweep plans (`risc sweep PLAN.toml`): groups of runs over tasks × methods × seeds ×
 //! settings, expanded into one `risc train` argument list per run with a stable, readable
-//! directory name (`<env>-<method>-<preset>[-<label>][-<key>=<value>…]-s<seed>`). The
-//! executors (local workers, a Slurm array) live in the binary; what a plan means lives here.
+//! directory name (`<env>-<method>-<preset>[-<label>][-<key>=<value>…]-s<seed>`). What a
+//! plan means lives here; [`crate::sweep`] executes one.
 
-use super::SlurmOptions;
+use super::{ConfigSources, SlurmOptions};
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -73,6 +73,49 @@ pub struct RunSpec {
     pub name: String,
     /// Arguments after `risc train`.
     pub args: Vec<String>,
+}
+
+impl RunSpec {
+    /// What `risc train <args>` resolves its config from: the run's task, method, seed,
+    /// steps, preset and `--set`s.
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming an argument that is not one of those or does not parse.
+    pub fn sources(&self) -> Result<ConfigSources> {
+        let mut src = ConfigSources::default();
+        let mut args = self.args.iter();
+        let bad = |key: &str, value: &str, why: &str| Error::config(key, value, why);
+        while let Some(flag) = args.next() {
+            let Some(value) = args.next() else {
+                return Err(bad("args", flag, "a value after it"));
+            };
+            let number = |key| value.parse().map_err(|_| bad(key, value, "an integer"));
+            match flag.as_str() {
+                "--env" => {
+                    src.env = Some(value.parse().map_err(|e: String| bad("env", value, &e))?)
+                }
+                "--method" => {
+                    src.method = Some(
+                        value
+                            .parse()
+                            .map_err(|e: String| bad("method", value, &e))?,
+                    );
+                }
+                "--seed" => src.seed = Some(number("seed")?),
+                "--steps" => src.train_steps = Some(number("steps")?),
+                "--preset" => src.preset = Some(value.clone()),
+                "--set" => src.sets.push(value.clone()),
+                other => {
+                    return Err(bad(
+                        "args",
+                        other,
+                        "--env, --method, --seed, --steps, --preset or --set",
+                    ));
+                }
+            }
+        }
+        Ok(src)
+    }
 }
 
 fn value_text(v: &toml::Value) -> String {
