@@ -1,8 +1,8 @@
-//! [`MethodParts`]: a method as the controller runs it, assembled in one place from parts.
+//! [`MethodParts`]: a method as the controller runs it, made of parts.
 //!
-//! Every `--method` is one arm of [`MethodParts::of`] (no wildcard arms: a new
-//! [`Method`] does not compile until it says what it is made of). The controller reads
-//! only the parts, never the method's name.
+//! Every method's parts are a column of its row in the method table
+//! ([`super::METHODS`], or a row added at run time with [`Method::register`]). The
+//! controller reads only the parts, never the method's name.
 
 use super::{Bootstrap, EnvName, Method};
 use crate::env::Direction;
@@ -123,11 +123,21 @@ pub struct MethodParts {
 }
 
 impl MethodParts {
-    /// The parts of `method`; `continuous` says whether the task is a SAC task, where
-    /// EARL's FBRL (`buggy_gc_fb_sac`) treats truncations as terminal.
+    /// The parts of `method` (its row's [`super::MethodRow::parts`]); `continuous` says
+    /// whether the task is a SAC task, where EARL's FBRL (`buggy_gc_fb_sac`) treats
+    /// truncations as terminal.
     pub fn of(method: Method, continuous: bool) -> Self {
-        use Directions::{ForwardBackward, ForwardOnly};
-        let reset_free = |directions, switch, bootstrap| Self {
+        (method.row().parts)(continuous)
+    }
+
+    /// A reset-free method with the task's goals, the task's backward reward, no relabelling
+    /// and `separate_agents` as configured: what most rows of the method table start from.
+    pub fn reset_free(
+        directions: Directions,
+        switch: SwitchRule,
+        bootstrap: Option<Bootstrap>,
+    ) -> Self {
+        Self {
             directions,
             goals: GoalChoice::TaskGoals,
             switch,
@@ -136,45 +146,6 @@ impl MethodParts {
             backward_reward: BackwardReward::Task,
             relabel: Relabel::None,
             sharing: Sharing::FromConfig,
-        };
-        match method {
-            Method::Risc => reset_free(ForwardBackward, SwitchRule::Risc, None),
-            Method::Fbrl => reset_free(
-                ForwardBackward,
-                SwitchRule::Never,
-                continuous.then_some(Bootstrap::Terminal),
-            ),
-            Method::Naive => reset_free(ForwardOnly, SwitchRule::Never, None),
-            Method::Rc => reset_free(ForwardBackward, SwitchRule::ReverseCurriculum, None),
-            Method::Episodic => Self {
-                resets: Resets::EveryPhase,
-                ..reset_free(ForwardOnly, SwitchRule::Never, None)
-            },
-            Method::RiscNoSwitching => reset_free(ForwardBackward, SwitchRule::Never, None),
-            Method::RiscNoBootstrap => {
-                reset_free(ForwardBackward, SwitchRule::Risc, Some(Bootstrap::Terminal))
-            }
-            // `medal.py`: a switch marks the step `LAST`, so `not_done = 0` in the target.
-            Method::Medal => Self {
-                backward_reward: BackwardReward::Discriminator,
-                sharing: Sharing::Separate,
-                ..reset_free(
-                    ForwardBackward,
-                    SwitchRule::Never,
-                    continuous.then_some(Bootstrap::Terminal),
-                )
-            },
-            Method::Vaprl => Self {
-                goals: GoalChoice::Curriculum,
-                relabel: Relabel::Hindsight,
-                sharing: Sharing::Shared,
-                ..reset_free(ForwardBackward, SwitchRule::Never, None)
-            },
-            Method::R3l => Self {
-                backward_reward: BackwardReward::Novelty,
-                sharing: Sharing::Separate,
-                ..reset_free(ForwardBackward, SwitchRule::Never, None)
-            },
         }
     }
 

@@ -1,9 +1,18 @@
-//! The method table: one row per method with everything that names, draws or configures
-//! it. `Method::ALL`, `Method::as_str`, `Method::colour`, `Method::overlay`, the paper's
-//! names in the reports and the viewer, and which config tables exist all read it; what a
-//! method *is* (its parts) is [`super::MethodParts::of`].
+//! The method table: one row per method with everything that names, draws, configures or
+//! builds it. `Method::ALL`, `Method::as_str`, `Method::colour`, `Method::overlay`,
+//! `MethodParts::of`, the paper's names in the reports and the viewer, and which config
+//! tables exist all read it.
+//!
+//! The built-in methods are [`METHODS`]; [`Method::register`] adds a method made of
+//! existing parts at run time (a library user's variant), which then runs, reports and
+//! draws like a built-in one within that process.
 
-use super::Method;
+use super::method::{Directions, GoalChoice, Relabel, Resets, Sharing, SwitchRule};
+use super::{Bootstrap, Method, MethodParts};
+use crate::error::{Error, Result};
+use std::sync::RwLock;
+
+use Directions::{ForwardBackward, ForwardOnly};
 
 /// One method's row in [`METHODS`].
 #[derive(Clone, Copy, Debug)]
@@ -24,9 +33,11 @@ pub struct MethodRow {
     /// file name and text). A method with an overlay has a config table of its own,
     /// `[<name>]`, which every other method refuses.
     pub overlay: Option<(&'static str, &'static str)>,
+    /// What it is made of, given whether the task is a SAC task (`true`) or 4rooms.
+    pub parts: fn(bool) -> MethodParts,
 }
 
-/// Every method, in `Method`'s declaration order (a const check below holds them in step).
+/// Every built-in method, in `Method`'s declaration order.
 pub const METHODS: [MethodRow; 10] = [
     row(
         Method::Risc,
@@ -35,6 +46,7 @@ pub const METHODS: [MethodRow; 10] = [
         Some("RISC (ours)"),
         Some("RISC"),
         None,
+        |_| MethodParts::reset_free(ForwardBackward, SwitchRule::Risc, None),
     ),
     row(
         Method::Fbrl,
@@ -43,6 +55,13 @@ pub const METHODS: [MethodRow; 10] = [
         Some("FBRL"),
         None,
         None,
+        |c| {
+            MethodParts::reset_free(
+                ForwardBackward,
+                SwitchRule::Never,
+                c.then_some(Bootstrap::Terminal),
+            )
+        },
     ),
     row(
         Method::Naive,
@@ -51,6 +70,7 @@ pub const METHODS: [MethodRow; 10] = [
         Some("Naive"),
         None,
         None,
+        |_| MethodParts::reset_free(ForwardOnly, SwitchRule::Never, None),
     ),
     row(
         Method::Rc,
@@ -59,6 +79,7 @@ pub const METHODS: [MethodRow; 10] = [
         None,
         Some("Reverse Curriculum"),
         None,
+        |_| MethodParts::reset_free(ForwardBackward, SwitchRule::ReverseCurriculum, None),
     ),
     row(
         Method::Episodic,
@@ -67,6 +88,7 @@ pub const METHODS: [MethodRow; 10] = [
         Some("Episodic"),
         None,
         None,
+        episodic,
     ),
     row(
         Method::RiscNoSwitching,
@@ -75,6 +97,7 @@ pub const METHODS: [MethodRow; 10] = [
         Some("RISC w/o switching"),
         None,
         None,
+        |_| MethodParts::reset_free(ForwardBackward, SwitchRule::Never, None),
     ),
     row(
         Method::RiscNoBootstrap,
@@ -83,6 +106,7 @@ pub const METHODS: [MethodRow; 10] = [
         Some("RISC w/o timeout aware bootstrapping"),
         None,
         None,
+        |_| MethodParts::reset_free(ForwardBackward, SwitchRule::Risc, Some(Bootstrap::Terminal)),
     ),
     row(
         Method::Medal,
@@ -94,6 +118,7 @@ pub const METHODS: [MethodRow; 10] = [
             "assets/configs/medal.toml",
             include_str!("../../assets/configs/medal.toml"),
         )),
+        medal,
     ),
     row(
         Method::Vaprl,
@@ -105,6 +130,7 @@ pub const METHODS: [MethodRow; 10] = [
             "assets/configs/vaprl.toml",
             include_str!("../../assets/configs/vaprl.toml"),
         )),
+        vaprl,
     ),
     row(
         Method::R3l,
@@ -116,6 +142,7 @@ pub const METHODS: [MethodRow; 10] = [
             "assets/configs/r3l.toml",
             include_str!("../../assets/configs/r3l.toml"),
         )),
+        r3l,
     ),
 ];
 
@@ -126,6 +153,7 @@ const fn row(
     earl_name: Option<&'static str>,
     gap_name: Option<&'static str>,
     overlay: Option<(&'static str, &'static str)>,
+    parts: fn(bool) -> MethodParts,
 ) -> MethodRow {
     MethodRow {
         method,
@@ -134,24 +162,145 @@ const fn row(
         earl_name,
         gap_name,
         overlay,
+        parts,
     }
 }
 
-/// Every method, from the table.
+/// The episodic oracle: forward only, the env reset after every phase.
+fn episodic(_: bool) -> MethodParts {
+    MethodParts {
+        resets: Resets::EveryPhase,
+        ..MethodParts::reset_free(ForwardOnly, SwitchRule::Never, None)
+    }
+}
+
+/// MEDAL: the discriminator's backward reward, two agents; `medal.py` marks a switch `LAST`,
+/// so `not_done = 0` in the target on the SAC tasks.
+fn medal(continuous: bool) -> MethodParts {
+    MethodParts {
+        backward_reward: super::method::BackwardReward::Discriminator,
+        sharing: Sharing::Separate,
+        ..MethodParts::reset_free(
+            ForwardBackward,
+            SwitchRule::Never,
+            continuous.then_some(Bootstrap::Terminal),
+        )
+    }
+}
+
+/// VaPRL: the curriculum's subgoals, hindsight relabelling, one shared agent.
+fn vaprl(_: bool) -> MethodParts {
+    MethodParts {
+        goals: GoalChoice::Curriculum,
+        relabel: Relabel::Hindsight,
+        sharing: Sharing::Shared,
+        ..MethodParts::reset_free(ForwardBackward, SwitchRule::Never, None)
+    }
+}
+
+/// R3L: the novelty backward reward, two agents.
+fn r3l(_: bool) -> MethodParts {
+    MethodParts {
+        backward_reward: super::method::BackwardReward::Novelty,
+        sharing: Sharing::Separate,
+        ..MethodParts::reset_free(ForwardBackward, SwitchRule::Never, None)
+    }
+}
+
+/// Every built-in method, from the table.
 pub const ALL: [Method; METHODS.len()] = {
     let mut all = [Method::Risc; METHODS.len()];
     let mut i = 0;
     while i < METHODS.len() {
-        // Row `i` is the method with discriminant `i`: `Method::row` indexes by it.
-        assert!(
-            METHODS[i].method as usize == i,
-            "METHODS is out of Method's order"
-        );
         all[i] = METHODS[i].method;
         i += 1;
     }
     all
 };
+
+/// The rows added with [`Method::register`], `Method::Registered(i)` being row `i`.
+static REGISTERED: RwLock<Vec<&'static MethodRow>> = RwLock::new(Vec::new());
+
+/// A method made of existing parts, for [`Method::register`]: the columns of a
+/// [`MethodRow`] (a registered method has no config table of its own).
+#[derive(Clone, Debug)]
+pub struct NewMethod {
+    /// Its name in configs, `--method`, run directories and reports (lower case, digits and
+    /// `_`).
+    pub name: String,
+    /// Its colour in figures.
+    pub colour: [u8; 3],
+    /// What it is made of, given whether the task is a SAC task.
+    pub parts: fn(bool) -> MethodParts,
+}
+
+/// The row of a method (built-in or registered).
+pub(super) fn row_of(method: Method) -> &'static MethodRow {
+    if let Method::Registered(i) = method {
+        let rows = REGISTERED
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some(row) = rows.get(usize::from(i)) {
+            return row;
+        }
+    }
+    METHODS
+        .iter()
+        .find(|r| r.method == method)
+        .unwrap_or(&METHODS[0])
+}
+
+/// The registered methods, in the order of registration.
+pub(super) fn registered() -> Vec<Method> {
+    let rows = REGISTERED
+        .read()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    rows.iter().map(|r| r.method).collect()
+}
+
+/// Adds `new` to the method table (see [`Method::register`]).
+pub(super) fn register(new: NewMethod) -> Result<Method> {
+    let valid = !new.name.is_empty()
+        && new
+            .name
+            .chars()
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+    if !valid {
+        return Err(Error::config(
+            "method",
+            &new.name,
+            "a name of lower-case letters, digits and `_`",
+        ));
+    }
+    let mut rows = REGISTERED
+        .write()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let taken = METHODS
+        .iter()
+        .chain(rows.iter().copied())
+        .any(|r| r.name == new.name);
+    if taken {
+        return Err(Error::config(
+            "method",
+            &new.name,
+            "a name no other method has",
+        ));
+    }
+    let index = u16::try_from(rows.len())
+        .map_err(|_| Error::config("method", &new.name, "fewer than 65 536 methods"))?;
+    let method = Method::Registered(index);
+    let name: &'static str = Box::leak(new.name.into_boxed_str());
+    rows.push(Box::leak(Box::new(MethodRow {
+        method,
+        name,
+        colour: new.colour,
+        earl_name: None,
+        gap_name: None,
+        overlay: None,
+        parts: new.parts,
+    })));
+    Ok(method)
+}
 
 #[cfg(test)]
 mod tests {

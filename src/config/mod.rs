@@ -18,7 +18,7 @@ pub use keys::WrittenKeys;
 pub use method::{
     BackwardReward, Directions, GoalChoice, MethodParts, Need, Relabel, Resets, Sharing, SwitchRule,
 };
-pub use method_row::{METHODS, MethodRow};
+pub use method_row::{METHODS, MethodRow, NewMethod};
 pub use slurm_options::{SlurmOptions, check_sbatch_word};
 pub use sweep_plan::{RunSpec, SweepGroup, SweepPlan};
 
@@ -113,9 +113,10 @@ impl std::str::FromStr for EnvName {
     }
 }
 
-/// Training methods (one `--method` each).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+/// Training methods (one `--method` each): the built-in ones, and those added at run time
+/// with [`Method::register`]. Configs, checkpoints and reports name a method by its name
+/// (`"risc"`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
     /// RISC: forward/backward controllers with the success-probability switcher.
     Risc,
@@ -152,15 +153,70 @@ pub enum Method {
     /// novelty by random network distillation ([`crate::agent::Novelty`]); the forward
     /// controller learns the task reward.
     R3l,
+    /// A method added with [`Method::register`] (row `i` of the registered methods).
+    Registered(u16),
+}
+
+impl Serialize for Method {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+impl<'de> Deserialize<'de> for Method {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        Method::all()
+            .into_iter()
+            .find(|m| m.as_str() == name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Method::all().into_iter().map(Method::as_str).collect();
+                serde::de::Error::custom(format!(
+                    "unknown method `{name}`: expected one of {}",
+                    names.join(", ")
+                ))
+            })
+    }
 }
 
 impl Method {
-    /// Every method, in the method table's order ([`METHODS`]).
+    /// Every built-in method, in the method table's order ([`METHODS`]).
     pub const ALL: [Method; METHODS.len()] = method_row::ALL;
+
+    /// Every method: the built-in ones, then those registered in this process.
+    pub fn all() -> Vec<Method> {
+        let mut all = Self::ALL.to_vec();
+        all.extend(method_row::registered());
+        all
+    }
+
+    /// Adds a method made of existing parts to the method table, for this process: it
+    /// then parses from its name (configs, `--method`, run directories), runs, reports and
+    /// draws like a built-in one. It has no config table of its own and no paper names.
+    ///
+    /// ```
+    /// use risc::config::{Method, MethodParts, NewMethod};
+    /// let shared = Method::register(NewMethod {
+    ///     name: "risc_doc_example".into(),
+    ///     colour: [10, 20, 30],
+    ///     parts: |c| MethodParts {
+    ///         sharing: risc::config::Sharing::Shared,
+    ///         ..MethodParts::of(Method::Risc, c)
+    ///     },
+    /// })?;
+    /// assert_eq!("risc_doc_example".parse::<Method>(), Ok(shared));
+    /// # Ok::<(), risc::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`crate::Error::Config`] for a name that is taken or not lower case, digits and `_`.
+    pub fn register(new: NewMethod) -> Result<Method> {
+        method_row::register(new)
+    }
 
     /// The method's row of the method table.
     pub fn row(self) -> &'static MethodRow {
-        &METHODS[self as usize]
+        method_row::row_of(self)
     }
 
     /// The CLI name.
@@ -180,7 +236,7 @@ impl Method {
         match MethodParts::of(self, continuous).unmet_on(env)? {
             Need::GridTask => {
                 // Not through `refusal_on`: two methods needing a grid would recurse.
-                let runs: Vec<&str> = Self::ALL
+                let runs: Vec<&str> = Self::all()
                     .into_iter()
                     .filter(|&m| {
                         m.alias_on(continuous).is_none()
@@ -252,11 +308,12 @@ impl std::str::FromStr for Method {
     /// The config name (`risc_no_switching`) or its CLI spelling (`risc-no-switching`).
     fn from_str(s: &str) -> std::result::Result<Self, String> {
         let snake = s.replace('-', "_");
-        Self::ALL
-            .into_iter()
+        let all = Self::all();
+        all.iter()
+            .copied()
             .find(|m| m.as_str() == snake)
             .ok_or_else(|| {
-                let names: Vec<&str> = Self::ALL.iter().map(|m| m.as_str()).collect();
+                let names: Vec<&str> = all.iter().map(|m| m.as_str()).collect();
                 format!("unknown method `{s}`: expected one of {}", names.join(", "))
             })
     }
