@@ -115,6 +115,14 @@ pub enum Error {
         /// The underlying error.
         reason: String,
     },
+    /// An outside command (`sbatch`, `squeue`) could not run or failed.
+    #[error("{what}: {reason}")]
+    Command {
+        /// The command and what it was for.
+        what: String,
+        /// Its error, or the last line it printed.
+        reason: String,
+    },
     /// An I/O error, with the path it happened on.
     #[error("{path}: {source}")]
     Io {

@@ -4,30 +4,10 @@
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use risc::config::ExperimentConfig;
-pub use risc::config::RunSpec;
+use risc::config::RunSpec;
 use risc::run::Run;
-pub use risc::sweep::{
-    EXIT_INTERRUPTED, Launcher, RunState, Sweep, SweepStatus as Status, error_text, run_sweep,
-};
+use risc::sweep::{EXIT_INTERRUPTED, Launcher, Sweep, run_sweep};
 use std::path::Path;
-
-/// `done`, `partial` or `new` (the run directory's [`RunState`]).
-pub fn state_of(dir: &Path) -> &'static str {
-    RunState::of(dir).as_str()
-}
-
-/// `sweep_status.json` of `out`.
-pub fn read_status(out: &Path) -> Status {
-    Status::read(out)
-}
-
-/// Writes `sweep_status.json` of `out`.
-///
-/// # Errors
-/// I/O errors, naming the file.
-pub fn write_status(out: &Path, status: &Status) -> Result<()> {
-    Ok(status.write(out)?)
-}
 
 /// `risc sweep-task PLAN --run NAME` (what a Slurm array task runs): replaces this process
 /// by the run's `risc train` ([`Launcher::command`]), so that signals reach it itself; a

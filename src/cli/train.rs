@@ -12,8 +12,6 @@ use std::sync::atomic::AtomicBool;
 
 pub use risc::sweep::EXIT_BUSY;
 
-pub use risc::metrics::CHECKPOINT;
-
 /// Builds the run's task and agents without training (`risc train --check`): catches what
 /// only construction validates (task options, demonstrations) before a long run starts.
 ///

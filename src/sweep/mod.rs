@@ -6,11 +6,13 @@
 //! (`<env>-<method>-<preset>[-<key>=<value>…]-s<seed>`). A finished run (its
 //! `summary.json`) is skipped, an interrupted one (its `checkpoint.bin`) is resumed, and a
 //! failing one is recorded in `sweep_status.json` without stopping the others
-//! ([`SweepStatus`]); `logs/<run>.log` holds what each run printed.
+//! ([`SweepStatus`]); `logs/<run>.log` holds what each run printed. [`slurm`] submits the
+//! runs as one Slurm job array instead and reads their state back.
 
 mod executor;
 mod launcher;
 mod run_state;
+pub mod slurm;
 mod status;
 mod sweep_dir;
 
