@@ -25,93 +25,12 @@ pub use sweep_plan::{RunSpec, SweepGroup, SweepPlan};
 use crate::agent::sac::SacConfig;
 use crate::agent::{DqnConfig, MedalConfig, R3lConfig};
 use crate::env::RewardType;
-use crate::env::TaskKind;
 use crate::env::minitaur::MinitaurOptions;
+pub use crate::env::EnvName;
 use crate::env::peg::PegOptions;
 use crate::error::{Error, Result};
 use crate::switcher::VaprlConfig;
 use serde::{Deserialize, Serialize};
-
-/// Tasks known to the CLI.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum EnvName {
-    /// The 4rooms gridworld (RISC's `risc/envs/minigrid_envs.py`, fixed layout).
-    FourRooms,
-    /// EARL's tabletop, exactly (`earl_benchmark/envs/tabletop_manipulation.py`).
-    Tabletop,
-    /// The rapier2d tabletop (`src/env/tabletop_physics.rs`; not in the paper).
-    TabletopPhysics,
-    /// The point-mass sanity task.
-    PointMass,
-    /// Door2D, the rapier2d slice of EARL's `sawyer_door.py`.
-    Door,
-    /// Peg2D, the rapier2d slice of EARL's `sawyer_peg.py`.
-    Peg,
-    /// Minitaur2D, the rapier2d planar analog of EARL's `minitaur_gym_env.py`.
-    Minitaur,
-}
-
-impl EnvName {
-    /// Every task.
-    pub const ALL: [EnvName; 7] = [
-        EnvName::FourRooms,
-        EnvName::Tabletop,
-        EnvName::TabletopPhysics,
-        EnvName::PointMass,
-        EnvName::Door,
-        EnvName::Peg,
-        EnvName::Minitaur,
-    ];
-
-    /// The CLI name.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            EnvName::FourRooms => "four-rooms",
-            EnvName::Tabletop => "tabletop",
-            EnvName::TabletopPhysics => "tabletop-physics",
-            EnvName::PointMass => "point-mass",
-            EnvName::Door => "door",
-            EnvName::Peg => "peg",
-            EnvName::Minitaur => "minitaur",
-        }
-    }
-
-    /// Whether the task has demonstrations (`use_demo` loads them).
-    pub fn has_demos(self) -> bool {
-        matches!(
-            self,
-            EnvName::Tabletop | EnvName::TabletopPhysics | EnvName::Door | EnvName::Peg
-        )
-    }
-
-    /// The continuous task, for the tasks the continuous (SAC) trainer runs.
-    pub fn task_kind(self) -> Option<TaskKind> {
-        match self {
-            EnvName::FourRooms => None,
-            EnvName::Tabletop => Some(TaskKind::Tabletop),
-            EnvName::TabletopPhysics => Some(TaskKind::TabletopPhysics),
-            EnvName::PointMass => Some(TaskKind::PointMass),
-            EnvName::Door => Some(TaskKind::Door),
-            EnvName::Peg => Some(TaskKind::Peg),
-            EnvName::Minitaur => Some(TaskKind::Minitaur),
-        }
-    }
-}
-
-impl std::str::FromStr for EnvName {
-    type Err = String;
-
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        Self::ALL
-            .into_iter()
-            .find(|e| e.as_str() == s)
-            .ok_or_else(|| {
-                let names: Vec<&str> = Self::ALL.iter().map(|e| e.as_str()).collect();
-                format!("unknown task `{s}`: expected one of {}", names.join(", "))
-            })
-    }
-}
 
 /// Training methods (one `--method` each): the built-in ones, and those added at run time
 /// with [`Method::register`]. Configs, checkpoints and reports name a method by its name
@@ -1139,7 +1058,7 @@ mod tests {
         let cfg = ExperimentConfig::resolve(&src).expect("resolves");
         assert_eq!((cfg.peg.slot, cfg.peg.assist_grasp), (Slot::Hard, false));
         let task = crate::env::ContinuousTask::with_options(
-            TaskKind::Peg,
+            crate::env::TaskKind::Peg,
             cfg.reward_type,
             cfg.task_options(),
             &crate::seed::SeedStream::new(0),

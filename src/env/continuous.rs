@@ -7,13 +7,13 @@
 //! (backward goals and the reset state) and its demonstrations.
 
 use super::RewardType;
-use super::demos::{self, DemoSet};
+use super::demos::DemoSet;
 use super::door::{self, Door};
 use super::minitaur::{self, Minitaur, MinitaurOptions};
 use super::peg::{self, Peg, PegOptions};
-use super::point_mass::{self, PointMass};
+use super::point_mass::PointMass;
 use super::tabletop::{self, GOAL_STATES, INITIAL_STATE, Tabletop};
-use super::tabletop_physics::{self, TabletopPhysics};
+use super::tabletop_physics::TabletopPhysics;
 use crate::error::Result;
 use crate::seed::{Rng, SeedStream};
 use serde::{Deserialize, Serialize};
@@ -144,35 +144,9 @@ impl ContinuousTask {
         }
     }
 
-    /// State, goal and action widths.
+    /// State, goal and action widths (the task table's).
     pub fn dims(&self) -> TaskDims {
-        match self.kind {
-            TaskKind::Tabletop | TaskKind::TabletopPhysics => TaskDims {
-                obs: tabletop::STATE_DIM,
-                goal: tabletop::GOAL_DIM,
-                action: tabletop::ACTION_DIM,
-            },
-            TaskKind::PointMass => TaskDims {
-                obs: point_mass::DIM,
-                goal: point_mass::DIM,
-                action: point_mass::DIM,
-            },
-            TaskKind::Door => TaskDims {
-                obs: door::STATE_DIM,
-                goal: door::GOAL_DIM,
-                action: door::ACTION_DIM,
-            },
-            TaskKind::Peg => TaskDims {
-                obs: peg::STATE_DIM,
-                goal: peg::GOAL_DIM,
-                action: peg::ACTION_DIM,
-            },
-            TaskKind::Minitaur => TaskDims {
-                obs: minitaur::STATE_DIM,
-                goal: minitaur::GOAL_DIM,
-                action: minitaur::ACTION_DIM,
-            },
-        }
+        self.kind.row().dims
     }
 
     /// The current state (without the goal).
@@ -242,28 +216,14 @@ impl ContinuousTask {
         }
     }
 
-    /// `success(s', g)`.
+    /// `success(s', g)` (the task table's).
     pub fn success(&self, state: &[f32], goal: &[f32]) -> bool {
-        match self.kind {
-            TaskKind::Tabletop | TaskKind::TabletopPhysics => tabletop::success(state, goal),
-            TaskKind::PointMass => point_mass::success(state, goal),
-            TaskKind::Door => door::success(state, goal),
-            TaskKind::Peg => peg::success(state, goal),
-            TaskKind::Minitaur => minitaur::success(state, goal),
-        }
+        (self.kind.row().success)(state, goal)
     }
 
-    /// `reward(s', g)`.
+    /// `reward(s', g)` (the task table's, under the task's reward type).
     pub fn reward(&self, state: &[f32], goal: &[f32]) -> f32 {
-        match self.kind {
-            TaskKind::Tabletop | TaskKind::TabletopPhysics => {
-                tabletop::reward(self.reward_type, state, goal)
-            }
-            TaskKind::PointMass => point_mass::reward(state, goal),
-            TaskKind::Door => door::reward(self.reward_type, state, goal),
-            TaskKind::Peg => peg::reward(self.reward_type, state, goal),
-            TaskKind::Minitaur => minitaur::reward(state, goal),
-        }
+        (self.kind.row().reward)(self.reward_type, state, goal)
     }
 
     /// Forward goals.
@@ -294,21 +254,14 @@ impl ContinuousTask {
         }
     }
 
-    /// The task's demonstrations: EARL's recorded ones for `tabletop`, the seeded scripted
-    /// ones (seed 0) for `tabletop-physics`, `door` and `peg`, none for the point mass and the
-    /// walker (as EARL).
+    /// The task's demonstrations (the task table's): EARL's recorded ones for `tabletop`,
+    /// the seeded scripted ones (seed 0) for `tabletop-physics`, `door` and `peg`, none for
+    /// the point mass and the walker (as EARL).
     ///
     /// # Errors
-    /// As [`demos::earl_tabletop`], [`tabletop_physics::scripted_demos`] and
+    /// As [`super::demos::earl_tabletop`], [`super::tabletop_physics::scripted_demos`],
     /// [`door::scripted_demos`] and [`peg::scripted_demos`].
     pub fn demos(&self) -> Result<Option<DemoSet>> {
-        Ok(match self.kind {
-            TaskKind::Tabletop => Some(demos::earl_tabletop()?),
-            TaskKind::TabletopPhysics => Some(tabletop_physics::scripted_demos(0)?),
-            TaskKind::PointMass => None,
-            TaskKind::Door => Some(door::scripted_demos(0)?),
-            TaskKind::Peg => Some(peg::scripted_demos(0)?),
-            TaskKind::Minitaur => None,
-        })
+        (self.kind.row().demos)()
     }
 }

@@ -18,12 +18,14 @@ pub mod scene;
 mod scripted;
 pub mod tabletop;
 pub mod tabletop_physics;
+mod task_row;
 
 pub use continuous::{ContinuousTask, TaskDims, TaskKind, TaskOptions};
 pub use four_rooms::{
     Action, CELLS as GRID_CELLS, Cell, FourRooms, FourRoomsLayout, SIZE as GRID_SIZE,
 };
 pub use reward::RewardType;
+pub use task_row::{ContinuousRow, EnvName, TASKS, TaskRow};
 
 use serde::{Deserialize, Serialize};
 

@@ -24,15 +24,10 @@ impl CurveMetric {
     /// Tabletop, Sawyer Door and Peg); the 1000-step dense return for the walker (as the
     /// paper's Minitaur).
     pub fn for_env(env: crate::config::EnvName) -> Self {
-        use crate::config::EnvName;
-        match env {
-            EnvName::FourRooms
-            | EnvName::Tabletop
-            | EnvName::TabletopPhysics
-            | EnvName::PointMass
-            | EnvName::Door
-            | EnvName::Peg => CurveMetric::Success,
-            EnvName::Minitaur => CurveMetric::Return,
+        if env.row().scored_by_return {
+            CurveMetric::Return
+        } else {
+            CurveMetric::Success
         }
     }
 
