@@ -469,20 +469,7 @@ fn train(
             Job::New(Box::new(cfg), dir)
         }
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    let worker_stop = Arc::clone(&stop);
-    let worker = std::thread::spawn(move || job.run(threads, &worker_stop));
-    let mut interrupted = None;
-    while !worker.is_finished() {
-        py.detach(|| std::thread::sleep(Duration::from_millis(50)));
-        if let Err(e) = py.check_signals() {
-            stop.store(true, Ordering::SeqCst);
-            interrupted = Some(e);
-        }
-    }
-    let result = worker
-        .join()
-        .map_err(|_| PyValueError::new_err("the trainer thread panicked"))?;
+    let (result, interrupted) = interruptible(py, "trainer", move |stop| job.run(threads, stop))?;
     let (outcome, dir) = result.map_err(py_err)?;
     match outcome {
         Outcome::Finished(s) => {
@@ -495,6 +482,31 @@ fn train(
             ))
         })),
     }
+}
+
+/// Runs `work` on its own thread while this one, without the GIL, watches for Ctrl-C, which
+/// raises the stop flag `work` is given (it then checkpoints and returns): `work`'s result,
+/// and the `KeyboardInterrupt` when there was one.
+pub(crate) fn interruptible<T: Send + 'static>(
+    py: Python<'_>,
+    what: &str,
+    work: impl FnOnce(&AtomicBool) -> T + Send + 'static,
+) -> PyResult<(T, Option<PyErr>)> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let worker_stop = Arc::clone(&stop);
+    let worker = std::thread::spawn(move || work(&worker_stop));
+    let mut interrupted = None;
+    while !worker.is_finished() {
+        py.detach(|| std::thread::sleep(Duration::from_millis(50)));
+        if let Err(e) = py.check_signals() {
+            stop.store(true, Ordering::SeqCst);
+            interrupted = Some(e);
+        }
+    }
+    let result = worker
+        .join()
+        .map_err(|_| PyValueError::new_err(format!("the {what} thread panicked")))?;
+    Ok((result, interrupted))
 }
 
 /// What [`train`] hands its worker thread.

@@ -2,14 +2,11 @@
 //! [`Launcher::Thread`]): the same run directories, `sweep_status.json` and resumption as
 //! `risc sweep`, whose workers are `risc train` processes.
 
-use super::py_err;
+use super::{interruptible, py_err};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
 use pyo3::prelude::*;
 use risc::sweep::{Launcher, Sweep, run_sweep};
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
 
 /// Runs the plan at `plan` on `workers` threads (default: one per core) and returns
 /// `sweep_status.json` as JSON text. Ctrl-C checkpoints the running runs and raises
@@ -25,36 +22,16 @@ pub fn sweep(py: Python<'_>, plan: PathBuf, workers: Option<usize>) -> PyResult<
     let loaded = Sweep::load(&plan).map_err(py_err)?;
     let workers = workers
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, std::num::NonZero::get));
-    let stop = Arc::new(AtomicBool::new(false));
-    let worker_stop = Arc::clone(&stop);
-    let worker = std::thread::spawn(move || {
-        run_sweep(
-            &loaded,
-            workers,
-            &Launcher::Thread,
-            &worker_stop,
-            &mut |_| {},
-        )
-    });
-    let mut interrupted = None;
-    while !worker.is_finished() {
-        py.detach(|| std::thread::sleep(Duration::from_millis(50)));
-        if let Err(e) = py.check_signals() {
-            stop.store(true, Ordering::SeqCst);
-            interrupted = Some(e);
-        }
-    }
-    let end = worker
-        .join()
-        .map_err(|_| PyValueError::new_err("the sweep's thread panicked"))?
-        .map_err(py_err)?;
-    if stop.load(Ordering::SeqCst) {
-        return Err(interrupted.unwrap_or_else(|| {
-            PyKeyboardInterrupt::new_err(format!(
-                "interrupted: {} runs not started; call risc.sweep again to continue",
-                end.not_started
-            ))
-        }));
+    let (result, interrupted) = interruptible(py, "sweep", move |stop| {
+        run_sweep(&loaded, workers, &Launcher::Thread, stop, &mut |_| {})
+    })?;
+    let end = result.map_err(py_err)?;
+    if interrupted.is_some() {
+        return Err(PyKeyboardInterrupt::new_err(format!(
+            "interrupted: the running runs checkpointed, {} were not started; call risc.sweep \
+             again to continue",
+            end.not_started
+        )));
     }
     serde_json::to_string(&end.status).map_err(|e| PyValueError::new_err(format!("status: {e}")))
 }

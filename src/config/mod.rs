@@ -24,9 +24,9 @@ pub use sweep_plan::{RunSpec, SweepGroup, SweepPlan};
 
 use crate::agent::sac::SacConfig;
 use crate::agent::{DqnConfig, MedalConfig, R3lConfig};
+pub use crate::env::EnvName;
 use crate::env::RewardType;
 use crate::env::minitaur::MinitaurOptions;
-pub use crate::env::EnvName;
 use crate::env::peg::PegOptions;
 use crate::error::{Error, Result};
 use crate::switcher::VaprlConfig;

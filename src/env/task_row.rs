@@ -85,7 +85,11 @@ pub const TASKS: [TaskRow; 7] = [
         scored_by_return: false,
         continuous: Some(ContinuousRow {
             kind: TaskKind::Tabletop,
-            dims: dims(tabletop::STATE_DIM, tabletop::GOAL_DIM, tabletop::ACTION_DIM),
+            dims: dims(
+                tabletop::STATE_DIM,
+                tabletop::GOAL_DIM,
+                tabletop::ACTION_DIM,
+            ),
             success: tabletop::success,
             reward: tabletop::reward,
             demos: || Ok(Some(demos::earl_tabletop()?)),
@@ -98,7 +102,11 @@ pub const TASKS: [TaskRow; 7] = [
         scored_by_return: false,
         continuous: Some(ContinuousRow {
             kind: TaskKind::TabletopPhysics,
-            dims: dims(tabletop::STATE_DIM, tabletop::GOAL_DIM, tabletop::ACTION_DIM),
+            dims: dims(
+                tabletop::STATE_DIM,
+                tabletop::GOAL_DIM,
+                tabletop::ACTION_DIM,
+            ),
             success: tabletop::success,
             reward: tabletop::reward,
             demos: || Ok(Some(tabletop_physics::scripted_demos(0)?)),
@@ -150,7 +158,11 @@ pub const TASKS: [TaskRow; 7] = [
         scored_by_return: true,
         continuous: Some(ContinuousRow {
             kind: TaskKind::Minitaur,
-            dims: dims(minitaur::STATE_DIM, minitaur::GOAL_DIM, minitaur::ACTION_DIM),
+            dims: dims(
+                minitaur::STATE_DIM,
+                minitaur::GOAL_DIM,
+                minitaur::ACTION_DIM,
+            ),
             success: minitaur::success,
             reward: |_, s, g| minitaur::reward(s, g),
             demos: || Ok(None),

@@ -54,16 +54,25 @@ fn open_append(path: &Path, truncate_to: Option<u64>) -> Result<File> {
         .open(path)
         .map_err(|e| Error::io(path, e))?;
     if let Some(len) = truncate_to {
-        let actual = f.metadata().map_err(|e| Error::io(path, e))?.len();
-        if actual < len {
-            return Err(Error::RunDir {
-                path: path.to_path_buf(),
-                reason: format!("is {actual} bytes, shorter than the checkpoint's {len}"),
-            });
-        }
-        f.set_len(len).map_err(|e| Error::io(path, e))?;
+        cut_back(&f, path, len)?;
     }
     Ok(f)
+}
+
+/// Cuts the file `f` at `path` back to `len` bytes, its length at a checkpoint (what a
+/// killed process wrote after it goes).
+///
+/// # Errors
+/// [`Error::RunDir`] when the file is shorter than `len` (it was damaged); I/O errors.
+pub(super) fn cut_back(f: &File, path: &Path, len: u64) -> Result<()> {
+    let actual = f.metadata().map_err(|e| Error::io(path, e))?.len();
+    if actual < len {
+        return Err(Error::RunDir {
+            path: path.to_path_buf(),
+            reason: format!("is {actual} bytes, shorter than the checkpoint's {len}"),
+        });
+    }
+    f.set_len(len).map_err(|e| Error::io(path, e))
 }
 
 fn takes_snapshots(run: &Run) -> bool {

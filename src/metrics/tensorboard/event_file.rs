@@ -184,14 +184,7 @@ impl EventFile {
             .append(true)
             .open(path)
             .map_err(|e| Error::io(path, e))?;
-        let actual = file.metadata().map_err(|e| Error::io(path, e))?.len();
-        if actual < len {
-            return Err(Error::RunDir {
-                path: path.clone(),
-                reason: format!("is {actual} bytes, shorter than the checkpoint's {len}"),
-            });
-        }
-        file.set_len(len).map_err(|e| Error::io(path, e))?;
+        super::super::run_files::cut_back(&file, path, len)?;
         Ok(Self {
             path: path.clone(),
             file,
