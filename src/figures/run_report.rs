@@ -139,7 +139,7 @@ pub struct RunsOptions<'a> {
 /// walker's return) (mean over
 /// seeds with a 95 % bootstrap interval), per-seed scores, the optimal-Q gap near `gap_step`,
 /// the aggregates, learning curves, areas under them and the IQM-progress curve (see
-/// [`super::group_figures`]); plus a long CSV `task,method,preset_dir,seed,step,metric,value`
+/// `group_figures.rs`); plus a long CSV `task,method,preset_dir,seed,step,metric,value`
 /// of every per-run number. `dirs` are run directories or sweep directories (one holding
 /// `sweep_status.json` stands for its runs).
 ///

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
 /// PNG pixels per SVG pixel (a 720 × 420 chart becomes 1080 × 630).
-const PNG_SCALE: f32 = 1.5;
+pub const PNG_SCALE: f32 = 1.5;
 
 /// The font database: egui's Ubuntu Light and Hack, registered as the generic families.
 fn fonts() -> Arc<usvg::fontdb::Database> {

@@ -4,7 +4,7 @@
 //! Submission writes `<sweep>/slurm/sweep.sbatch` and submits it with `sbatch`: one array
 //! task per run that is neither done nor already queued or running. Task `i` runs the
 //! script's `RUNS[i]` through `risc sweep-task`, which is the local workers' per-run step
-//! ([`risc::sweep::Launcher::command`]: done → nothing, partial → resume, new → start). The task's
+//! ([`super::Launcher::command`]: done → nothing, partial → resume, new → start). The task's
 //! output goes to `<run>/slurm.log` (appended, one `==` line per attempt) and its exit
 //! status to `<run>/slurm.exit`; `<sweep>/slurm/<job>.runs` maps the job's array indices to
 //! run names, so that `--status` can join `squeue`'s view to the run directories.
