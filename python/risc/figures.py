@@ -38,8 +38,11 @@ def report(
     other arguments are the CLI's flags: ``gap_step``, ``upto``, ``window``. Errors raise
     ``ValueError`` (``OSError`` for I/O) naming the directory or file.
     """
+    paths = _paths(runs)
+    if not paths and paper is None:
+        raise ValueError("runs: no run directories and no paper= (nothing to report)")
     return _native.report(
-        _paths(runs), os.fspath(out),
+        paths, os.fspath(out),
         paper=None if paper is None else os.fspath(paper),
         gap_step=gap_step,
         upto=2**64 - 1 if upto is None else upto,
@@ -59,8 +62,11 @@ def plot(
     """Writes what ``risc plot`` writes (eval curves; on 4rooms the Figure 3 sheets at
     ``steps``, ``risc plot``'s default columns unless given, and the optimal-Q gap) and returns
     the files, SVG and PNG."""
+    paths = _paths(runs)
+    if not paths:
+        raise ValueError("runs: no run directories to plot")
     files = _native.plot(
-        _paths(runs), os.fspath(out), steps=list(steps),
+        paths, os.fspath(out), steps=list(steps),
         compare_paper=None if compare_paper is None else os.fspath(compare_paper),
     )
     return [Path(f) for f in files]

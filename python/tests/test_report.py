@@ -44,10 +44,16 @@ def test_plot_writes_what_the_cli_writes(tmp_path):
     assert {f.suffix for f in files} == {".svg", ".png"} and all(f.exists() for f in files)
 
 
-def test_report_refuses_a_directory_that_is_not_a_run(tmp_path):
+def test_report_refuses_a_directory_that_is_not_a_run_and_calls_that_do_nothing(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(ValueError, match="empty: not a run directory"):
         risc.report([tmp_path / "empty"], tmp_path / "out")
+    with pytest.raises(ValueError, match="nothing to report"):
+        risc.report([], tmp_path / "out")
+    with pytest.raises(ValueError, match="no run directories to plot"):
+        risc.plot([], tmp_path / "out")
+    with pytest.raises(ValueError, match="workers"):
+        risc.sweep(REPO / "assets" / "sweeps" / "slurm-demo.toml", workers=0)
 
 
 def test_sweep_on_threads_writes_what_the_cli_sweep_writes(tmp_path):
