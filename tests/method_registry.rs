@@ -5,7 +5,8 @@
 #![allow(clippy::unwrap_used)]
 
 use risc::config::{
-    ConfigSources, EnvName, ExperimentConfig, Method, MethodParts, NewMethod, Sharing, SwitchRule,
+    ConfigSources, EnvName, ExperimentConfig, Method, MethodParts, NewMethod, PartOverrides, Parts,
+    Sharing, SwitchRule,
 };
 use risc::figures::{RunsOptions, write_runs_report};
 use risc::metrics::{Outcome, RunDir};
@@ -17,10 +18,10 @@ fn risc_one_agent() -> NewMethod {
     NewMethod {
         name: "risc_one_agent".into(),
         colour: [0x12, 0x9e, 0x5c],
-        parts: |continuous| MethodParts {
+        parts: Parts::Of(|continuous| MethodParts {
             sharing: Sharing::Shared,
             ..MethodParts::of(Method::Risc, continuous)
-        },
+        }),
     }
 }
 
@@ -105,18 +106,44 @@ fn a_registered_methods_refusals_come_from_its_parts_and_names_are_unique() {
     let rc_on_grid = Method::register(NewMethod {
         name: "rc_twice".into(),
         colour: [1, 2, 3],
-        parts: |c| {
+        parts: Parts::Of(|c| {
             MethodParts::reset_free(
                 risc::config::Directions::ForwardBackward,
                 SwitchRule::ReverseCurriculum,
                 c.then_some(risc::config::Bootstrap::Terminal),
             )
-        },
+        }),
     })
     .unwrap();
     assert_eq!(rc_on_grid.refusal_on(EnvName::FourRooms), None);
     let why = rc_on_grid.refusal_on(EnvName::Tabletop).unwrap();
     assert!(why.contains("for tabletop"), "{why}");
+    // Parts as data: another method's parts with some replaced (what Python registers).
+    let with: PartOverrides = serde_json::from_str(r#"{"sharing": "shared"}"#).unwrap();
+    let based = Method::register(NewMethod {
+        name: "fbrl_one_agent".into(),
+        colour: [4, 5, 6],
+        parts: Parts::Based {
+            base: Method::Fbrl,
+            with,
+        },
+    })
+    .unwrap();
+    for continuous in [false, true] {
+        let fbrl = MethodParts::of(Method::Fbrl, continuous);
+        let expected = MethodParts {
+            sharing: Sharing::Shared,
+            ..fbrl
+        };
+        assert_eq!(MethodParts::of(based, continuous), expected);
+    }
+    let unknown = serde_json::from_str::<PartOverrides>(r#"{"sharing": "both"}"#);
+    assert!(
+        unknown
+            .unwrap_err()
+            .to_string()
+            .contains("unknown variant `both`")
+    );
     let taken = Method::register(NewMethod {
         name: "risc".into(),
         ..risc_one_agent()

@@ -13,7 +13,17 @@ from __future__ import annotations
 from . import _native, vector
 from .envs import ContinuousGoalEnv, FourRoomsEnv, register_envs
 from .figures import plot, report
-from .runs import Run, check_config, load_run, load_runs, score, score_matrices, sweep, train
+from .runs import (
+    Run,
+    check_config,
+    load_run,
+    load_runs,
+    register_method,
+    score,
+    score_matrices,
+    sweep,
+    train,
+)
 
 __all__ = [
     "__version__",
@@ -28,6 +38,7 @@ __all__ = [
     "load_runs",
     "plot",
     "register_envs",
+    "register_method",
     "report",
     "score",
     "score_matrices",

@@ -84,6 +84,27 @@ def sweep(plan: PathLike, workers: Optional[int] = None) -> Dict[str, str]:
     return json.loads(text)["runs"]
 
 
+def register_method(
+    name: str, colour: Sequence[int] = (23, 190, 120), base: str = "risc", **parts: str
+) -> str:
+    """Adds a method made of existing parts, for this process: ``base``'s parts with ``parts`` in
+    place of its own. It then runs (``risc.train(method=name)``, ``risc.sweep``), reports and draws
+    (``risc.report``, ``risc.plot``, in ``colour``) like a built-in method; tasks refuse it by its
+    parts, as they refuse the built-in ones.
+
+    The parts and their values (snake case): ``directions`` (``forward_only``,
+    ``forward_backward``), ``goals`` (``task_goals``, ``curriculum``), ``switch`` (``never``,
+    ``risc``, ``reverse_curriculum``), ``bootstrap`` (``nonterminal``, ``terminal``), ``resets``
+    (``reset_free``, ``every_phase``), ``backward_reward`` (``task``, ``discriminator``,
+    ``novelty``), ``relabel`` (``none``, ``hindsight``), ``sharing`` (``from_config``, ``shared``,
+    ``separate``). A name that is taken, or an unknown part or value, raises ``ValueError``.
+
+    >>> risc.register_method("risc_one_agent", base="risc", sharing="shared")  # doctest: +SKIP
+    'risc_one_agent'
+    """
+    return _native.register_method(name, tuple(colour), base, json.dumps(parts))
+
+
 def check_config(
     env: Optional[str] = None,
     method: Optional[str] = None,

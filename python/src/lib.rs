@@ -603,6 +603,23 @@ fn names() -> (Vec<&'static str>, Vec<&'static str>) {
     )
 }
 
+/// `register_method(name, colour, base, parts)`: adds a method made of `base`'s parts with
+/// `parts` (JSON of [`risc::config::PartOverrides`]) in place of its own, for this process;
+/// returns its name.
+#[pyfunction]
+fn register_method(name: String, colour: [u8; 3], base: &str, parts: &str) -> PyResult<String> {
+    let base = parse::<Method>("base", base)?;
+    let with: risc::config::PartOverrides =
+        serde_json::from_str(parts).map_err(|e| PyValueError::new_err(format!("parts: {e}")))?;
+    let method = Method::register(risc::config::NewMethod {
+        name,
+        colour,
+        parts: risc::config::Parts::Based { base, with },
+    })
+    .map_err(py_err)?;
+    Ok(method.as_str().to_string())
+}
+
 /// The build (`risc 0.1.0 (<commit>)`) that checkpoints and configs name.
 #[pyfunction]
 fn build() -> &'static str {
@@ -621,6 +638,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(horizons, m)?)?;
     m.add_function(wrap_pyfunction!(names, m)?)?;
     m.add_function(wrap_pyfunction!(build, m)?)?;
+    m.add_function(wrap_pyfunction!(register_method, m)?)?;
     m.add_function(wrap_pyfunction!(report::report, m)?)?;
     m.add_function(wrap_pyfunction!(report::plot, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;

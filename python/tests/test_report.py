@@ -92,3 +92,25 @@ set = ["agent.batch_size=0"]
     # Called again, a sweep skips what is done (and keeps recording the failure).
     again = risc.sweep(tmp_path / "py.toml")
     assert [again[r] for r in ok] == ["done", "done"] and again["four-rooms-risc-paper-s4"] == bad
+
+
+def test_a_method_registered_from_python_trains_and_reports(tmp_path):
+    name = risc.register_method("risc_one_agent_py", colour=(18, 158, 92), base="risc",
+                                sharing="shared")
+    assert name == "risc_one_agent_py"
+    sets = ["agent.min_replay_history=200", "test_frequency=500", "vis_frequency=500",
+            "agent.representation_net.channels=[4]", "agent.representation_net.mlp_layers=[8]"]
+    run = tmp_path / "four-rooms-risc_one_agent_py-s0"
+    summary = risc.train(env="four-rooms", method=name, seed=0, steps=1000, out=run, sets=sets)
+    assert summary["method"] == name
+    assert 'method = "risc_one_agent_py"' in (run / "config.toml").read_text()
+    md = risc.report([run], tmp_path / "report")
+    assert "| four-rooms | risc_one_agent_py |" in md
+    svg = (tmp_path / "report" / "figures" / "curves-four-rooms.svg").read_text()
+    assert "#129E5C" in svg
+    with pytest.raises(ValueError, match="no other method has"):
+        risc.register_method("risc")
+    with pytest.raises(ValueError, match="unknown variant `both`"):
+        risc.register_method("risc_bad_py", sharing="both")
+    with pytest.raises(ValueError, match="unknown field `colours`"):
+        risc.register_method("risc_bad_py", colours="red")

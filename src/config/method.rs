@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 /// Which controllers act.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Directions {
     /// Forward only: a phase that ends starts a new forward phase (naive, episodic).
     ForwardOnly,
@@ -19,6 +20,7 @@ pub enum Directions {
 
 /// The goal each direction's phase gets.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum GoalChoice {
     /// Forward phases draw uniformly from the task's goal states, backward phases from its
     /// initial states (the original's `FBGoalGenerator`).
@@ -31,6 +33,7 @@ pub enum GoalChoice {
 
 /// What the backward controller is rewarded for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum BackwardReward {
     /// The task's `reward(s', g)` towards its backward goal; success is terminal.
     Task,
@@ -43,6 +46,7 @@ pub enum BackwardReward {
 
 /// Extra goals for the stored transitions.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Relabel {
     /// Only the phase goal.
     None,
@@ -53,6 +57,7 @@ pub enum Relabel {
 
 /// Whether the two directions have their own agents.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Sharing {
     /// As `separate_agents` says.
     FromConfig,
@@ -64,6 +69,7 @@ pub enum Sharing {
 
 /// When a phase may end before success or the phase limit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum SwitchRule {
     /// Never early: phases end on success or at `phase_step_limit` (FBRL).
     Never,
@@ -80,6 +86,7 @@ pub enum SwitchRule {
 /// When the env is put back at its initial state besides the interventions every
 /// `train_horizon` steps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Resets {
     /// Never: reset-free.
     ResetFree,
@@ -122,12 +129,76 @@ pub struct MethodParts {
     pub sharing: Sharing,
 }
 
+/// Parts that replace a base method's (`None` keeps the base's): a method made of existing
+/// parts described as data, as Python's `risc.register_method` gives it. In JSON, snake
+/// case: `{"sharing": "shared", "switch": "risc", "bootstrap": "terminal"}`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PartOverrides {
+    /// Which controllers act.
+    pub directions: Option<Directions>,
+    /// The goal of each phase.
+    pub goals: Option<GoalChoice>,
+    /// Early switches.
+    pub switch: Option<SwitchRule>,
+    /// How the Q target treats truncations (fixed by the method).
+    pub bootstrap: Option<Bootstrap>,
+    /// Env resets.
+    pub resets: Option<Resets>,
+    /// The backward controller's reward.
+    pub backward_reward: Option<BackwardReward>,
+    /// Hindsight goals.
+    pub relabel: Option<Relabel>,
+    /// One agent or two.
+    pub sharing: Option<Sharing>,
+}
+
+impl PartOverrides {
+    /// `base` with these parts in place of its own.
+    pub fn over(self, base: MethodParts) -> MethodParts {
+        MethodParts {
+            directions: self.directions.unwrap_or(base.directions),
+            goals: self.goals.unwrap_or(base.goals),
+            switch: self.switch.unwrap_or(base.switch),
+            bootstrap: self.bootstrap.or(base.bootstrap),
+            resets: self.resets.unwrap_or(base.resets),
+            backward_reward: self.backward_reward.unwrap_or(base.backward_reward),
+            relabel: self.relabel.unwrap_or(base.relabel),
+            sharing: self.sharing.unwrap_or(base.sharing),
+        }
+    }
+}
+
+/// What a method is made of, as its row of the method table holds it.
+#[derive(Clone, Copy, Debug)]
+pub enum Parts {
+    /// Computed from whether the task is a SAC task (`true`) or 4rooms.
+    Of(fn(bool) -> MethodParts),
+    /// Another method's parts with some replaced.
+    Based {
+        /// The method whose parts it starts from.
+        base: Method,
+        /// What it replaces.
+        with: PartOverrides,
+    },
+}
+
+impl Parts {
+    /// The parts on a SAC task (`continuous`) or on 4rooms.
+    pub fn on(self, continuous: bool) -> MethodParts {
+        match self {
+            Parts::Of(f) => f(continuous),
+            Parts::Based { base, with } => with.over(MethodParts::of(base, continuous)),
+        }
+    }
+}
+
 impl MethodParts {
     /// The parts of `method` (its row's [`super::MethodRow::parts`]); `continuous` says
     /// whether the task is a SAC task, where EARL's FBRL (`buggy_gc_fb_sac`) treats
     /// truncations as terminal.
     pub fn of(method: Method, continuous: bool) -> Self {
-        (method.row().parts)(continuous)
+        method.row().parts.on(continuous)
     }
 
     /// A reset-free method with the task's goals, the task's backward reward, no relabelling

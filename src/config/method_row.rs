@@ -7,7 +7,7 @@
 //! existing parts at run time (a library user's variant), which then runs, reports and
 //! draws like a built-in one within that process.
 
-use super::method::{Directions, GoalChoice, Relabel, Resets, Sharing, SwitchRule};
+use super::method::{Directions, GoalChoice, Parts, Relabel, Resets, Sharing, SwitchRule};
 use super::{Bootstrap, Method, MethodParts};
 use crate::error::{Error, Result};
 use std::sync::RwLock;
@@ -33,8 +33,8 @@ pub struct MethodRow {
     /// file name and text). A method with an overlay has a config table of its own,
     /// `[<name>]`, which every other method refuses.
     pub overlay: Option<(&'static str, &'static str)>,
-    /// What it is made of, given whether the task is a SAC task (`true`) or 4rooms.
-    pub parts: fn(bool) -> MethodParts,
+    /// What it is made of.
+    pub parts: Parts,
 }
 
 /// Every built-in method, in `Method`'s declaration order.
@@ -162,7 +162,7 @@ const fn row(
         earl_name,
         gap_name,
         overlay,
-        parts,
+        parts: Parts::Of(parts),
     }
 }
 
@@ -230,8 +230,9 @@ pub struct NewMethod {
     pub name: String,
     /// Its colour in figures.
     pub colour: [u8; 3],
-    /// What it is made of, given whether the task is a SAC task.
-    pub parts: fn(bool) -> MethodParts,
+    /// What it is made of: `Parts::Of(|continuous| …)`, or another method's parts with
+    /// some replaced (`Parts::Based`).
+    pub parts: Parts,
 }
 
 /// The row of a method (built-in or registered).

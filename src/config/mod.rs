@@ -16,7 +16,8 @@ mod sweep_plan;
 
 pub use keys::WrittenKeys;
 pub use method::{
-    BackwardReward, Directions, GoalChoice, MethodParts, Need, Relabel, Resets, Sharing, SwitchRule,
+    BackwardReward, Directions, GoalChoice, MethodParts, Need, PartOverrides, Parts, Relabel,
+    Resets, Sharing, SwitchRule,
 };
 pub use method_row::{METHODS, MethodRow, NewMethod};
 pub use slurm_options::{SlurmOptions, check_sbatch_word};
@@ -114,13 +115,13 @@ impl Method {
     /// draws like a built-in one. It has no config table of its own and no paper names.
     ///
     /// ```
-    /// use risc::config::{Method, MethodParts, NewMethod};
+    /// use risc::config::{Method, NewMethod, PartOverrides, Parts, Sharing};
     /// let shared = Method::register(NewMethod {
     ///     name: "risc_doc_example".into(),
     ///     colour: [10, 20, 30],
-    ///     parts: |c| MethodParts {
-    ///         sharing: risc::config::Sharing::Shared,
-    ///         ..MethodParts::of(Method::Risc, c)
+    ///     parts: Parts::Based {
+    ///         base: Method::Risc,
+    ///         with: PartOverrides { sharing: Some(Sharing::Shared), ..Default::default() },
     ///     },
     /// })?;
     /// assert_eq!("risc_doc_example".parse::<Method>(), Ok(shared));
