@@ -25,7 +25,9 @@ fn risc_one_agent() -> NewMethod {
     }
 }
 
-fn train(method: &str, dir: &Path) -> RunDir {
+/// Trains `method` in `dir` to its end; the names of its agents' scalars
+/// (`shared/…`, `forward/…`, `backward/…`).
+fn train(method: &str, dir: &Path) -> Vec<String> {
     let src = ConfigSources {
         env: Some(EnvName::FourRooms),
         method: Some(method.parse().unwrap()),
@@ -46,7 +48,7 @@ fn train(method: &str, dir: &Path) -> RunDir {
     let mut run = RunDir::create(ExperimentConfig::resolve(&src).unwrap(), dir).unwrap();
     let outcome = run.drive(&AtomicBool::new(false), &mut |_, _| {}).unwrap();
     assert!(matches!(outcome, Outcome::Finished(_)));
-    run
+    run.run().agent_scalars().into_iter().map(|s| s.0).collect()
 }
 
 #[test]
@@ -60,20 +62,16 @@ fn a_method_of_existing_parts_added_in_one_place_runs_reports_and_draws() {
     // Named as `risc train` and the sweeps name run directories: the report's label.
     let ours = scratch.join("four-rooms-risc_one_agent-s1");
     let builtin = scratch.join("four-rooms-risc-s1");
-    let run = train("risc_one_agent", &ours);
-    let agents: Vec<String> = run.run().agent_scalars().into_iter().map(|s| s.0).collect();
+    let agents = train("risc_one_agent", &ours);
     assert!(
         agents.iter().all(|a| a.starts_with("shared/")),
         "{agents:?}"
     );
-    drop(run);
-    let two = train("risc", &builtin);
-    let agents: Vec<String> = two.run().agent_scalars().into_iter().map(|s| s.0).collect();
+    let agents = train("risc", &builtin);
     assert!(
         agents.iter().any(|a| a.starts_with("backward/")),
         "{agents:?}"
     );
-    drop(two);
     let summary = std::fs::read_to_string(ours.join("summary.json")).unwrap();
     assert!(summary.contains("\"method\": \"risc_one_agent\""));
     assert_eq!(

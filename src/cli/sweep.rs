@@ -5,7 +5,6 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use risc::config::ExperimentConfig;
 use risc::config::RunSpec;
-use risc::run::Run;
 use risc::sweep::{EXIT_INTERRUPTED, Launcher, Sweep, run_sweep};
 use std::path::Path;
 
@@ -48,7 +47,7 @@ fn check(run: &RunSpec) -> std::result::Result<(), String> {
         .sources()
         .and_then(|src| ExperimentConfig::resolve(&src))
         .map_err(|e| e.to_string())?;
-    Run::new(cfg).map(|_| ()).map_err(|e| e.to_string())
+    super::train::check_config(&cfg).map_err(|e| e.to_string())
 }
 
 /// `--dry-run`: prints every run with its state, checking its config; the number of
