@@ -104,6 +104,9 @@ pub enum Error {
         /// The process holding `run.lock`.
         pid: u32,
     },
+    /// The compute path (a GPU device, a program or a training tape) failed.
+    #[error(transparent)]
+    Compute(#[from] crate::compute::ComputeError),
     /// Loading the paper's data or computing a statistic failed.
     #[error(transparent)]
     Report(#[from] crate::report::ReportError),

@@ -86,56 +86,13 @@ impl GpuEvaluator {
     /// [`ComputeError::Unavailable`] when no adapter (or only a software one, unless
     /// allowed) exists, it lacks compute shaders, or device creation fails.
     pub async fn new(options: GpuOptions) -> Result<Self, ComputeError> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let mut adapter = instance
-            .request_adapter(&wgpu::RequestAdapterOptions {
-                power_preference: wgpu::PowerPreference::HighPerformance,
-                ..Default::default()
-            })
-            .await;
-        if adapter.is_err() && options.allow_software {
-            adapter = instance
-                .request_adapter(&wgpu::RequestAdapterOptions {
-                    force_fallback_adapter: true,
-                    ..Default::default()
-                })
-                .await;
-        }
-        let adapter =
-            adapter.map_err(|e| ComputeError::Unavailable(format!("no adapter ({e})")))?;
-        let info = adapter.get_info();
-        if info.device_type == wgpu::DeviceType::Cpu && !options.allow_software {
-            return Err(ComputeError::Unavailable(format!(
-                "only a software adapter ({} on {:?}), slower than the CPU reference",
-                info.name, info.backend
-            )));
-        }
-        let caps = adapter.get_downlevel_capabilities();
-        if !caps.flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS) {
-            return Err(ComputeError::Unavailable(format!(
-                "adapter {} ({:?}) has no compute shaders (WebGL2?)",
-                info.name, info.backend
-            )));
-        }
-        let limits = adapter.limits();
-        let (device, queue) = adapter
-            .request_device(&wgpu::DeviceDescriptor {
-                label: Some("risc compute"),
-                required_limits: limits.clone(),
-                ..Default::default()
-            })
-            .await
-            .map_err(|e| ComputeError::Unavailable(format!("device request failed: {e}")))?;
-        let error = Arc::new(Mutex::new(None));
-        {
-            let error = Arc::clone(&error);
-            device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
-                if let Ok(mut slot) = error.lock() {
-                    slot.get_or_insert_with(|| e.to_string());
-                }
-            }));
-        }
+        let Opened {
+            device,
+            queue,
+            info,
+            limits,
+            error,
+        } = open_device(options).await?;
         let layout = bind_group_layout(&device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("risc compute"),
@@ -764,5 +721,91 @@ fn lower(p: &Program, op: &Op, b: usize) -> (Kernel, OpParams, [u32; 3]) {
             q.aux = *out_col as u32;
             (Kernel::Store, q, [groups(*n), b32, 1])
         }
+    }
+}
+
+/// A device and what its users keep of the adapter.
+#[derive(Debug)]
+pub(super) struct Opened {
+    pub(super) device: wgpu::Device,
+    pub(super) queue: wgpu::Queue,
+    pub(super) info: wgpu::AdapterInfo,
+    pub(super) limits: wgpu::Limits,
+    /// The first uncaptured device error, if any.
+    pub(super) error: Arc<Mutex<Option<String>>>,
+}
+
+/// Acquires an adapter as `options` allow and a device with the adapter's limits.
+///
+/// # Errors
+/// [`ComputeError::Unavailable`] when no adapter (or only a software one, unless allowed)
+/// exists, it lacks compute shaders, or device creation fails.
+pub(super) async fn open_device(options: GpuOptions) -> Result<Opened, ComputeError> {
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let mut adapter = instance
+        .request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            ..Default::default()
+        })
+        .await;
+    if adapter.is_err() && options.allow_software {
+        adapter = instance
+            .request_adapter(&wgpu::RequestAdapterOptions {
+                force_fallback_adapter: true,
+                ..Default::default()
+            })
+            .await;
+    }
+    let adapter = adapter.map_err(|e| ComputeError::Unavailable(format!("no adapter ({e})")))?;
+    let info = adapter.get_info();
+    if info.device_type == wgpu::DeviceType::Cpu && !options.allow_software {
+        return Err(ComputeError::Unavailable(format!(
+            "only a software adapter ({} on {:?}), slower than the CPU reference",
+            info.name, info.backend
+        )));
+    }
+    let caps = adapter.get_downlevel_capabilities();
+    if !caps.flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS) {
+        return Err(ComputeError::Unavailable(format!(
+            "adapter {} ({:?}) has no compute shaders (WebGL2?)",
+            info.name, info.backend
+        )));
+    }
+    let limits = adapter.limits();
+    let (device, queue) = adapter
+        .request_device(&wgpu::DeviceDescriptor {
+            label: Some("risc compute"),
+            required_limits: limits.clone(),
+            ..Default::default()
+        })
+        .await
+        .map_err(|e| ComputeError::Unavailable(format!("device request failed: {e}")))?;
+    let error = Arc::new(Mutex::new(None));
+    {
+        let error = Arc::clone(&error);
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            if let Ok(mut slot) = error.lock() {
+                slot.get_or_insert_with(|| e.to_string());
+            }
+        }));
+    }
+    Ok(Opened {
+        device,
+        queue,
+        info,
+        limits,
+        error,
+    })
+}
+
+/// `Some(message)` of the first uncaptured device error, taken.
+pub(super) fn take_error(error: &Mutex<Option<String>>) -> Result<(), ComputeError> {
+    match error.lock() {
+        Ok(mut e) => match e.take() {
+            Some(msg) => Err(ComputeError::Gpu(msg)),
+            None => Ok(()),
+        },
+        Err(_) => Err(ComputeError::Gpu("error handler poisoned".into())),
     }
 }

@@ -22,11 +22,21 @@ mod gpu;
 pub mod program;
 pub mod shaders;
 mod slice;
+pub mod tape;
+mod tape_cpu;
+#[cfg(feature = "gpu")]
+mod tape_gpu;
+#[cfg(not(feature = "gpu"))]
+#[path = "tape_gpu_absent.rs"]
+mod tape_gpu;
 
 pub use cpu::CpuEvaluator;
 pub use gpu::GpuEvaluator;
 pub use program::{Act, InputKind, Op, Program, ProgramBuilder, Slice};
 pub use slice::StateSlice;
+pub use tape::{Tape, TapeBuilder, TapeOp};
+pub use tape_cpu::CpuTape;
+pub use tape_gpu::GpuTape;
 
 use serde::{Deserialize, Serialize};
 
@@ -152,6 +162,49 @@ pub trait QEvaluator {
 
     /// The result of the last [`QEvaluator::submit`], if it is ready; never blocks.
     fn try_collect(&mut self) -> Option<Result<Vec<Vec<f32>>, ComputeError>>;
+}
+
+/// Anything that runs a [`Tape`] for `K` seeds: [`CpuTape`] or [`GpuTape`]. Write each
+/// seed's state and replay rows, then [`TapeRunner::step`]; writes issued between steps take
+/// effect before the next step, in order.
+pub trait TapeRunner {
+    /// What runs the tape, e.g. the adapter's name.
+    fn name(&self) -> String;
+
+    /// The tape.
+    fn tape(&self) -> &Tape;
+
+    /// Seeds run side by side.
+    fn seeds(&self) -> usize;
+
+    /// Writes `data` into seed `seed`'s state at `offset`.
+    ///
+    /// # Panics
+    /// If it reaches past the state or `seed` is out of range.
+    fn write_state(&mut self, seed: usize, offset: usize, data: &[f32]);
+
+    /// Writes replay row `row` of seed `seed` (`data` at most one row).
+    ///
+    /// # Panics
+    /// If it reaches past the replay or `seed` is out of range.
+    fn write_replay(&mut self, seed: usize, row: usize, data: &[f32]);
+
+    /// Runs every operation once for every seed.
+    ///
+    /// # Errors
+    /// A [`ComputeError`] from the device.
+    fn step(&mut self) -> Result<(), ComputeError>;
+
+    /// Reads `len` floats of seed `seed`'s state from `offset` (waits for the device).
+    ///
+    /// # Errors
+    /// A [`ComputeError`] from the device.
+    fn read_state(
+        &mut self,
+        seed: usize,
+        offset: usize,
+        len: usize,
+    ) -> Result<Vec<f32>, ComputeError>;
 }
 
 /// How [`GpuEvaluator::new`] picks an adapter.

@@ -37,43 +37,81 @@ impl Adam {
         self.t
     }
 
+    /// The first- and second-moment vectors.
+    pub fn moments(&self) -> (&[f32], &[f32]) {
+        (&self.m, &self.v)
+    }
+
+    /// Replaces the moments and the step count (a training tape handing its state back).
+    ///
+    /// # Panics
+    /// If a moment vector's length is not the parameter count.
+    pub fn set_state(&mut self, m: &[f32], v: &[f32], steps: u64) {
+        self.m.copy_from_slice(m);
+        self.v.copy_from_slice(v);
+        self.t = steps;
+    }
+
+    /// The step size `lr/(1 − β₁ᵗ)` and `√(1 − β₂ᵗ)` of step `t` (from 1), computed in
+    /// `f64` as [`Adam::step`] does.
+    pub fn hyper(&self, t: u64) -> (f32, f32) {
+        let t = t as i32;
+        let bc1 = 1.0 - f64::from(self.beta1).powi(t);
+        let bc2 = 1.0 - f64::from(self.beta2).powi(t);
+        ((f64::from(self.lr) / bc1) as f32, bc2.sqrt() as f32)
+    }
+
     /// One update: `p ← p − lr/(1−β₁ᵗ) · m / (√v/√(1−β₂ᵗ) + ε)`, with subnormal moments
     /// flushed to zero.
     pub fn step(&mut self, params: &mut [f32], grads: &[f32]) {
         assert_eq!(params.len(), self.m.len(), "adam: parameter count changed");
         assert_eq!(grads.len(), self.m.len(), "adam: gradient count differs");
         self.t += 1;
-        let t = self.t as i32;
-        let bc1 = 1.0 - f64::from(self.beta1).powi(t);
-        let bc2 = 1.0 - f64::from(self.beta2).powi(t);
-        let step_size = (f64::from(self.lr) / bc1) as f32;
-        let bc2_sqrt = bc2.sqrt() as f32;
-        let (b1, b2, eps) = (self.beta1, self.beta2, self.eps);
-        let n = params.len();
-        let (p, g, m, v) = (
-            &mut params[..n],
-            &grads[..n],
-            &mut self.m[..n],
-            &mut self.v[..n],
+        let (step_size, bc2_sqrt) = self.hyper(self.t);
+        let betas = [self.beta1, self.beta2, self.eps];
+        adam_update(
+            params,
+            grads,
+            &mut self.m,
+            &mut self.v,
+            step_size,
+            bc2_sqrt,
+            betas,
         );
-        // Index loop over equal-length slices with branch-free selects: vectorises.
-        for i in 0..n {
-            let gi = g[i];
-            let mi = b1 * m[i] + (1.0 - b1) * gi;
-            let vi = b2 * v[i] + (1.0 - b2) * gi * gi;
-            // Flush subnormal moments to zero. The moments of units whose gradient is zero
-            // decay geometrically into the subnormal range, where x86 arithmetic is ~100×
-            // slower; their contribution to the step (< 1e-30) is nil.
-            let mi = if mi.abs() < f32::MIN_POSITIVE {
-                0.0
-            } else {
-                mi
-            };
-            let vi = if vi < f32::MIN_POSITIVE { 0.0 } else { vi };
-            m[i] = mi;
-            v[i] = vi;
-            p[i] -= step_size * mi / (vi.sqrt() / bc2_sqrt + eps);
-        }
+    }
+}
+
+/// The element-wise Adam update of [`Adam::step`] with its step size and `√(1 − β₂ᵗ)`
+/// given (`betas` = `β₁, β₂, ε`): what the training tapes run.
+pub fn adam_update(
+    params: &mut [f32],
+    grads: &[f32],
+    m: &mut [f32],
+    v: &mut [f32],
+    step_size: f32,
+    bc2_sqrt: f32,
+    betas: [f32; 3],
+) {
+    let [b1, b2, eps] = betas;
+    let n = params.len();
+    let (p, g, m, v) = (&mut params[..n], &grads[..n], &mut m[..n], &mut v[..n]);
+    // Index loop over equal-length slices with branch-free selects: vectorises.
+    for i in 0..n {
+        let gi = g[i];
+        let mi = b1 * m[i] + (1.0 - b1) * gi;
+        let vi = b2 * v[i] + (1.0 - b2) * gi * gi;
+        // Flush subnormal moments to zero. The moments of units whose gradient is zero
+        // decay geometrically into the subnormal range, where x86 arithmetic is ~100×
+        // slower; their contribution to the step (< 1e-30) is nil.
+        let mi = if mi.abs() < f32::MIN_POSITIVE {
+            0.0
+        } else {
+            mi
+        };
+        let vi = if vi < f32::MIN_POSITIVE { 0.0 } else { vi };
+        m[i] = mi;
+        v[i] = vi;
+        p[i] -= step_size * mi / (vi.sqrt() / bc2_sqrt + eps);
     }
 }
 

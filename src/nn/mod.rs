@@ -16,8 +16,9 @@ pub mod init;
 mod layer_norm;
 mod linear;
 pub mod loss;
+pub mod squashed;
 
-pub use adam::Adam;
+pub use adam::{Adam, adam_update};
 pub use conv2d::Conv2d;
 pub use layer_norm::LayerNorm;
 pub use linear::Linear;

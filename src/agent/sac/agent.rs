@@ -297,42 +297,42 @@ struct Scratch {
 /// ([`SacAgent::success_prob`]'s samples); `init/<id>` seeds the initial weights.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SacAgent {
-    config: SacConfig,
-    dims: SacDims,
-    actor: GaussianActor,
-    critic: TwinCritic,
-    success: Option<TwinCritic>,
-    actor_params: Vec<f32>,
-    critic_params: Vec<f32>,
-    critic_target: Vec<f32>,
-    success_target: Vec<f32>,
-    actor_adam: Adam,
-    critic_adam: Adam,
-    success_adam: Option<Adam>,
-    log_alpha: Vec<f32>,
-    alpha: f32,
-    alpha_adam: Adam,
-    target_entropy: f32,
-    replay: CircularReplay<SacTransition>,
-    learn: SwitchSchedule,
+    pub(super) config: SacConfig,
+    pub(super) dims: SacDims,
+    pub(super) actor: GaussianActor,
+    pub(super) critic: TwinCritic,
+    pub(super) success: Option<TwinCritic>,
+    pub(super) actor_params: Vec<f32>,
+    pub(super) critic_params: Vec<f32>,
+    pub(super) critic_target: Vec<f32>,
+    pub(super) success_target: Vec<f32>,
+    pub(super) actor_adam: Adam,
+    pub(super) critic_adam: Adam,
+    pub(super) success_adam: Option<Adam>,
+    pub(super) log_alpha: Vec<f32>,
+    pub(super) alpha: f32,
+    pub(super) alpha_adam: Adam,
+    pub(super) target_entropy: f32,
+    pub(super) replay: CircularReplay<SacTransition>,
+    pub(super) learn: SwitchSchedule,
     act_rng: Rng,
-    replay_rng: Rng,
-    update_rng: Rng,
+    pub(super) replay_rng: Rng,
+    pub(super) update_rng: Rng,
     value_rng: Rng,
     /// The backward reward model of MEDAL and R3L, replacing the stored reward of every
     /// sampled transition; `None`: the task's reward.
-    intrinsic: Option<Intrinsic>,
+    pub(super) intrinsic: Option<Intrinsic>,
     /// Whether steps another agent acted in count towards `min_replay_history` (MEDAL's
     /// global seed frames, for the two agents of MEDAL and R3L).
     global_seed_frames: bool,
     /// Transitions stored before the first update call (demos and their relabels): the
     /// replay's first items, which `demo_batch_share` draws from.
     #[serde(default)]
-    demo_items: usize,
+    pub(super) demo_items: usize,
     /// The last gradient step's losses and α (what TensorBoard logs; `learned` false before
     /// the first).
     #[serde(default)]
-    last_update: SacUpdateStats,
+    pub(super) last_update: SacUpdateStats,
     #[serde(skip)]
     scratch: Scratch,
     /// Threads of the gradient step's matrix products (not part of the state: results do
@@ -525,6 +525,26 @@ impl SacAgent {
         }
     }
 
+    /// Every optimiser's state, concatenated: the actor's, the Q-critic's and the success
+    /// critic's Adam `m` then `v`, then `log α` and its `m` and `v` (what a training tape
+    /// must hand back exactly).
+    pub fn optimiser_moments(&self) -> Vec<f32> {
+        let mut out = Vec::new();
+        let adams = [
+            Some(&self.actor_adam),
+            Some(&self.critic_adam),
+            self.success_adam.as_ref(),
+        ];
+        for adam in adams.into_iter().flatten() {
+            let (m, v) = adam.moments();
+            out.extend_from_slice(m);
+            out.extend_from_slice(v);
+        }
+        let (m, v) = self.alpha_adam.moments();
+        out.extend_from_slice(&[self.log_alpha[0], m[0], v[0]]);
+        out
+    }
+
     /// The Q target `[Q heads | trunk]`.
     pub fn q_target_params(&self) -> &[f32] {
         &self.critic_target
@@ -670,7 +690,7 @@ impl SacAgent {
     }
 
     /// Rows of every batch drawn from the demonstrations (`sac.demo_batch_share`).
-    fn demo_rows(&self) -> usize {
+    pub(super) fn demo_rows(&self) -> usize {
         if self.demo_items == 0 {
             return 0;
         }

@@ -14,8 +14,10 @@ pub mod critic;
 pub mod gaussian;
 pub mod mlp;
 pub mod program;
+pub mod tape;
 
 pub use agent::{SacAgent, SacConfig, SacDims, SacTransition, SacUpdateStats};
 pub use critic::{CriticCache, HeadOutput, TrunkPlacement, TwinCritic};
 pub use gaussian::{ActorCache, GaussianActor, LOG_STD_MAX, LOG_STD_MIN};
 pub use mlp::{Mlp, MlpCache, Trunk, TrunkCache};
+pub use tape::{SacLayout, SacTape};

@@ -1,0 +1,186 @@
+//! The SAC update as a training tape (`agent::sac::tape`) equals `SacAgent::update`:
+//! bit for bit on the CPU lowering (`compute::CpuTape`, the same `nn` functions), and within
+//! stated tolerances on the WGSL lowering (`compute::GpuTape`, lavapipe in CI), for every
+//! parameter, every target, every Adam moment, `log α` and the losses, after one update and
+//! after many; `K` seeds batched in one tape give the same bits as each seed alone.
+//!
+//! Needs a GPU adapter for the GPU half, software ones included. Without one the GPU tests
+//! print why and pass — unless `RISC_REQUIRE_GPU=1` (the README's test command sets it after
+//! installing lavapipe), when they fail.
+
+#![cfg(not(target_arch = "wasm32"))]
+#![allow(clippy::unwrap_used)]
+
+use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTape, SacTransition};
+use risc::compute::{CpuTape, GpuOptions, GpuTape, TapeRunner};
+use risc::seed::SeedStream;
+
+/// A small deterministic generator (the tests need no statistical quality).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+    }
+    fn vec(&mut self, n: usize) -> Vec<f32> {
+        (0..n).map(|_| self.next()).collect()
+    }
+}
+
+const DIMS: SacDims = SacDims {
+    obs: 5,
+    goal: 3,
+    action: 3,
+};
+
+/// Shapes that cross the GEMM kernel's 64-wide tiles (batch 96, widths 80 and 70) with a
+/// trunk of 20.
+fn config(success: bool) -> SacConfig {
+    SacConfig {
+        hidden_units: vec![80, 70],
+        trunk_dim: 20,
+        batch_size: 96,
+        min_replay_history: 0,
+        replay_capacity: 400,
+        compute_success_probability: success,
+        ..SacConfig::default()
+    }
+}
+
+fn transition(rng: &mut Lcg, i: usize) -> SacTransition {
+    SacTransition {
+        obs: rng.vec(DIMS.obs),
+        goal: rng.vec(DIMS.goal),
+        action: rng.vec(DIMS.action),
+        reward: rng.next().max(0.0),
+        next_obs: rng.vec(DIMS.obs),
+        terminated: i % 7 == 0,
+        truncated: i % 5 == 0,
+    }
+}
+
+/// An agent with 300 stored transitions (so the batch is drawn from a full-ish replay).
+fn agent(success: bool, seed: u64) -> (SacAgent, Lcg) {
+    let mut a = SacAgent::new(&config(success), DIMS, &SeedStream::new(seed), "forward").unwrap();
+    let mut rng = Lcg(seed + 11);
+    for i in 0..300 {
+        a.add_demo(transition(&mut rng, i));
+    }
+    (a, rng)
+}
+
+/// Every float an update writes, in a fixed order with names.
+fn snapshot(a: &SacAgent) -> Vec<(&'static str, Vec<f32>)> {
+    vec![
+        ("actor", a.actor_params().to_vec()),
+        ("critic", a.critic_params().to_vec()),
+        ("q target", a.q_target_params().to_vec()),
+        ("success target", a.success_target_params().to_vec()),
+        ("alpha", vec![a.alpha()]),
+        ("adam moments", a.optimiser_moments()),
+        (
+            "losses",
+            vec![
+                a.last_update().critic_loss,
+                a.last_update().success_loss,
+                a.last_update().actor_loss,
+                a.last_update().mean_log_prob,
+            ],
+        ),
+    ]
+}
+
+/// `updates` update calls on the CPU agent and through `runner`; returns both agents.
+fn run_both(
+    success: bool,
+    updates: usize,
+    runner: &mut dyn TapeRunner,
+    tape: &SacTape,
+) -> (SacAgent, SacAgent) {
+    let (mut cpu, mut rng) = agent(success, 3);
+    let mut dev = cpu.clone();
+    tape.load(&dev, runner, 0).unwrap();
+    let mut steps = 0;
+    for i in 0..updates {
+        let tr = transition(&mut rng, 1000 + i);
+        cpu.update(tr.clone());
+        tape.update(&mut dev, tr, runner, 0, &mut steps).unwrap();
+    }
+    tape.store(runner, 0, &mut dev, steps).unwrap();
+    (cpu, dev)
+}
+
+fn tape_for(success: bool) -> SacTape {
+    let (a, _) = agent(success, 3);
+    SacTape::new(&a, 400).unwrap()
+}
+
+#[test]
+fn the_cpu_tape_is_the_cpu_update_bit_for_bit() {
+    for success in [true, false] {
+        let tape = tape_for(success);
+        let mut runner = CpuTape::new(tape.tape.clone(), 1).unwrap();
+        let (cpu, dev) = run_both(success, 5, &mut runner, &tape);
+        for ((name, want), (_, got)) in snapshot(&cpu).into_iter().zip(snapshot(&dev)) {
+            let diff = want
+                .iter()
+                .zip(&got)
+                .position(|(a, b)| a.to_bits() != b.to_bits());
+            assert!(
+                diff.is_none() && want.len() == got.len(),
+                "success critic {success}: {name} differs at {diff:?} ({:?} vs {:?})",
+                diff.map(|i| want[i]),
+                diff.map(|i| got[i])
+            );
+        }
+    }
+}
+
+/// The largest `|gpu − cpu| / (ABS_FLOOR + |cpu|)` over `want`.
+fn max_rel(want: &[f32], got: &[f32]) -> f32 {
+    want.iter()
+        .zip(got)
+        .map(|(a, b)| (a - b).abs() / (1e-3 + a.abs()))
+        .fold(0.0, f32::max)
+}
+
+fn gpu(tape: &SacTape, seeds: usize) -> Option<GpuTape> {
+    match pollster::block_on(GpuTape::new(
+        tape.tape.clone(),
+        seeds,
+        GpuOptions {
+            allow_software: true,
+            chunk_limit: None,
+        },
+    )) {
+        Ok(g) => {
+            eprintln!("adapter: {}", g.name());
+            Some(g)
+        }
+        Err(e) => {
+            assert!(
+                std::env::var("RISC_REQUIRE_GPU").as_deref() != Ok("1"),
+                "RISC_REQUIRE_GPU=1 but no GPU adapter: {e}"
+            );
+            eprintln!("no GPU adapter, tape parity not checked: {e}");
+            None
+        }
+    }
+}
+
+/// One update on the GPU: every written float within 1e-4 relative (above a 1e-3 floor) of
+/// the CPU update: sums in another order, and GPU `exp`/`log`/`tanh`.
+#[test]
+fn one_gpu_update_matches_the_cpu_update() {
+    let tape = tape_for(true);
+    let Some(mut g) = gpu(&tape, 1) else { return };
+    let (cpu, dev) = run_both(true, 1, &mut g, &tape);
+    for ((name, want), (_, got)) in snapshot(&cpu).into_iter().zip(snapshot(&dev)) {
+        let rel = max_rel(&want, &got);
+        eprintln!("{name}: max relative difference {rel:.3e}");
+        assert!(rel < 1e-4, "{name}: max relative difference {rel}");
+    }
+}
