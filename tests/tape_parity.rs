@@ -184,3 +184,106 @@ fn one_gpu_update_matches_the_cpu_update() {
         assert!(rel < 1e-4, "{name}: max relative difference {rel}");
     }
 }
+
+/// The success critic off (no success step, no success target): the same tolerance.
+#[test]
+fn one_gpu_update_without_a_success_critic_matches() {
+    let tape = tape_for(false);
+    let Some(mut g) = gpu(&tape, 1) else { return };
+    let (cpu, dev) = run_both(false, 1, &mut g, &tape);
+    for ((name, want), (_, got)) in snapshot(&cpu).into_iter().zip(snapshot(&dev)) {
+        let rel = max_rel(&want, &got);
+        assert!(rel < 1e-4, "{name}: max relative difference {rel}");
+    }
+}
+
+/// 300 updates (each drawing its batch from the live replay the new transitions join): the
+/// GPU run's losses stay within 0.1 % of the CPU run's (their parameters drift apart by
+/// rounding, as two CPU builds would) and α within 1e-4 relative (lavapipe: 2.3e-7 at most).
+#[test]
+fn three_hundred_gpu_updates_track_the_cpu_losses() {
+    let tape = tape_for(true);
+    let Some(mut g) = gpu(&tape, 1) else { return };
+    let (mut cpu, mut rng) = agent(true, 5);
+    let mut dev = cpu.clone();
+    tape.load(&dev, &mut g, 0).unwrap();
+    let mut steps = 0;
+    let mut worst = [0.0f32; 4];
+    for i in 0..300 {
+        let tr = transition(&mut rng, 2000 + i);
+        let u = cpu.update(tr.clone());
+        tape.update(&mut dev, tr, &mut g, 0, &mut steps).unwrap();
+        if i % 50 == 49 {
+            tape.store(&mut g, 0, &mut dev, steps).unwrap();
+            steps = 0;
+            let d = dev.last_update();
+            let rel = |a: f32, b: f32| (a - b).abs() / (1e-2 + a.abs());
+            let now = [
+                rel(u.critic_loss, d.critic_loss),
+                rel(u.success_loss, d.success_loss),
+                rel(u.actor_loss, d.actor_loss),
+                rel(u.alpha, d.alpha),
+            ];
+            for (w, n) in worst.iter_mut().zip(now) {
+                *w = w.max(n);
+            }
+            eprintln!("update {}: {u:?} vs {d:?}", i + 1);
+        }
+    }
+    eprintln!("worst relative differences (critic, success, actor, α): {worst:?}");
+    assert!(worst[..3].iter().all(|&w| w < 1e-3), "{worst:?}");
+    assert!(worst[3] < 1e-4, "{worst:?}");
+}
+
+/// Three seeds in one tape (one dispatch per operation for all three) give each seed the
+/// bits it gets alone.
+#[test]
+fn batched_seeds_give_the_bits_of_single_seeds() {
+    let tape = tape_for(true);
+    let Some(mut batched) = gpu(&tape, 3) else {
+        return;
+    };
+    let mut agents: Vec<(SacAgent, Lcg)> = (0..3).map(|s| agent(true, 20 + s)).collect();
+    let mut singles: Vec<SacAgent> = Vec::new();
+    for (a, rng) in &agents {
+        let mut g = gpu(&tape, 1).unwrap();
+        let (mut a, mut rng) = (a.clone(), Lcg(rng.0));
+        tape.load(&a, &mut g, 0).unwrap();
+        let mut steps = 0;
+        for i in 0..4 {
+            tape.update(
+                &mut a,
+                transition(&mut rng, 3000 + i),
+                &mut g,
+                0,
+                &mut steps,
+            )
+            .unwrap();
+        }
+        tape.store(&mut g, 0, &mut a, steps).unwrap();
+        singles.push(a);
+    }
+    for (s, (a, _)) in agents.iter().enumerate() {
+        tape.load(a, &mut batched, s).unwrap();
+    }
+    let mut steps = [0; 3];
+    for i in 0..4 {
+        // Every seed's upload is written before the one step that runs them all.
+        for (s, (a, rng)) in agents.iter_mut().enumerate() {
+            let tr = transition(rng, 3000 + i);
+            tape.update_deferred(a, tr, &mut batched, s, &mut steps[s])
+                .unwrap();
+        }
+        batched.step().unwrap();
+    }
+    for (s, ((a, _), single)) in agents.iter_mut().zip(&singles).enumerate() {
+        tape.store(&mut batched, s, a, steps[s]).unwrap();
+        for ((name, want), (_, got)) in snapshot(single).into_iter().zip(snapshot(a)) {
+            let same = want
+                .iter()
+                .zip(&got)
+                .all(|(x, y)| x.to_bits() == y.to_bits());
+            assert!(same, "seed {s}: {name} differs from the seed run alone");
+        }
+    }
+}

@@ -905,6 +905,27 @@ impl SacTape {
         seed: usize,
         steps: &mut u64,
     ) -> Result<bool> {
+        let learned = self.update_deferred(agent, tr, runner, seed, steps)?;
+        if learned {
+            runner.step()?;
+        }
+        Ok(learned)
+    }
+
+    /// [`SacTape::update`] without the step: writes the transition and, once learning, the
+    /// step's upload region, and returns whether a step is due. Seeds batched in one runner
+    /// each write theirs, then one [`TapeRunner::step`] runs them all.
+    ///
+    /// # Errors
+    /// None yet; the device's errors surface at the step.
+    pub fn update_deferred(
+        &self,
+        agent: &mut SacAgent,
+        tr: super::SacTransition,
+        runner: &mut dyn TapeRunner,
+        seed: usize,
+        steps: &mut u64,
+    ) -> Result<bool> {
         let at = (agent.replay.num_added() % agent.replay.capacity() as u64) as usize;
         runner.write_replay(seed, at, &self.encode(&tr));
         agent.replay.add(tr);
@@ -914,7 +935,6 @@ impl SacTape {
         *steps += 1;
         let upload = self.step_inputs(agent, *steps);
         runner.write_state(seed, self.tape.upload.start, &upload);
-        runner.step()?;
         Ok(true)
     }
 
