@@ -1,5 +1,6 @@
 //! `risc bench gpu`: states per second of batched network evaluation, CPU against GPU, for
-//! the 4rooms conv Q-net (paper size) and a SAC 256×256 twin critic, batch 1 … 65 536.
+//! the 4rooms conv Q-net (paper size) and a SAC 256×256 twin critic, batch 1 … 65 536; then
+//! the SAC update on the GPU for K batched seeds ([`super::bench_sac_gpu`]).
 //!
 //! Every GPU number includes the input upload, all dispatches and the output readback of
 //! a call; parameters are uploaded once (the evaluator caches them by content, as in
@@ -222,5 +223,5 @@ pub fn run(device: DevicePref, max_batch: usize, budget: f64) -> Result<()> {
     table(&rooms, &mut gpu, Some(&mut dqn), max_batch, budget)?;
     let sac = sac_critic()?;
     table(&sac, &mut gpu, None, max_batch, budget)?;
-    Ok(())
+    super::bench_sac_gpu::table(allow_software, budget)
 }

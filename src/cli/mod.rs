@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_gpu;
+pub mod bench_sac_gpu;
 pub mod bench_train;
 // Figure 3 renders through egui; without `ui` the command says so (`figure3_absent.rs`).
 #[cfg(feature = "ui")]

@@ -171,9 +171,9 @@ fn busy_exits(r: risc::error::Result<RunDir>) -> Result<RunDir> {
     }
 }
 
-/// Threads per gradient step, and the evaluator `device` asks for; on the SAC tasks,
-/// which have neither yet, more than one thread or `--device gpu` is an error rather than
-/// a setting the run would ignore.
+/// Threads per gradient step, and the evaluator `device` asks for. `--device gpu` on a
+/// continuous task also trains its SAC agents there (`auto` evaluates there only, so that a
+/// machine's hardware does not silently change a run's training numbers).
 fn prepare(run: &mut Run, threads: usize, device: DevicePref) -> Result<()> {
     run.set_threads(threads);
     let Some(gpu) = gpu_for(device)? else {
@@ -182,7 +182,20 @@ fn prepare(run: &mut Run, threads: usize, device: DevicePref) -> Result<()> {
     tracing::info!("maps and evaluation on {}", QEvaluator::name(&gpu));
     match run {
         Run::Grid(grid) => grid.set_evaluator(Some(Box::new(gpu))),
-        Run::Continuous(sac) => sac.set_evaluator(Some(Box::new(gpu))),
+        Run::Continuous(sac) => {
+            sac.set_evaluator(Some(Box::new(gpu)));
+            if device == DevicePref::Gpu {
+                let options = GpuOptions {
+                    allow_software: true,
+                    chunk_limit: None,
+                };
+                let names = pollster::block_on(sac.train_on_gpu(options))
+                    .context("--device gpu: training on the GPU")?;
+                for (agent, name) in ["forward", "backward"].iter().zip(&names) {
+                    tracing::info!("the {agent} agent trains on {name}");
+                }
+            }
+        }
     }
     Ok(())
 }

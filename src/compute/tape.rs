@@ -750,6 +750,8 @@ fn op_extent(op: &TapeOp) -> usize {
 #[derive(Debug)]
 pub struct TapeBuilder {
     tape: Tape,
+    /// The next free float (allocations after a [`TapeBuilder::release`] reuse floats).
+    top: usize,
 }
 
 impl TapeBuilder {
@@ -765,23 +767,38 @@ impl TapeBuilder {
                 upload: 0..0,
                 regions: Vec::new(),
             },
+            top: 0,
         }
     }
 
     /// A new named region of `len` floats; returns its offset.
     pub fn alloc(&mut self, name: impl Into<String>, len: usize) -> usize {
-        let off = self.tape.state_len;
-        self.tape.state_len += len;
+        let off = self.top;
+        self.top += len;
+        self.tape.state_len = self.tape.state_len.max(self.top);
         self.tape.regions.push((name.into(), off, len));
         off
+    }
+
+    /// Where the next allocation goes: pass it to [`TapeBuilder::release`] to reuse the
+    /// floats allocated after it.
+    pub fn mark(&self) -> usize {
+        self.top
+    }
+
+    /// Frees every region allocated since `mark`: later allocations overlap them, so the
+    /// operations pushed from now on must not read what they held (operations run in order,
+    /// and each scratch region is written before it is read).
+    pub fn release(&mut self, mark: usize) {
+        self.top = mark.min(self.top);
     }
 
     /// Allocates the upload region: `parts` (name, length) in order, contiguous; returns
     /// their offsets. Call once.
     pub fn upload(&mut self, parts: &[(&str, usize)]) -> Vec<usize> {
-        let start = self.tape.state_len;
+        let start = self.top;
         let offs = parts.iter().map(|&(n, len)| self.alloc(n, len)).collect();
-        self.tape.upload = start..self.tape.state_len;
+        self.tape.upload = start..self.top;
         offs
     }
 

@@ -191,6 +191,7 @@ impl RunDir {
     }
 
     fn checkpoint(&mut self) -> Result<()> {
+        self.run.before_save()?;
         self.files.sync()?;
         save_checkpoint(&self.dir.join(CHECKPOINT), &self.run, self.files.offsets())?;
         self.checkpointed = Some(self.run.steps_done());

@@ -124,6 +124,15 @@ impl Run {
         with_controller!(self, c => c.after_load())
     }
 
+    /// Makes every agent whole before the run is saved (an agent training on a GPU reads
+    /// its targets and optimiser state back).
+    ///
+    /// # Errors
+    /// [`crate::Error::Compute`] from the device.
+    pub fn before_save(&mut self) -> crate::error::Result<()> {
+        with_controller!(self, c => c.before_save())
+    }
+
     /// Env resets at the intervention horizon so far.
     pub fn num_interventions(&self) -> u64 {
         with_controller!(self, c => c.num_interventions())

@@ -17,9 +17,9 @@ use super::controller::Controller;
 use super::evaluator::Evaluator;
 use super::snapshot::{Tensor, tensor_values};
 use super::task::{Agents, DemoEpisode, Learner, Task, Transition};
-use crate::agent::sac::{SacAgent, SacConfig, SacTransition};
+use crate::agent::sac::{SacAgent, SacConfig, SacTape, SacTransition};
 use crate::agent::{Discriminator, Intrinsic, IntrinsicDiagnostics, NonFinite, Novelty};
-use crate::compute::{Input, Job, QEvaluator};
+use crate::compute::{GpuOptions, GpuTape, Input, Job, QEvaluator};
 use crate::config::{BackwardReward, MethodParts, Relabel, Sharing};
 use crate::config::{Bootstrap, ExperimentConfig};
 use crate::env::demos::{DemoTransition, Demos};
@@ -165,6 +165,10 @@ impl Learner for SacAgent {
 
     /// Nothing to do: the SAC scratch buffers are rebuilt lazily.
     fn after_load(&mut self) {}
+
+    fn before_save(&mut self) -> Result<()> {
+        self.sync_device()
+    }
 }
 
 fn sac_transition(tr: Transition<Vec<f32>, Vec<f32>, Vec<f32>>) -> SacTransition {
@@ -505,6 +509,38 @@ impl Controller<SacTask> {
     /// unchanged. On an evaluator error the run logs it and goes back to the CPU.
     pub fn set_evaluator(&mut self, evaluator: Option<Box<dyn QEvaluator>>) {
         self.task_and_agents().0.evaluator = Evaluator::new(evaluator);
+    }
+
+    /// Trains every agent that can on the GPU `options` finds, each on its own
+    /// [`GpuTape`] (the agents of MEDAL's and R3L's backward direction, which learn a
+    /// reward model, stay on the CPU). Returns what each agent trains on, in order (forward,
+    /// then backward). The device's replay holds every transition the run can store, as the
+    /// CPU's does. Updates agree with the CPU's within the parity tolerance
+    /// (`tests/tape_parity.rs`), so a run drifts from its CPU twin by rounding.
+    ///
+    /// # Errors
+    /// [`Error::Compute`] when no adapter works or a tape does not fit it.
+    pub async fn train_on_gpu(&mut self, options: GpuOptions) -> Result<Vec<String>> {
+        let copies = 1 + match self.parts().relabel {
+            Relabel::None => 0,
+            Relabel::Hindsight => self.config().vaprl.relabel_goals as u64,
+        };
+        let steps = self.config().train_steps;
+        let (_, forward, backward) = self.task_and_agents();
+        let mut names = Vec::new();
+        for agent in std::iter::once(forward).chain(backward) {
+            if agent.intrinsic().is_some() {
+                names.push("cpu (a learned reward model)".to_string());
+                continue;
+            }
+            let capacity = agent.replay().capacity() as u64;
+            let rows = capacity.min((agent.replay().len() as u64 + steps) * copies) as usize;
+            let tape = SacTape::new(agent, rows)?;
+            let runner = GpuTape::new(tape.tape, 1, options).await?;
+            agent.train_on(Box::new(runner))?;
+            names.push(agent.device_name().unwrap_or_default());
+        }
+        Ok(names)
     }
 
     /// The evaluator's name, or `None` for the agent's CPU networks.

@@ -214,6 +214,18 @@ impl<T: Task> Controller<T> {
         Ok(curriculum)
     }
 
+    /// Makes every agent whole before the run is saved ([`Learner::before_save`]).
+    ///
+    /// # Errors
+    /// [`crate::Error::Compute`] from a device an agent trains on.
+    pub fn before_save(&mut self) -> Result<()> {
+        self.forward.before_save()?;
+        if let Some(b) = self.backward.as_mut() {
+            b.before_save()?;
+        }
+        Ok(())
+    }
+
     /// Re-creates scratch state after deserialisation.
     pub fn after_load(&mut self) {
         self.forward.after_load();

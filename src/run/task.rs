@@ -87,6 +87,14 @@ pub trait Learner: Clone + Debug + Serialize + DeserializeOwned {
     fn set_threads(&mut self, threads: usize);
     /// Re-creates scratch state after deserialisation.
     fn after_load(&mut self);
+    /// Makes the agent whole before it is saved: an agent training on a GPU reads its
+    /// targets and optimiser state back. Nothing for an agent on the CPU.
+    ///
+    /// # Errors
+    /// [`crate::Error::Compute`] from the device.
+    fn before_save(&mut self) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// The agents a task family builds for a run.

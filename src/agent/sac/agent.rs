@@ -212,6 +212,10 @@ pub struct SacUpdateStats {
     pub alpha: f32,
     /// Mean `log π` of the α step's sample (the negative entropy estimate).
     pub mean_log_prob: f32,
+    /// The GPU training step failed (the device's error is logged): the run stops there as
+    /// on a non-finite loss, and resumes from its last checkpoint.
+    #[serde(skip)]
+    pub device_failed: bool,
 }
 
 impl SacUpdateStats {
@@ -223,6 +227,9 @@ impl SacUpdateStats {
     /// The first of the critic loss, the success-critic loss, the actor loss and α that is
     /// not finite.
     pub fn checked(&self) -> std::result::Result<bool, NonFinite> {
+        if self.device_failed {
+            return Err(NonFinite("GPU training step (the device failed; see the log)"));
+        }
         NonFinite::check(
             self.learned,
             &[
@@ -335,6 +342,9 @@ pub struct SacAgent {
     pub(super) last_update: SacUpdateStats,
     #[serde(skip)]
     scratch: Scratch,
+    /// The GPU that runs the update, when training there ([`SacAgent::train_on`]).
+    #[serde(skip)]
+    pub(super) device: super::tape::DeviceSlot,
     /// Threads of the gradient step's matrix products (not part of the state: results do
     /// not depend on it).
     #[serde(skip)]
@@ -420,6 +430,7 @@ impl SacAgent {
             demo_items: 0,
             last_update: SacUpdateStats::default(),
             scratch: Scratch::default(),
+            device: super::tape::DeviceSlot::default(),
             threads: 1,
             config: config.clone(),
             dims,
@@ -680,6 +691,7 @@ impl SacAgent {
         if self.replay.num_added() == self.demo_items as u64 {
             self.demo_items += 1;
         }
+        self.device_store(&tr);
         self.replay.add(tr);
     }
 
@@ -737,6 +749,9 @@ impl SacAgent {
     /// # Panics
     /// If a vector of `tr` is shorter than its width.
     pub fn update(&mut self, tr: SacTransition) -> SacUpdateStats {
+        if self.device.0.is_some() {
+            return self.update_on_device(tr);
+        }
         {
             let _z = zone(Zone::Replay);
             self.replay.add(tr);
@@ -822,6 +837,7 @@ impl SacAgent {
             actor_loss,
             alpha: self.alpha,
             mean_log_prob,
+            device_failed: false,
         }
     }
 

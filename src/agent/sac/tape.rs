@@ -20,6 +20,143 @@ use crate::nn::{Adam, Linear};
 use crate::seed::fill_standard_normal;
 use rand::Rng as _;
 
+/// The device an agent trains on: its tape, the runner and the gradient steps taken since
+/// the agent's optimisers were last brought up to date ([`SacAgent::sync_device`]). A clone
+/// of the agent trains on the CPU.
+#[derive(Default)]
+pub(super) struct DeviceSlot(pub(super) Option<Box<Device>>);
+
+/// See [`DeviceSlot`].
+pub(super) struct Device {
+    tape: SacTape,
+    runner: Box<dyn TapeRunner + Send>,
+    steps: u64,
+}
+
+impl Clone for DeviceSlot {
+    fn clone(&self) -> Self {
+        Self(None)
+    }
+}
+
+impl std::fmt::Debug for DeviceSlot {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.0 {
+            Some(d) => write!(f, "DeviceSlot({}, {} steps)", d.runner.name(), d.steps),
+            None => write!(f, "DeviceSlot(cpu)"),
+        }
+    }
+}
+
+impl SacAgent {
+    /// Trains on `runner` (a [`crate::compute::GpuTape`] or [`crate::compute::CpuTape`]
+    /// of one seed, built for this agent's [`SacTape`] with `replay_rows` rows) from now on:
+    /// uploads the networks, optimisers and replay; every later [`SacAgent::update`] runs
+    /// there and reads the actor, the critics, α and the losses back (what acting, the
+    /// switcher and the logs read). Targets and optimiser moments stay on the device until
+    /// [`SacAgent::sync_device`] (before each checkpoint).
+    ///
+    /// # Errors
+    /// [`Error::Config`] for an agent the tape does not cover, a runner of another tape or
+    /// more than one seed, or a replay larger than `replay_rows`.
+    pub fn train_on(&mut self, mut runner: Box<dyn TapeRunner + Send>) -> Result<()> {
+        let tape = SacTape::new(self, runner.tape().replay_rows)?;
+        if runner.tape() != &tape.tape || runner.seeds() != 1 {
+            return Err(Error::config(
+                "device",
+                runner.name(),
+                "a runner of this agent's own tape, for one seed",
+            ));
+        }
+        tape.load(self, runner.as_mut(), 0)?;
+        self.device = DeviceSlot(Some(Box::new(Device {
+            tape,
+            runner,
+            steps: 0,
+        })));
+        Ok(())
+    }
+
+    /// What the agent trains on, when not the CPU.
+    pub fn device_name(&self) -> Option<String> {
+        self.device.0.as_ref().map(|d| d.runner.name())
+    }
+
+    /// Reads the device's targets, optimiser moments and step counts back into the agent,
+    /// so that it is whole (a checkpoint, a clone); nothing to do on the CPU.
+    ///
+    /// # Errors
+    /// [`Error::Compute`] from the device.
+    pub fn sync_device(&mut self) -> Result<()> {
+        let Some(mut d) = self.device.0.take() else {
+            return Ok(());
+        };
+        let r = d.tape.store(d.runner.as_mut(), 0, self, d.steps);
+        if r.is_ok() {
+            d.steps = 0;
+        }
+        self.device = DeviceSlot(Some(d));
+        r
+    }
+
+    /// Writes a transition stored without an update call to the device's replay too.
+    pub(super) fn device_store(&mut self, tr: &super::SacTransition) {
+        if let Some(d) = self.device.0.as_mut() {
+            let at = (self.replay.num_added() % self.replay.capacity() as u64) as usize;
+            d.runner.write_replay(0, at, &d.tape.encode(tr));
+        }
+    }
+
+    /// [`SacAgent::update`] on the device: the step, then the actor, critics, α and losses
+    /// read back. A device error is logged and reported as a failed step.
+    pub(super) fn update_on_device(&mut self, tr: super::SacTransition) -> SacUpdateStats {
+        let Some(mut d) = self.device.0.take() else {
+            return SacUpdateStats::default();
+        };
+        let r = self.device_step(&mut d, tr);
+        self.device = DeviceSlot(Some(d));
+        match r {
+            Ok(stats) => stats,
+            Err(e) => {
+                tracing::error!("GPU training step failed: {e}");
+                SacUpdateStats {
+                    learned: true,
+                    device_failed: true,
+                    ..SacUpdateStats::default()
+                }
+            }
+        }
+    }
+
+    fn device_step(&mut self, d: &mut Device, tr: super::SacTransition) -> Result<SacUpdateStats> {
+        let mut steps = d.steps;
+        let learned = d.tape.update(self, tr, d.runner.as_mut(), 0, &mut steps)?;
+        d.steps = steps;
+        if !learned {
+            return Ok(SacUpdateStats::default());
+        }
+        let l = &d.tape.layout;
+        let [a_len, _, _, c_len] = l.lens;
+        let hot = d.runner.read_state(0, l.actor[0], a_len + c_len + 5)?;
+        let (actor, rest) = hot.split_at(a_len);
+        let (critic, rest) = rest.split_at(c_len);
+        self.actor_params.copy_from_slice(actor);
+        self.critic_params.copy_from_slice(critic);
+        self.alpha = rest[0];
+        let stats = SacUpdateStats {
+            learned: true,
+            critic_loss: rest[1],
+            success_loss: rest[2],
+            actor_loss: rest[3],
+            alpha: rest[0],
+            mean_log_prob: rest[4],
+            device_failed: false,
+        };
+        self.last_update = stats;
+        Ok(stats)
+    }
+}
+
 /// Where the tape keeps what the host reads and writes (offsets into one seed's state).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SacLayout {
@@ -570,13 +707,17 @@ impl SacTape {
         let crit_len = agent.critic_params.len();
         let s_len = agent.success.as_ref().map_or(0, TwinCritic::num_params);
         let heads_len = agent.critic.heads_range().len();
+        // What the host reads after every step, contiguous: actor, critic, α, losses.
+        let actor0 = lw.alloc("actor", actor_len);
+        let critic = lw.alloc("critic", crit_len);
+        let alpha = lw.alloc("alpha", 1);
+        let stats = lw.alloc("stats", 4);
         let actor = [
-            lw.alloc("actor", actor_len),
+            actor0,
             lw.alloc("actor_m", actor_len),
             lw.alloc("actor_v", actor_len),
         ];
         let actor_grads = lw.alloc("actor_grads", actor_len);
-        let critic = lw.alloc("critic", crit_len);
         let q_moments = [lw.alloc("q_m", q_len), lw.alloc("q_v", q_len)];
         let q_grads = lw.alloc("q_grads", q_len);
         let s_moments = agent
@@ -587,8 +728,6 @@ impl SacTape {
         let q_target = lw.alloc("q_target", q_len);
         let s_target = lw.alloc("s_target", s_len);
         let log_alpha = lw.alloc("log_alpha", 3);
-        let alpha = lw.alloc("alpha", 1);
-        let stats = lw.alloc("stats", 4);
         let batch = [
             lw.alloc("x", rows * w),
             lw.alloc("next_x", rows * w),
@@ -635,10 +774,13 @@ impl SacTape {
         });
         let (xm, nxm) = (Mat::rows(x, w), Mat::rows(nx, w));
         let inv = 1.0 / rows as f32;
+        let (y, ys) = (lw.alloc("q_y", rows), lw.alloc("s_y", rows));
+        // Scratch from here on: each pass's activations are released once read.
+        let scratch = lw.b.mark();
         // 1. The Q-critic.
         let next = lw.actor(&agent.actor, actor[0], nxm, layout.eps[0], "actor_next");
+        let after_next = lw.b.mark();
         let qt = lw.critic(&agent.critic, q_target, nxm, next.action, "q_target");
-        let y = lw.alloc("q_y", rows);
         lw.push(TapeOp::QTarget {
             rows,
             min: qt.min,
@@ -650,6 +792,7 @@ impl SacTape {
             gamma: cfg.discount_rate,
             dst: y,
         });
+        lw.b.release(after_next);
         lw.fill(q_len, q_grads, 0.0);
         let qo = lw.critic(&agent.critic, critic, xm, act, "q_online");
         let dq = lw.alloc("q_dvalues", agent.critic.n_critics() * rows);
@@ -672,6 +815,7 @@ impl SacTape {
             hyper: layout.hyper,
             betas: betas(&agent.critic_adam),
         });
+        lw.b.release(after_next);
         // 2. The success critic, on the trunk just stepped.
         if let (Some(s), Some(adam), Some(sm)) = (&agent.success, &agent.success_adam, s_moments) {
             let second = ActorBufs {
@@ -682,7 +826,6 @@ impl SacTape {
             };
             lw.sample(k, &second);
             let st = lw.critic(s, s_target, nxm, second.action, "s_target");
-            let ys = lw.alloc("s_y", rows);
             lw.push(TapeOp::SuccessTarget {
                 rows,
                 min: st.min,
@@ -690,6 +833,7 @@ impl SacTape {
                 gamma: cfg.discount_rate,
                 dst: ys,
             });
+            lw.b.release(scratch);
             lw.fill(s_len, s_grads, 0.0);
             let view = critic + heads_len;
             let so = lw.critic(s, view, xm, act, "s_online");
@@ -714,6 +858,7 @@ impl SacTape {
                 betas: betas(adam),
             });
         }
+        lw.b.release(scratch);
         // 3. The actor, through the stepped Q-critic, with the pre-update α.
         let pi = lw.actor(&agent.actor, actor[0], xm, layout.eps[2], "actor_pi");
         let qa = lw.critic(&agent.critic, critic, xm, pi.action, "q_actor");
@@ -751,6 +896,7 @@ impl SacTape {
             hyper: layout.hyper + 4,
             betas: betas(&agent.actor_adam),
         });
+        lw.b.release(scratch);
         // 4. α, on a fresh sample of the updated actor.
         let al = lw.actor(&agent.actor, actor[0], xm, layout.eps[3], "actor_alpha");
         lw.push(TapeOp::AlphaStep {
@@ -827,7 +973,7 @@ impl SacTape {
         Ok(())
     }
 
-    fn encode(&self, tr: &super::SacTransition) -> Vec<f32> {
+    pub(super) fn encode(&self, tr: &super::SacTransition) -> Vec<f32> {
         self.row.encode(
             &tr.obs,
             &tr.goal,
@@ -883,6 +1029,7 @@ impl SacTape {
                 actor_loss: st[2],
                 alpha: agent.alpha,
                 mean_log_prob: st[3],
+                device_failed: false,
             };
         }
         Ok(())
