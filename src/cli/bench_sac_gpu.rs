@@ -42,7 +42,10 @@ struct Transitions(u64);
 
 impl Transitions {
     fn uniform(&mut self) -> f32 {
-        self.0 = self.0.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+        self.0 = self
+            .0
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1);
         ((self.0 >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
     }
 
@@ -79,7 +82,10 @@ fn cpu_rate_all(threads: usize, budget: f64) -> Result<f64> {
         let handles: Vec<_> = (0..threads).map(|_| s.spawn(|| cpu_rate(budget))).collect();
         handles
             .into_iter()
-            .map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a bench thread panicked"))))
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("a bench thread panicked")))
+            })
             .collect()
     });
     rates.into_iter().sum()
@@ -137,7 +143,9 @@ pub fn table(allow_software: bool, budget: f64) -> Result<()> {
         "GFLOP per update {gflop:.3}; CPU agent: {one:.1} updates/s on 1 core, {all:.1} on \
          all {cores} cores (one agent per thread)"
     );
-    println!("| seeds K | GPU updates/s (all seeds) | ms per step | GFLOP/s | × 1 core | × {cores} cores |");
+    println!(
+        "| seeds K | GPU updates/s (all seeds) | ms per step | GFLOP/s | × 1 core | × {cores} cores |"
+    );
     println!("|---|---|---|---|---|---|");
     let mut adapter = String::new();
     for k in [1, 8, 64] {

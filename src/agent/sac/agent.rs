@@ -228,7 +228,9 @@ impl SacUpdateStats {
     /// not finite.
     pub fn checked(&self) -> std::result::Result<bool, NonFinite> {
         if self.device_failed {
-            return Err(NonFinite("GPU training step (the device failed; see the log)"));
+            return Err(NonFinite(
+                "GPU training step (the device failed; see the log)",
+            ));
         }
         NonFinite::check(
             self.learned,

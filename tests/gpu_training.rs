@@ -1,0 +1,138 @@
+//! `risc train --device gpu` trains a continuous task's SAC agents on the GPU (the update as
+//! a training tape, `agent::sac::tape`): the run says where each agent trains, two runs of
+//! one seed write the same bytes, and a run interrupted with Ctrl-C and resumed writes the
+//! bytes of an uninterrupted one (the checkpoint holds the device's targets and optimiser
+//! state, read back before it is written). R3L's backward agent, which learns a reward
+//! model, stays on the CPU and says so.
+//!
+//! Needs a GPU adapter, software ones included. Without one the tests print why and pass —
+//! unless `RISC_REQUIRE_GPU=1` (the README's test command sets it after installing
+//! lavapipe), when they fail.
+
+#![cfg(not(target_arch = "wasm32"))]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// Small networks, so that lavapipe trains 600 steps in seconds.
+const SMALL: &[&str] = &[
+    "--set",
+    "sac.hidden_units=[32, 32]",
+    "--set",
+    "sac.trunk_dim=8",
+    "--set",
+    "sac.batch_size=32",
+    "--set",
+    "sac.min_replay_history=100",
+    "--set",
+    "test_frequency=200",
+    "--set",
+    "checkpoint_frequency=200",
+];
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("risc-gpu-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn train(dir: &Path, method: &str) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_risc"));
+    c.stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .env("RUST_LOG", "info")
+        .args(["train", "--env", "point-mass", "--method", method])
+        .args(["--seed", "2", "--steps", "600", "--device", "gpu", "--out"])
+        .arg(dir)
+        .args(SMALL);
+    c
+}
+
+/// Runs `c`; `None` (after saying why) when there is no adapter and none is required.
+fn run(mut c: Command) -> Option<Output> {
+    let out = c.output().expect("risc runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() && err.contains("no usable GPU adapter") {
+        assert!(
+            std::env::var("RISC_REQUIRE_GPU").as_deref() != Ok("1"),
+            "RISC_REQUIRE_GPU=1 but: {err}"
+        );
+        eprintln!("no GPU adapter here, GPU training not checked: {err}");
+        return None;
+    }
+    assert!(out.status.success(), "{err}");
+    Some(out)
+}
+
+fn same_files(a: &Path, b: &Path) {
+    for f in ["eval.csv", "phases.csv", "config.toml"] {
+        let x = std::fs::read(a.join(f)).expect("read a");
+        let y = std::fs::read(b.join(f)).expect("read b");
+        assert!(
+            x == y,
+            "{f} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
+    }
+}
+
+#[test]
+fn a_gpu_run_is_reproducible_and_resumes_to_the_same_bytes() {
+    let a = scratch("a");
+    let Some(out) = run(train(&a, "risc")) else {
+        return;
+    };
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(log.contains("the forward agent trains on gpu"), "{log}");
+    let b = scratch("b");
+    run(train(&b, "risc"));
+    same_files(&a, &b);
+
+    // Ctrl-C after the first checkpoint, then resume.
+    let c = scratch("c");
+    let mut child = train(&c, "risc").spawn().expect("spawns");
+    let t0 = Instant::now();
+    while !c.join("checkpoint.bin").exists() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no checkpoint appeared"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill -INT");
+    assert!(status.success());
+    let _ = child.wait();
+    let mut resume = Command::new(env!("CARGO_BIN_EXE_risc"));
+    resume
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .args(["train", "--device", "gpu", "--resume"])
+        .arg(&c);
+    run(resume);
+    same_files(&a, &c);
+    for d in [a, b, c] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn r3l_trains_its_forward_agent_on_the_gpu_and_its_backward_agent_on_the_cpu() {
+    let d = scratch("r3l");
+    let Some(out) = run(train(&d, "r3l")) else {
+        return;
+    };
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(log.contains("the forward agent trains on gpu"), "{log}");
+    assert!(
+        log.contains("the backward agent trains on cpu (a learned reward model)"),
+        "{log}"
+    );
+    let _ = std::fs::remove_dir_all(d);
+}
