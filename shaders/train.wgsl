@@ -1,7 +1,8 @@
 // The kernels of a training tape (`compute::tape`): one entry point per operation kind, each
 // the WGSL twin of `compute::tape_cpu` (the same expressions, sums in the same order). Every
 // dispatch runs one operation for `wid.z`-th seed, whose state starts `wid.z·p.seed_stride`
-// floats into `state` and whose replay `wid.z·p.replay_stride` into `replay`. Field names of
+// floats into `state` and whose replay `wid.z·p.replay_stride` into `replay`; a seed whose
+// active flag (`p.active_at`) is 0 skips every operation. Field names of
 // `p` follow `compute::shaders::TapeParams`; each kernel's comment says what they mean.
 
 // --- gemm: C[m×n] = act(A[m×k]·B[k×n] + bias) or C += A·B (flags bit 0), A at a with
@@ -13,10 +14,18 @@ const G_K: u32 = 8u;
 const G_PITCH: u32 = 65u;
 var<workgroup> ga: array<f32, G_K * G_PITCH>;
 var<workgroup> gb: array<f32, G_K * G_PITCH>;
+var<workgroup> g_active: u32;
 
 @compute @workgroup_size(WG)
 fn gemm(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) li: u32) {
     let s = wid.z * p.seed_stride;
+    // The whole workgroup is one seed's: skip it as one, before any barrier.
+    if (li == 0u) {
+        g_active = select(1u, 0u, inactive(s));
+    }
+    if (workgroupUniformLoad(&g_active) == 0u) {
+        return;
+    }
     let n0 = wid.x * TILE;
     let m0 = wid.y * TILE;
     let tx = li % G_REG;
@@ -87,6 +96,9 @@ fn col_sum(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     var acc = state[s + p.c + j];
     for (var i = 0u; i < p.m; i++) {
         acc += state[s + p.a + i * p.a_rs + j * p.a_cs];
@@ -103,6 +115,9 @@ fn layer_norm(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     let d = p.n;
     let x0 = s + p.a + r * d;
     var mean = 0.0;
@@ -135,6 +150,9 @@ fn layer_norm_dx(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     let d = p.n;
     var sum_dh = 0.0;
     var sum_dh_h = 0.0;
@@ -161,6 +179,9 @@ fn layer_norm_dparams(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     let d = p.n;
     var dg = state[s + p.f + j];
     var db = state[s + p.f + d + j];
@@ -184,6 +205,9 @@ fn map(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     let x = state[s + p.a + i * p.a_rs + j * p.a_cs];
     var y = 0.0;
     if (p.code == 1u || p.code == 2u || p.code == 3u || p.code == 5u || p.code == 7u) {
@@ -213,6 +237,9 @@ fn sample(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     var sum = 0.0;
     for (var j = 0u; j < p.n; j++) {
         let i = s + r * p.n + j;
@@ -235,6 +262,9 @@ fn sample_backward(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     let dlp = state[s + p.e] * p.f0;
     let a = state[s + p.c + i];
     let gu = state[s + p.d + i] * (1.0 - a * a) + dlp * 2.0 * a;
@@ -250,6 +280,9 @@ fn min_heads(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     var v = state[s + p.a + i];
     for (var j = 1u; j < p.n; j++) {
         v = min(v, state[s + p.a + j * p.m + i]);
@@ -266,6 +299,9 @@ fn min_backward(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     var v = state[s + p.a + i];
     for (var j = 1u; j < p.n; j++) {
         v = min(v, state[s + p.a + j * p.m + i]);
@@ -290,6 +326,9 @@ fn q_target(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     let soft = state[s + p.a + i] - state[s + p.f] * state[s + p.b + i];
     state[s + p.c + i] = p.f0 * state[s + p.d + i] + (1.0 - state[s + p.e + i]) * p.f1 * soft;
 }
@@ -302,6 +341,9 @@ fn success_target(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     let t = state[s + p.b + i];
     state[s + p.c + i] = t + (1.0 - t) * p.f1 * state[s + p.a + i];
 }
@@ -312,6 +354,9 @@ fn success_target(@builtin(global_invocation_id) gid: vec3<u32>) {
 fn mse(@builtin(global_invocation_id) gid: vec3<u32>) {
     let idx = gid.x;
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     if (idx < p.n * p.m) {
         let e = state[s + p.a + idx] - state[s + p.b + idx % p.m];
         state[s + p.c + idx] = (2.0 * p.f0 / f32(p.m)) * e;
@@ -337,6 +382,9 @@ fn policy_loss(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     let alpha = state[s + p.c];
     var sum = 0.0;
     for (var i = 0u; i < p.m; i++) {
@@ -365,6 +413,9 @@ fn alpha_step(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     var sum = 0.0;
     var sum_h = 0.0;
     for (var i = 0u; i < p.m; i++) {
@@ -386,6 +437,9 @@ fn adam(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     adam_one(s + p.a + i, s + p.c + i, s + p.d + i, state[s + p.b + i], s + p.e);
 }
 
@@ -397,6 +451,9 @@ fn polyak(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     state[s + p.a + i] = p.f0 * state[s + p.b + i] + (1.0 - p.f0) * state[s + p.a + i];
 }
 
@@ -410,6 +467,9 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = gid.z * p.seed_stride;
+    if (inactive(s)) {
+        return;
+    }
     let o = p.n;
     let g = p.k;
     let k = p.a_rs;

@@ -75,3 +75,19 @@ fn op_struct_matches_the_rust_layout() {
     assert_eq!(span as usize, std::mem::size_of::<OpParams>());
     assert_eq!(members.len(), std::mem::size_of::<OpParams>() / 4);
 }
+
+#[test]
+fn tape_params_struct_matches_the_rust_layout() {
+    let m = module(&SHADERS[shaders::TRAIN_SHADER]);
+    let (_, ty) = m
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some("TapeParams"))
+        .expect("struct TapeParams in the training prelude");
+    let naga::TypeInner::Struct { span, ref members } = ty.inner else {
+        panic!("TapeParams is not a struct")
+    };
+    let size = std::mem::size_of::<shaders::TapeParams>();
+    assert_eq!(span as usize, size);
+    assert_eq!(members.len(), size / 4);
+}

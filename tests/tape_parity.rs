@@ -12,8 +12,10 @@
 #![allow(clippy::unwrap_used)]
 
 use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTape, SacTransition};
-use risc::compute::{CpuTape, GpuOptions, GpuTape, TapeRunner};
+use risc::compute::{CpuTape, GpuOptions, GpuTape, SharedTape, TapeRunner};
 use risc::seed::SeedStream;
+use std::sync::Arc;
+use std::time::Duration;
 
 /// A small deterministic generator (the tests need no statistical quality).
 struct Lcg(u64);
@@ -235,34 +237,41 @@ fn three_hundred_gpu_updates_track_the_cpu_losses() {
     assert!(worst[3] < 1e-4, "{worst:?}");
 }
 
+/// The bits seed `seed`'s agent ends with after updates on transitions 3000..3004 (but
+/// `skip`) alone on a GPU tape of one seed.
+fn single(tape: &SacTape, seed: u64, skip: Option<usize>) -> SacAgent {
+    let (mut a, mut rng) = agent(true, 20 + seed);
+    let mut g = gpu(tape, 1).unwrap();
+    tape.load(&a, &mut g, 0).unwrap();
+    let mut steps = 0;
+    for i in 0..4 {
+        let tr = transition(&mut rng, 3000 + i);
+        if skip != Some(i) {
+            tape.update(&mut a, tr, &mut g, 0, &mut steps).unwrap();
+        }
+    }
+    tape.store(&mut g, 0, &mut a, steps).unwrap();
+    a
+}
+
+fn assert_same_bits(want: &SacAgent, got: &SacAgent, what: &str) {
+    for ((name, w), (_, g)) in snapshot(want).into_iter().zip(snapshot(got)) {
+        let same = w.len() == g.len() && w.iter().zip(&g).all(|(x, y)| x.to_bits() == y.to_bits());
+        assert!(same, "{what}: {name} differs from the seed run alone");
+    }
+}
+
 /// Three seeds in one tape (one dispatch per operation for all three) give each seed the
-/// bits it gets alone.
+/// bits it gets alone, also when a seed sits a step out (its active flag 0: no upload).
 #[test]
 fn batched_seeds_give_the_bits_of_single_seeds() {
     let tape = tape_for(true);
     let Some(mut batched) = gpu(&tape, 3) else {
         return;
     };
+    let skip = |s: usize| (s == 1).then_some(2);
+    let singles: Vec<SacAgent> = (0..3).map(|s| single(&tape, s as u64, skip(s))).collect();
     let mut agents: Vec<(SacAgent, Lcg)> = (0..3).map(|s| agent(true, 20 + s)).collect();
-    let mut singles: Vec<SacAgent> = Vec::new();
-    for (a, rng) in &agents {
-        let mut g = gpu(&tape, 1).unwrap();
-        let (mut a, mut rng) = (a.clone(), Lcg(rng.0));
-        tape.load(&a, &mut g, 0).unwrap();
-        let mut steps = 0;
-        for i in 0..4 {
-            tape.update(
-                &mut a,
-                transition(&mut rng, 3000 + i),
-                &mut g,
-                0,
-                &mut steps,
-            )
-            .unwrap();
-        }
-        tape.store(&mut g, 0, &mut a, steps).unwrap();
-        singles.push(a);
-    }
     for (s, (a, _)) in agents.iter().enumerate() {
         tape.load(a, &mut batched, s).unwrap();
     }
@@ -271,19 +280,51 @@ fn batched_seeds_give_the_bits_of_single_seeds() {
         // Every seed's upload is written before the one step that runs them all.
         for (s, (a, rng)) in agents.iter_mut().enumerate() {
             let tr = transition(rng, 3000 + i);
-            tape.update_deferred(a, tr, &mut batched, s, &mut steps[s])
-                .unwrap();
+            if skip(s) != Some(i) {
+                tape.update_deferred(a, tr, &mut batched, s, &mut steps[s])
+                    .unwrap();
+            }
         }
         batched.step().unwrap();
     }
-    for (s, ((a, _), single)) in agents.iter_mut().zip(&singles).enumerate() {
+    for (s, ((a, _), want)) in agents.iter_mut().zip(&singles).enumerate() {
         tape.store(&mut batched, s, a, steps[s]).unwrap();
-        for ((name, want), (_, got)) in snapshot(single).into_iter().zip(snapshot(a)) {
-            let same = want
-                .iter()
-                .zip(&got)
-                .all(|(x, y)| x.to_bits() == y.to_bits());
-            assert!(same, "seed {s}: {name} differs from the seed run alone");
-        }
+        assert_same_bits(want, a, &format!("seed {s} batched"));
     }
+}
+
+/// Three agents in three threads, each on its slot of one shared GPU tape (what `K` runs
+/// trained side by side do), end with the bits each gets alone.
+#[test]
+fn agents_sharing_a_tape_from_threads_give_the_bits_of_single_seeds() {
+    let tape = tape_for(true);
+    let Some(runner) = gpu(&tape, 3) else { return };
+    let shared = Arc::new(SharedTape::new(Box::new(runner), Duration::from_millis(20)).unwrap());
+    let singles: Vec<SacAgent> = (0..3).map(|s| single(&tape, s as u64, None)).collect();
+    let agents: Vec<SacAgent> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..3)
+            .map(|s| {
+                let shared = Arc::clone(&shared);
+                scope.spawn(move || {
+                    let (mut a, mut rng) = agent(true, 20 + s as u64);
+                    a.train_on(shared, s).unwrap();
+                    for i in 0..4 {
+                        a.refresh();
+                        a.update(transition(&mut rng, 3000 + i));
+                    }
+                    a.sync_device().unwrap();
+                    a
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (s, (a, want)) in agents.iter().zip(&singles).enumerate() {
+        assert_same_bits(want, a, &format!("seed {s} shared"));
+    }
+    assert!(
+        shared.steps() <= 8,
+        "{} steps for 4 rounds of 3 slots",
+        shared.steps()
+    );
 }

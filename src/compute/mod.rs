@@ -29,6 +29,7 @@ mod tape_gpu;
 #[cfg(not(feature = "gpu"))]
 #[path = "tape_gpu_absent.rs"]
 mod tape_gpu;
+mod tape_shared;
 
 pub use cpu::CpuEvaluator;
 pub use gpu::GpuEvaluator;
@@ -37,6 +38,7 @@ pub use slice::StateSlice;
 pub use tape::{Tape, TapeBuilder, TapeOp};
 pub use tape_cpu::CpuTape;
 pub use tape_gpu::GpuTape;
+pub use tape_shared::SharedTape;
 
 use serde::{Deserialize, Serialize};
 

@@ -434,8 +434,8 @@ pub struct TapeParams {
     pub seed_stride: u32,
     /// Floats between seeds' replays.
     pub replay_stride: u32,
-    /// Padding.
-    pub pad0: u32,
+    /// One past the active flag's offset (0: every seed is active).
+    pub active_at: u32,
     /// Padding.
     pub pad1: u32,
 }
@@ -464,7 +464,7 @@ const TAPE_FIELDS: [(&str, &str); 24] = [
     ("f3", "f32"),
     ("seed_stride", "u32"),
     ("replay_stride", "u32"),
-    ("pad0", "u32"),
+    ("active_at", "u32"),
     ("pad1", "u32"),
 ];
 
@@ -520,6 +520,9 @@ pub fn train_prelude() -> String {
          @group(0) @binding(1) var<storage, read> replay: array<f32>;\n\
          @group(0) @binding(2) var<uniform> p: TapeParams;\n\
          {MATH}{TRAIN_MATH}\
+         fn inactive(s: u32) -> bool {{\n\
+         \x20   return p.active_at != 0u && state[s + p.active_at - 1u] == 0.0;\n\
+         }}\n\
          fn activate(x: f32, act: u32) -> f32 {{\n\
          \x20   switch act {{\n\
          \x20       case {relu}u: {{ return max(x, 0.0); }}\n\

@@ -472,6 +472,10 @@ pub struct Tape {
     pub ops: Vec<TapeOp>,
     /// The region the host writes before each step (`start..end` of the state).
     pub upload: std::ops::Range<usize>,
+    /// A float, in the upload region, that must be nonzero for a seed to run a step (the
+    /// tape's last operation zeroes it): the seeds of one runner then step only when their
+    /// host wrote an upload. `None`: every seed runs every step.
+    pub active: Option<usize>,
     /// Named regions (for tests and for reading results back): name, offset, length.
     pub regions: Vec<(String, usize, usize)>,
 }
@@ -765,6 +769,7 @@ impl TapeBuilder {
                 replay_rows,
                 ops: Vec::new(),
                 upload: 0..0,
+                active: None,
                 regions: Vec::new(),
             },
             top: 0,
@@ -807,11 +812,34 @@ impl TapeBuilder {
         self.tape.ops.push(op);
     }
 
+    /// Makes the float at `flag` (one of the upload region's) the tape's active flag; the
+    /// operation that zeroes it is appended by [`TapeBuilder::finish`].
+    pub fn active_flag(&mut self, flag: usize) {
+        self.tape.active = Some(flag);
+    }
+
     /// The finished tape.
     ///
     /// # Errors
     /// [`ComputeError::Program`] if an operation leaves the state (see [`Tape::validate`]).
-    pub fn finish(self) -> Result<Tape, ComputeError> {
+    pub fn finish(mut self) -> Result<Tape, ComputeError> {
+        if let Some(flag) = self.tape.active {
+            if !self.tape.upload.contains(&flag) {
+                return Err(ComputeError::Program {
+                    name: self.tape.name,
+                    reason: format!("the active flag {flag} is not in the upload region"),
+                });
+            }
+            let one = Mat::rows(flag, 1);
+            self.push(TapeOp::Map {
+                f: MapFn::Fill(0.0),
+                rows: 1,
+                cols: 1,
+                a: one,
+                b: one,
+                dst: one,
+            });
+        }
         self.tape.validate()?;
         Ok(self.tape)
     }

@@ -61,6 +61,9 @@ impl TapeRunner for CpuTape {
 
     fn step(&mut self) -> Result<(), ComputeError> {
         for (state, replay) in self.states.iter_mut().zip(&self.replays) {
+            if self.tape.active.is_some_and(|a| state[a] == 0.0) {
+                continue;
+            }
             for op in &self.tape.ops {
                 run(op, state, replay, self.tape.row.width());
             }

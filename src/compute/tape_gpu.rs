@@ -81,6 +81,7 @@ impl GpuTape {
         for (i, (kernel, mut params, groups)) in dispatches.into_iter().enumerate() {
             params.seed_stride = tape.state_len as u32;
             params.replay_stride = tape.replay_len() as u32;
+            params.active_at = tape.active.map_or(0, |a| a as u32 + 1);
             let at = i * align as usize;
             bytes[at..at + std::mem::size_of::<TapeParams>()]
                 .copy_from_slice(bytemuck::bytes_of(&params));

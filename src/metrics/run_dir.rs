@@ -252,11 +252,13 @@ impl RunDir {
             progress(&self.run, &report);
             let s = self.run.steps_done();
             if cfg.tensorboard && s.is_multiple_of(cfg.tensorboard_frequency) {
+                self.run.before_save()?;
                 self.files.periodic(s, &self.run)?;
             }
             if cfg.snapshot_frequency > 0
                 && (s.is_multiple_of(cfg.snapshot_frequency) || s == cfg.train_steps)
             {
+                self.run.before_save()?;
                 self.files.snapshot(&self.run.snapshot())?;
             }
             if cfg.checkpoint_frequency > 0

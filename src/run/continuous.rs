@@ -19,7 +19,7 @@ use super::snapshot::{Tensor, tensor_values};
 use super::task::{Agents, DemoEpisode, Learner, Task, Transition};
 use crate::agent::sac::{SacAgent, SacConfig, SacTape, SacTransition};
 use crate::agent::{Discriminator, Intrinsic, IntrinsicDiagnostics, NonFinite, Novelty};
-use crate::compute::{GpuOptions, GpuTape, Input, Job, QEvaluator};
+use crate::compute::{GpuOptions, GpuTape, Input, Job, QEvaluator, SharedTape};
 use crate::config::{BackwardReward, MethodParts, Relabel, Sharing};
 use crate::config::{Bootstrap, ExperimentConfig};
 use crate::env::demos::{DemoTransition, Demos};
@@ -30,6 +30,7 @@ use crate::profile::{Zone, zone};
 use crate::seed::{Rng, SeedStream};
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// With `sac.demo_batch_share > 0`, every agent must hold demonstrations to draw from, and
 /// the replay must keep them stored to the end: the run stores at most
@@ -168,6 +169,10 @@ impl Learner for SacAgent {
 
     fn before_save(&mut self) -> Result<()> {
         self.sync_device()
+    }
+
+    fn refresh(&mut self) {
+        SacAgent::refresh(self);
     }
 }
 
@@ -511,36 +516,76 @@ impl Controller<SacTask> {
         self.task_and_agents().0.evaluator = Evaluator::new(evaluator);
     }
 
-    /// Trains every agent that can on the GPU `options` finds, each on its own
-    /// [`GpuTape`] (the agents of MEDAL's and R3L's backward direction, which learn a
-    /// reward model, stay on the CPU). Returns what each agent trains on, in order (forward,
-    /// then backward). The device's replay holds every transition the run can store, as the
-    /// CPU's does. Updates agree with the CPU's within the parity tolerance
-    /// (`tests/tape_parity.rs`), so a run drifts from its CPU twin by rounding.
+    /// The training tape of each agent (forward, then backward) that can train on a device,
+    /// `None` for one that stays on the CPU (the agents of MEDAL's and R3L's backward
+    /// direction, which learn a reward model). The device's replay holds every transition
+    /// the run can store, as the CPU's does. Runs of one config but their seeds have the
+    /// same tapes, so `K` of them can share one runner of `K` slots per agent.
     ///
     /// # Errors
-    /// [`Error::Compute`] when no adapter works or a tape does not fit it.
-    pub async fn train_on_gpu(&mut self, options: GpuOptions) -> Result<Vec<String>> {
+    /// [`Error::Config`] for an agent a tape does not cover.
+    pub fn training_tapes(&self) -> Result<Vec<Option<SacTape>>> {
         let copies = 1 + match self.parts().relabel {
             Relabel::None => 0,
             Relabel::Hindsight => self.config().vaprl.relabel_goals as u64,
         };
         let steps = self.config().train_steps;
+        let agents = std::iter::once(self.forward_agent()).chain(self.backward_agent());
+        agents
+            .map(|agent| {
+                if agent.intrinsic().is_some() {
+                    return Ok(None);
+                }
+                let capacity = agent.replay().capacity() as u64;
+                let rows = capacity.min((agent.replay().len() as u64 + steps) * copies);
+                SacTape::new(agent, rows as usize).map(Some)
+            })
+            .collect()
+    }
+
+    /// Trains each agent on its slot of a shared tape (forward, then backward; `None`: on
+    /// the CPU). Returns what each agent trains on. Updates agree with the CPU's within
+    /// the parity tolerance (`tests/tape_parity.rs`), so a run drifts from its CPU twin by
+    /// rounding.
+    ///
+    /// # Errors
+    /// [`Error::Config`] for a tape of another agent; [`Error::Compute`] from the device.
+    pub fn train_on_tapes(
+        &mut self,
+        tapes: &[Option<(Arc<SharedTape>, usize)>],
+    ) -> Result<Vec<String>> {
         let (_, forward, backward) = self.task_and_agents();
         let mut names = Vec::new();
-        for agent in std::iter::once(forward).chain(backward) {
-            if agent.intrinsic().is_some() {
-                names.push("cpu (a learned reward model)".to_string());
-                continue;
+        for (agent, tape) in std::iter::once(forward).chain(backward).zip(tapes) {
+            match tape {
+                Some((shared, slot)) => {
+                    agent.train_on(Arc::clone(shared), *slot)?;
+                    names.push(agent.device_name().unwrap_or_default());
+                }
+                None => names.push("cpu (a learned reward model)".to_string()),
             }
-            let capacity = agent.replay().capacity() as u64;
-            let rows = capacity.min((agent.replay().len() as u64 + steps) * copies) as usize;
-            let tape = SacTape::new(agent, rows)?;
-            let runner = GpuTape::new(tape.tape, 1, options).await?;
-            agent.train_on(Box::new(runner))?;
-            names.push(agent.device_name().unwrap_or_default());
         }
         Ok(names)
+    }
+
+    /// Trains every agent that can on its own GPU tape (one slot) on the adapter `options`
+    /// finds: [`Controller::training_tapes`], then [`Controller::train_on_tapes`].
+    ///
+    /// # Errors
+    /// [`Error::Compute`] when no adapter works or a tape does not fit it.
+    pub async fn train_on_gpu(&mut self, options: GpuOptions) -> Result<Vec<String>> {
+        let mut shared = Vec::new();
+        for tape in self.training_tapes()? {
+            shared.push(match tape {
+                Some(t) => {
+                    let runner = GpuTape::new(t.tape, 1, options).await?;
+                    let s = SharedTape::new(Box::new(runner), std::time::Duration::ZERO)?;
+                    Some((Arc::new(s), 0))
+                }
+                None => None,
+            });
+        }
+        self.train_on_tapes(&shared)
     }
 
     /// The evaluator's name, or `None` for the agent's CPU networks.

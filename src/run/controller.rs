@@ -633,6 +633,7 @@ impl<T: Task> Controller<T> {
     /// The deployed-policy evaluation, recorded as after train step `step`.
     pub fn evaluate(&mut self, step: u64) -> EvalRecord {
         let _z = zone(Zone::Evaluation);
+        self.forward.refresh();
         let record = self
             .task
             .evaluate(&self.config, &mut self.forward, &mut self.eval_rng, step);
@@ -643,6 +644,10 @@ impl<T: Task> Controller<T> {
     /// The Figure 3 record at the current step, for tasks that have one.
     pub fn fig3_record(&mut self) -> Option<Fig3Record> {
         let _z = zone(Zone::Fig3);
+        self.forward.refresh();
+        if let Some(b) = self.backward.as_mut() {
+            b.refresh();
+        }
         self.task.fig3(
             &self.config,
             (&mut self.forward, self.backward.as_mut()),

@@ -95,6 +95,9 @@ pub trait Learner: Clone + Debug + Serialize + DeserializeOwned {
     fn before_save(&mut self) -> Result<()> {
         Ok(())
     }
+    /// Brings the networks the agent acts and evaluates with up to date (an agent whose
+    /// device step is still in flight reads it back). Nothing for an agent on the CPU.
+    fn refresh(&mut self) {}
 }
 
 /// The agents a task family builds for a run.

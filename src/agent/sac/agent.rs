@@ -582,6 +582,7 @@ impl SacAgent {
     /// # Panics
     /// If `obs` or `goal` is shorter than its width.
     pub fn act(&mut self, obs: &[f32], goal: &[f32]) -> Vec<f32> {
+        self.refresh();
         let k = self.dims.action;
         if !self.learn.is_on() {
             return (0..k)
@@ -612,6 +613,7 @@ impl SacAgent {
         goals: &[f32],
         batch: usize,
     ) -> Vec<f32> {
+        self.refresh();
         let (o, g, k) = (self.dims.obs, self.dims.goal, self.dims.action);
         let mut sc = std::mem::take(&mut self.scratch);
         let x = ensure(&mut sc.x, batch * (o + g));
@@ -631,6 +633,7 @@ impl SacAgent {
     /// `num_actions_value_computation` samples with the online networks (`sac.py:919-932`).
     /// `None` when the success critic is disabled.
     pub fn success_prob(&mut self, obs: &[f32], goal: &[f32]) -> Option<f32> {
+        self.refresh();
         let s = self.success.as_ref()?;
         let n = self.config.num_actions_value_computation;
         let w = self.dims.obs + self.dims.goal;
@@ -657,6 +660,7 @@ impl SacAgent {
     ///
     /// [`StateSlice`]: crate::compute::StateSlice
     pub fn success_map(&mut self, inputs: &[f32], batch: usize) -> Option<Vec<f32>> {
+        self.refresh();
         let s = self.success.as_ref()?;
         let w = self.dims.obs + self.dims.goal;
         let mut sc = std::mem::take(&mut self.scratch);

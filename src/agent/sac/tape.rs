@@ -14,23 +14,28 @@ use super::gaussian::{GaussianActor, LOG_STD_MAX, LOG_STD_MIN};
 use super::mlp::{Mlp, Trunk};
 use crate::compute::program::Act;
 use crate::compute::tape::{MapFn, Mat, ReplayRow, TapeBuilder, TapeOp};
-use crate::compute::{Tape, TapeRunner};
+use crate::compute::{ComputeError, SharedTape, Tape, TapeRunner};
 use crate::error::{Error, Result};
 use crate::nn::{Adam, Linear};
 use crate::seed::fill_standard_normal;
 use rand::Rng as _;
+use std::sync::Arc;
 
-/// The device an agent trains on: its tape, the runner and the gradient steps taken since
-/// the agent's optimisers were last brought up to date ([`SacAgent::sync_device`]). A clone
-/// of the agent trains on the CPU.
+/// The device an agent trains on: its tape, its slot of a [`SharedTape`] (the other
+/// slots: the same agent of other runs, training side by side), the gradient steps taken
+/// since the agent's optimisers were last brought up to date ([`SacAgent::sync_device`]),
+/// and whether a submitted step has not been read back yet. A clone of the agent trains on
+/// the CPU.
 #[derive(Default)]
 pub(super) struct DeviceSlot(pub(super) Option<Box<Device>>);
 
 /// See [`DeviceSlot`].
 pub(super) struct Device {
     tape: SacTape,
-    runner: Box<dyn TapeRunner + Send>,
+    shared: Arc<SharedTape>,
+    slot: usize,
     steps: u64,
+    stale: bool,
 }
 
 impl Clone for DeviceSlot {
@@ -42,56 +47,119 @@ impl Clone for DeviceSlot {
 impl std::fmt::Debug for DeviceSlot {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match &self.0 {
-            Some(d) => write!(f, "DeviceSlot({}, {} steps)", d.runner.name(), d.steps),
+            Some(d) => write!(f, "DeviceSlot({}, slot {})", d.shared.name(), d.slot),
             None => write!(f, "DeviceSlot(cpu)"),
         }
     }
 }
 
+impl Drop for Device {
+    fn drop(&mut self) {
+        self.shared.retire(self.slot);
+    }
+}
+
 impl SacAgent {
-    /// Trains on `runner` (a [`crate::compute::GpuTape`] or [`crate::compute::CpuTape`]
-    /// of one seed, built for this agent's [`SacTape`] with `replay_rows` rows) from now on:
-    /// uploads the networks, optimisers and replay; every later [`SacAgent::update`] runs
-    /// there and reads the actor, the critics, α and the losses back (what acting, the
-    /// switcher and the logs read). Targets and optimiser moments stay on the device until
-    /// [`SacAgent::sync_device`] (before each checkpoint).
+    /// Trains on slot `slot` of `shared` (built for this agent's [`SacTape`], e.g. a
+    /// [`crate::compute::GpuTape`] of `K` seeds shared by `K` runs) from now on: uploads the
+    /// networks, optimisers and replay into the slot. Every later [`SacAgent::update`]
+    /// submits its step there and returns at once; the step runs with the other slots' and
+    /// is read back (actor, critics, α, losses) when the agent next needs its networks.
+    /// Targets and optimiser moments stay on the device until [`SacAgent::sync_device`].
+    ///
+    /// Losses are read back with the networks, so the stats an update returns are the
+    /// previous step's, and a step whose loss is not finite is reported by the next update.
     ///
     /// # Errors
-    /// [`Error::Config`] for an agent the tape does not cover, a runner of another tape or
-    /// more than one seed, or a replay larger than `replay_rows`.
-    pub fn train_on(&mut self, mut runner: Box<dyn TapeRunner + Send>) -> Result<()> {
-        let tape = SacTape::new(self, runner.tape().replay_rows)?;
-        if runner.tape() != &tape.tape || runner.seeds() != 1 {
+    /// [`Error::Config`] for an agent the tape does not cover or a runner of another tape;
+    /// [`Error::Compute`] from the device.
+    pub fn train_on(&mut self, shared: Arc<SharedTape>, slot: usize) -> Result<()> {
+        let tape = SacTape::new(self, shared.tape().replay_rows)?;
+        if shared.tape() != &tape.tape || slot >= shared.slots() {
             return Err(Error::config(
                 "device",
-                runner.name(),
-                "a runner of this agent's own tape, for one seed",
+                shared.name(),
+                "a runner of this agent's own tape, with the slot asked for",
             ));
         }
-        tape.load(self, runner.as_mut(), 0)?;
+        tape.load_shared(self, &shared, slot)?;
         self.device = DeviceSlot(Some(Box::new(Device {
             tape,
-            runner,
+            shared,
+            slot,
             steps: 0,
+            stale: false,
         })));
         Ok(())
     }
 
+    /// Trains on `runner` alone (one seed): [`SacAgent::train_on`] with a shared tape of
+    /// one slot.
+    ///
+    /// # Errors
+    /// As [`SacAgent::train_on`].
+    pub fn train_alone_on(&mut self, runner: Box<dyn TapeRunner + Send>) -> Result<()> {
+        let shared = SharedTape::new(runner, std::time::Duration::ZERO)?;
+        self.train_on(Arc::new(shared), 0)
+    }
+
     /// What the agent trains on, when not the CPU.
     pub fn device_name(&self) -> Option<String> {
-        self.device.0.as_ref().map(|d| d.runner.name())
+        self.device.0.as_ref().map(|d| d.shared.name().to_string())
+    }
+
+    /// Reads the last submitted step's networks, α and losses back, if not yet (what
+    /// acting and evaluating read). A device error is logged; the next update reports it.
+    pub fn refresh(&mut self) {
+        let Some(mut d) = self.device.0.take() else {
+            return;
+        };
+        if d.stale {
+            match self.read_hot(&d) {
+                Ok(()) => d.stale = false,
+                Err(e) => {
+                    tracing::error!("GPU training step failed: {e}");
+                    self.last_update.device_failed = true;
+                    d.stale = false;
+                }
+            }
+        }
+        self.device = DeviceSlot(Some(d));
+    }
+
+    /// The actor, the critic vector, α and the losses of slot `d`.
+    fn read_hot(&mut self, d: &Device) -> Result<()> {
+        let l = &d.tape.layout;
+        let [a_len, _, _, c_len] = l.lens;
+        let hot = d.shared.read_state(d.slot, l.actor[0], a_len + c_len + 5)?;
+        let (actor, rest) = hot.split_at(a_len);
+        let (critic, rest) = rest.split_at(c_len);
+        self.actor_params.copy_from_slice(actor);
+        self.critic_params.copy_from_slice(critic);
+        self.alpha = rest[0];
+        self.last_update = SacUpdateStats {
+            learned: true,
+            critic_loss: rest[1],
+            success_loss: rest[2],
+            actor_loss: rest[3],
+            alpha: rest[0],
+            mean_log_prob: rest[4],
+            device_failed: false,
+        };
+        Ok(())
     }
 
     /// Reads the device's targets, optimiser moments and step counts back into the agent,
-    /// so that it is whole (a checkpoint, a clone); nothing to do on the CPU.
+    /// so that it is whole (a checkpoint, a snapshot, a clone); nothing to do on the CPU.
     ///
     /// # Errors
     /// [`Error::Compute`] from the device.
     pub fn sync_device(&mut self) -> Result<()> {
+        self.refresh();
         let Some(mut d) = self.device.0.take() else {
             return Ok(());
         };
-        let r = d.tape.store(d.runner.as_mut(), 0, self, d.steps);
+        let r = d.tape.store_shared(&d.shared, d.slot, self, d.steps);
         if r.is_ok() {
             d.steps = 0;
         }
@@ -101,22 +169,34 @@ impl SacAgent {
 
     /// Writes a transition stored without an update call to the device's replay too.
     pub(super) fn device_store(&mut self, tr: &super::SacTransition) {
-        if let Some(d) = self.device.0.as_mut() {
+        if let Some(d) = self.device.0.as_ref() {
             let at = (self.replay.num_added() % self.replay.capacity() as u64) as usize;
-            d.runner.write_replay(0, at, &d.tape.encode(tr));
+            if let Err(e) = d.shared.write_replay(d.slot, at, &d.tape.encode(tr)) {
+                tracing::error!("GPU replay write failed: {e}");
+                self.last_update.device_failed = true;
+            }
         }
     }
 
-    /// [`SacAgent::update`] on the device: the step, then the actor, critics, α and losses
-    /// read back. A device error is logged and reported as a failed step.
+    /// [`SacAgent::update`] on the device: the transition into both replays and, once
+    /// learning, the step submitted. Returns the last read-back step's stats (flagged failed
+    /// after a device error).
     pub(super) fn update_on_device(&mut self, tr: super::SacTransition) -> SacUpdateStats {
+        self.refresh();
         let Some(mut d) = self.device.0.take() else {
             return SacUpdateStats::default();
         };
-        let r = self.device_step(&mut d, tr);
+        let r = self.device_submit(&mut d, tr);
         self.device = DeviceSlot(Some(d));
         match r {
-            Ok(stats) => stats,
+            Ok(false) => SacUpdateStats {
+                device_failed: self.last_update.device_failed,
+                ..SacUpdateStats::default()
+            },
+            Ok(true) => SacUpdateStats {
+                learned: true,
+                ..self.last_update
+            },
             Err(e) => {
                 tracing::error!("GPU training step failed: {e}");
                 SacUpdateStats {
@@ -128,32 +208,18 @@ impl SacAgent {
         }
     }
 
-    fn device_step(&mut self, d: &mut Device, tr: super::SacTransition) -> Result<SacUpdateStats> {
-        let mut steps = d.steps;
-        let learned = d.tape.update(self, tr, d.runner.as_mut(), 0, &mut steps)?;
-        d.steps = steps;
-        if !learned {
-            return Ok(SacUpdateStats::default());
+    fn device_submit(&mut self, d: &mut Device, tr: super::SacTransition) -> Result<bool> {
+        let at = (self.replay.num_added() % self.replay.capacity() as u64) as usize;
+        d.shared.write_replay(d.slot, at, &d.tape.encode(&tr))?;
+        self.replay.add(tr);
+        if !(self.learn.update() && !self.replay.is_empty()) {
+            return Ok(false);
         }
-        let l = &d.tape.layout;
-        let [a_len, _, _, c_len] = l.lens;
-        let hot = d.runner.read_state(0, l.actor[0], a_len + c_len + 5)?;
-        let (actor, rest) = hot.split_at(a_len);
-        let (critic, rest) = rest.split_at(c_len);
-        self.actor_params.copy_from_slice(actor);
-        self.critic_params.copy_from_slice(critic);
-        self.alpha = rest[0];
-        let stats = SacUpdateStats {
-            learned: true,
-            critic_loss: rest[1],
-            success_loss: rest[2],
-            actor_loss: rest[3],
-            alpha: rest[0],
-            mean_log_prob: rest[4],
-            device_failed: false,
-        };
-        self.last_update = stats;
-        Ok(stats)
+        d.steps += 1;
+        let upload = d.tape.step_inputs(self, d.steps);
+        d.shared.submit(d.slot, &upload)?;
+        d.stale = true;
+        Ok(true)
     }
 }
 
@@ -737,6 +803,7 @@ impl SacTape {
             lw.alloc("done", rows),
         ];
         let up = lw.b.upload(&[
+            ("active", 1),
             ("indices", rows),
             ("eps1", rows * k),
             ("eps2", rows * k),
@@ -754,11 +821,12 @@ impl SacTape {
             log_alpha,
             alpha,
             stats,
-            indices: up[0],
-            eps: [up[1], up[2], up[3], up[4]],
-            hyper: up[5],
+            indices: up[1],
+            eps: [up[2], up[3], up[4], up[5]],
+            hyper: up[6],
             lens: [actor_len, q_len, s_len, crit_len],
         };
+        lw.b.active_flag(up[0]);
         let [x, nx, act, reward, term, done] = batch;
         lw.push(TapeOp::Gather {
             rows,
@@ -932,12 +1000,64 @@ impl SacTape {
         })
     }
 
+    /// [`SacTape::load`] into slot `slot` of `shared`.
+    ///
+    /// # Errors
+    /// As [`SacTape::load`], and device errors.
+    pub fn load_shared(&self, agent: &SacAgent, shared: &SharedTape, slot: usize) -> Result<()> {
+        let err = std::cell::RefCell::new(None);
+        let keep = |r: std::result::Result<(), ComputeError>| {
+            if let Err(e) = r {
+                err.borrow_mut().get_or_insert(e);
+            }
+        };
+        self.load_with(
+            agent,
+            &mut |off, data| keep(shared.write_state(slot, off, data)),
+            &mut |row, data| keep(shared.write_replay(slot, row, data)),
+        )?;
+        err.into_inner().map_or(Ok(()), |e| Err(e.into()))
+    }
+
+    /// [`SacTape::store`] from slot `slot` of `shared`.
+    ///
+    /// # Errors
+    /// [`Error::Compute`] from the device.
+    pub fn store_shared(
+        &self,
+        shared: &SharedTape,
+        slot: usize,
+        agent: &mut SacAgent,
+        steps: u64,
+    ) -> Result<()> {
+        self.store_with(
+            &mut |off, len| shared.read_state(slot, off, len),
+            agent,
+            steps,
+        )
+    }
+
     /// Writes `agent`'s networks, targets, optimiser moments, `log α`, α and every stored
     /// transition into seed `seed` of `runner`.
     ///
     /// # Errors
     /// [`Error::Config`] if the replay holds more rows than the tape's.
     pub fn load(&self, agent: &SacAgent, runner: &mut dyn TapeRunner, seed: usize) -> Result<()> {
+        let runner = std::cell::RefCell::new(runner);
+        self.load_with(
+            agent,
+            &mut |off, data| runner.borrow_mut().write_state(seed, off, data),
+            &mut |row, data| runner.borrow_mut().write_replay(seed, row, data),
+        )
+    }
+
+    /// [`SacTape::load`] through two writers: state (offset, floats), replay (row, floats).
+    fn load_with(
+        &self,
+        agent: &SacAgent,
+        state: &mut dyn FnMut(usize, &[f32]),
+        replay: &mut dyn FnMut(usize, &[f32]),
+    ) -> Result<()> {
         let l = &self.layout;
         if agent.replay.len() > self.tape.replay_rows {
             return Err(Error::config(
@@ -950,25 +1070,25 @@ impl SacTape {
             ));
         }
         let (am, av) = agent.actor_adam.moments();
-        runner.write_state(seed, l.actor[0], &agent.actor_params);
-        runner.write_state(seed, l.actor[1], am);
-        runner.write_state(seed, l.actor[2], av);
-        runner.write_state(seed, l.critic, &agent.critic_params);
+        state(l.actor[0], &agent.actor_params);
+        state(l.actor[1], am);
+        state(l.actor[2], av);
+        state(l.critic, &agent.critic_params);
         let (qm, qv) = agent.critic_adam.moments();
-        runner.write_state(seed, l.q_moments[0], qm);
-        runner.write_state(seed, l.q_moments[1], qv);
+        state(l.q_moments[0], qm);
+        state(l.q_moments[1], qv);
         if let (Some(adam), Some(sm)) = (&agent.success_adam, l.s_moments) {
             let (m, v) = adam.moments();
-            runner.write_state(seed, sm[0], m);
-            runner.write_state(seed, sm[1], v);
+            state(sm[0], m);
+            state(sm[1], v);
         }
-        runner.write_state(seed, l.q_target, &agent.critic_target);
-        runner.write_state(seed, l.s_target, &agent.success_target);
+        state(l.q_target, &agent.critic_target);
+        state(l.s_target, &agent.success_target);
         let (m, v) = agent.alpha_adam.moments();
-        runner.write_state(seed, l.log_alpha, &[agent.log_alpha[0], m[0], v[0]]);
-        runner.write_state(seed, l.alpha, &[agent.alpha]);
+        state(l.log_alpha, &[agent.log_alpha[0], m[0], v[0]]);
+        state(l.alpha, &[agent.alpha]);
         for (i, tr) in agent.replay.items().iter().enumerate() {
-            runner.write_replay(seed, i, &self.encode(tr));
+            replay(i, &self.encode(tr));
         }
         Ok(())
     }
@@ -997,9 +1117,22 @@ impl SacTape {
         agent: &mut SacAgent,
         steps: u64,
     ) -> Result<()> {
+        self.store_with(
+            &mut |off, len| runner.read_state(seed, off, len),
+            agent,
+            steps,
+        )
+    }
+
+    /// [`SacTape::store`] through a reader (offset, floats).
+    fn store_with(
+        &self,
+        read: &mut dyn FnMut(usize, usize) -> std::result::Result<Vec<f32>, ComputeError>,
+        agent: &mut SacAgent,
+        steps: u64,
+    ) -> Result<()> {
         let l = &self.layout;
         let [a_len, q_len, s_len, c_len] = l.lens;
-        let mut read = |off: usize, len: usize| runner.read_state(seed, off, len);
         agent.actor_params = read(l.actor[0], a_len)?;
         let (m, v) = (read(l.actor[1], a_len)?, read(l.actor[2], a_len)?);
         let t = agent.actor_adam.steps() + steps;
@@ -1087,10 +1220,11 @@ impl SacTape {
 
     /// The upload region of gradient step `steps` (from 1 after [`SacTape::load`]): indices,
     /// noise, step sizes, drawn from `agent`'s streams in the CPU update's order.
-    fn step_inputs(&self, agent: &mut SacAgent, steps: u64) -> Vec<f32> {
+    pub(super) fn step_inputs(&self, agent: &mut SacAgent, steps: u64) -> Vec<f32> {
         let rows = agent.config.batch_size;
         let k = agent.dims.action;
         let mut up = Vec::with_capacity(self.tape.upload.len());
+        up.push(1.0);
         let (items, demo_rows) = (agent.replay.len(), agent.demo_rows());
         for b in 0..rows {
             let pool = if b < demo_rows {
