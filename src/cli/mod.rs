@@ -15,6 +15,7 @@ pub mod rollout;
 pub mod slurm;
 pub mod sweep;
 pub mod train;
+pub mod train_seeds;
 
 use anyhow::{Context, Result};
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
@@ -31,6 +32,38 @@ pub fn count_parser() -> impl TypedValueParser<Value = usize> {
         Ok(n) if n >= 1 => Ok(n),
         _ => Err(format!("expected a whole number of at least 1, got {s}")),
     })
+}
+
+/// Distinct seeds, as `--seeds` gives them.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SeedList(pub Vec<u64>);
+
+/// `--seeds`: a range `0-7` (inclusive) or a list `0,3,5` of distinct seeds.
+pub fn seeds_parser() -> impl TypedValueParser<Value = SeedList> {
+    clap::builder::StringValueParser::new().try_map(|s| parse_seeds(&s).map(SeedList))
+}
+
+/// See [`seeds_parser`].
+fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
+    let bad = || format!("expected seeds as a range `0-7` or a list `0,3,5`, got `{s}`");
+    let seeds: Vec<u64> = match s.split_once('-') {
+        Some((a, b)) => {
+            let (a, b) = (a.trim().parse::<u64>(), b.trim().parse::<u64>());
+            match (a, b) {
+                (Ok(a), Ok(b)) if a <= b => (a..=b).collect(),
+                _ => return Err(bad()),
+            }
+        }
+        None => s
+            .split(',')
+            .map(|x| x.trim().parse::<u64>().map_err(|_| bad()))
+            .collect::<Result<_, _>>()?,
+    };
+    let distinct: std::collections::BTreeSet<_> = seeds.iter().collect();
+    if seeds.is_empty() || distinct.len() != seeds.len() {
+        return Err(format!("expected distinct seeds, got `{s}`"));
+    }
+    Ok(seeds)
 }
 
 /// `--env`: the task names of [`EnvName`].

@@ -59,9 +59,16 @@ pub struct TrainArgs {
     pub threads: usize,
     /// Where the lock-step evaluation episodes (and 4rooms' Figure 3 maps) run: `auto` uses
     /// a hardware GPU when one exists, `gpu` any adapter (software ones included), `cpu`
-    /// the agents' own networks. Training itself always runs on the CPU.
+    /// the agents' own networks. With `gpu`, a continuous task's SAC agents also train
+    /// there (their update as one WGSL program); `auto` and `cpu` train on the CPU.
     #[arg(long, value_parser = super::device_parser(), default_value = "auto")]
     pub device: DevicePref,
+    /// Several seeds in one process (`0-7`, `0,3,5`), each its own ordinary run directory
+    /// `<out>/<env>-<method>-s<seed>` (default out: `runs`), run side by side in threads;
+    /// with `--device gpu` their SAC updates run batched, one dispatch per operation for
+    /// all seeds. A seed whose directory holds a checkpoint resumes from it.
+    #[arg(long, value_parser = super::seeds_parser(), conflicts_with_all = ["seed", "resume", "check"])]
+    pub seeds: Option<super::SeedList>,
     /// Resolve and validate the config (building the task and agents too), print it as
     /// TOML and exit without training or writing anything.
     #[arg(long, conflicts_with = "resume")]
@@ -86,19 +93,25 @@ pub fn command(args: TrainArgs) -> Result<()> {
         threads,
         device,
         check,
+        seeds,
     } = args;
     let stop = super::stop_on_signal()?;
+    if let Some(super::SeedList(seeds)) = seeds {
+        let src = ConfigSources {
+            env,
+            preset: Some(preset),
+            file: read_config(config.as_deref())?,
+            sets,
+            method,
+            seed: None,
+            train_steps: steps,
+        };
+        return super::train_seeds::command(&src, &seeds, out, stop, threads, device);
+    }
     let (outcome, dir) = if let Some(dir) = resume_dir {
         (resume(&dir, stop, threads, device)?, dir)
     } else {
-        let file = match &config {
-            Some(p) => Some((
-                std::fs::read_to_string(p)
-                    .with_context(|| format!("reading config {}", p.display()))?,
-                p.display().to_string(),
-            )),
-            None => None,
-        };
+        let file = read_config(config.as_deref())?;
         let src = ConfigSources {
             env,
             preset: Some(preset),
@@ -133,6 +146,18 @@ pub fn command(args: TrainArgs) -> Result<()> {
     }
 }
 
+/// The `--config` file's text and name, if one was given.
+fn read_config(path: Option<&Path>) -> Result<Option<(String, String)>> {
+    match path {
+        Some(p) => Ok(Some((
+            std::fs::read_to_string(p)
+                .with_context(|| format!("reading config {}", p.display()))?,
+            p.display().to_string(),
+        ))),
+        None => Ok(None),
+    }
+}
+
 /// Starts a new run in `dir`.
 pub fn start(
     config: ExperimentConfig,
@@ -161,7 +186,7 @@ pub fn resume(
 
 /// Exits with [`EXIT_BUSY`] when another live process holds the directory (the sweep
 /// workers read that status).
-fn busy_exits(r: risc::error::Result<RunDir>) -> Result<RunDir> {
+pub fn busy_exits(r: risc::error::Result<RunDir>) -> Result<RunDir> {
     match r {
         Err(e @ risc::error::Error::RunBusy { .. }) => {
             eprintln!("{e}");
@@ -174,7 +199,7 @@ fn busy_exits(r: risc::error::Result<RunDir>) -> Result<RunDir> {
 /// Threads per gradient step, and the evaluator `device` asks for. `--device gpu` on a
 /// continuous task also trains its SAC agents there (`auto` evaluates there only, so that a
 /// machine's hardware does not silently change a run's training numbers).
-fn prepare(run: &mut Run, threads: usize, device: DevicePref) -> Result<()> {
+pub fn prepare(run: &mut Run, threads: usize, device: DevicePref) -> Result<()> {
     run.set_threads(threads);
     let Some(gpu) = gpu_for(device)? else {
         return Ok(());
@@ -253,43 +278,81 @@ fn drive(
     device: DevicePref,
 ) -> Result<Outcome> {
     prepare(run_dir.run_mut(), threads, device)?;
-    let cfg = run_dir.run().config().clone();
-    let bar = ProgressBar::new(cfg.train_steps).with_position(run_dir.run().steps_done());
-    // Never wider than the terminal: the message takes what is left of its width and is
-    // cut there (the longest task and method names leave it 10 of 80 columns).
-    bar.set_style(
-        ProgressStyle::with_template("{prefix} {bar:16} {pos}/{len} {wide_msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    let name = format!("{} {} s{}", cfg.env.as_str(), cfg.method.as_str(), cfg.seed);
-    bar.set_prefix(name.clone());
-    let mut pace = Pace::default();
-    let mut eval = String::new();
-    let outcome = run_dir.drive(stop, &mut |run, report| {
+    let bar = ProgressBar::new(0);
+    drive_with_bar(run_dir, stop, bar)
+}
+
+/// Drives a prepared run, showing its progress on `bar`.
+pub fn drive_with_bar(mut run_dir: RunDir, stop: &AtomicBool, bar: ProgressBar) -> Result<Outcome> {
+    let mut shown = Shown::new(&run_dir, bar);
+    let outcome = run_dir.drive(stop, &mut |run, report| shown.observe(run, report))?;
+    shown.end(&outcome, run_dir.dir());
+    Ok(outcome)
+}
+
+/// A run's progress bar: its name, steps, pace and last evaluation.
+pub struct Shown {
+    bar: ProgressBar,
+    name: String,
+    pace: Pace,
+    eval: String,
+    total: u64,
+}
+
+impl Shown {
+    /// Sets `bar` up for `run_dir`'s run.
+    pub fn new(run_dir: &RunDir, bar: ProgressBar) -> Self {
+        let cfg = run_dir.run().config();
+        bar.set_length(cfg.train_steps);
+        bar.set_position(run_dir.run().steps_done());
+        // Never wider than the terminal: the message takes what is left of its width and
+        // is cut there (the longest task and method names leave it 10 of 80 columns).
+        bar.set_style(
+            ProgressStyle::with_template("{prefix} {bar:16} {pos}/{len} {wide_msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        let name = format!("{} {} s{}", cfg.env.as_str(), cfg.method.as_str(), cfg.seed);
+        bar.set_prefix(name.clone());
+        Self {
+            bar,
+            name,
+            pace: Pace::default(),
+            eval: String::new(),
+            total: cfg.train_steps,
+        }
+    }
+
+    /// After each step.
+    pub fn observe(&mut self, run: &Run, report: &risc::run::StepReport) {
         if let Some(e) = &report.eval {
-            eval = format!(", eval {:.1}", e.success);
+            self.eval = format!(", eval {:.1}", e.success);
         }
         let s = run.steps_done();
-        pace.observe(s, report.learned);
+        self.pace.observe(s, report.learned);
         if s.is_multiple_of(100) {
-            bar.set_position(s);
-            bar.set_message(format!("{}{eval}", pace.describe(s, cfg.train_steps)));
+            self.bar.set_position(s);
+            let msg = format!("{}{}", self.pace.describe(s, self.total), self.eval);
+            self.bar.set_message(msg);
         }
-    })?;
-    let elapsed = format_duration(bar.elapsed().as_secs());
-    bar.finish_and_clear();
-    match &outcome {
-        Outcome::Finished(s) => eprintln!(
-            "{name}: {} steps in {elapsed}, final eval success {:.2}",
-            cfg.train_steps, s.final_eval_success
-        ),
-        Outcome::Interrupted(step) => eprintln!(
-            "{name}: interrupted at step {step}, checkpoint written; continue with \
-             `risc train --resume {}`",
-            run_dir.dir().display()
-        ),
     }
-    Ok(outcome)
+
+    /// Clears the bar and says how the run ended.
+    pub fn end(&self, outcome: &Outcome, dir: &Path) {
+        let elapsed = format_duration(self.bar.elapsed().as_secs());
+        self.bar.finish_and_clear();
+        let name = &self.name;
+        match outcome {
+            Outcome::Finished(s) => eprintln!(
+                "{name}: {} steps in {elapsed}, final eval success {:.2}",
+                self.total, s.final_eval_success
+            ),
+            Outcome::Interrupted(step) => eprintln!(
+                "{name}: interrupted at step {step}, checkpoint written; continue with \
+                 `risc train --resume {}`",
+                dir.display()
+            ),
+        }
+    }
 }
 
 /// The progress bar's rate and time left, measured from the first gradient step on: the

@@ -26,5 +26,5 @@ pub use recorded_run::{RecordedRun, RunFile, parse_evals, parse_fig3, parse_phas
 pub use records::{
     BaselineDiagnostics, EvalRecord, Fig3Record, PhaseRecord, Summary, Timing, WalkerDiagnostics,
 };
-pub use run_dir::{CHECKPOINT, Outcome, RunDir};
+pub use run_dir::{CHECKPOINT, Driving, Outcome, RunDir};
 pub use run_files::{FileOffsets, RunFiles, SNAPSHOT_INDEX_HEADER, snapshot_file};

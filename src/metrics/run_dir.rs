@@ -29,6 +29,16 @@ pub enum Outcome {
     Interrupted(u64),
 }
 
+/// Where a run driven step by step stands ([`RunDir::start_driving`], [`RunDir::drive_step`]).
+#[derive(Debug)]
+pub struct Driving {
+    t0: Instant,
+    cpu0: f64,
+    step0: u64,
+    updates0: u64,
+    done: Option<Outcome>,
+}
+
 fn write_atomic(path: &Path, text: &str) -> Result<()> {
     let tmp = path.with_extension("tmp");
     std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
@@ -232,48 +242,92 @@ impl RunDir {
         stop: &AtomicBool,
         progress: &mut dyn FnMut(&Run, &StepReport),
     ) -> Result<Outcome> {
+        let mut driving = self.start_driving();
+        loop {
+            if let Some(outcome) = self.drive_step(&mut driving, stop, progress)? {
+                return Ok(outcome);
+            }
+        }
+    }
+
+    /// Starts driving the run step by step ([`RunDir::drive_step`]): what
+    /// [`RunDir::drive`] does, for a caller that interleaves several runs.
+    pub fn start_driving(&self) -> Driving {
+        Driving {
+            t0: Instant::now(),
+            cpu0: process::cpu_seconds(),
+            step0: self.run.steps_done(),
+            updates0: self.run.counters().updates,
+            done: None,
+        }
+    }
+
+    /// One step of [`RunDir::drive`] (a stop request, a train step and what follows it, or
+    /// the end of the run); `Some` once the run is over or interrupted, and on every later
+    /// call.
+    ///
+    /// # Errors
+    /// As [`RunDir::drive`].
+    pub fn drive_step(
+        &mut self,
+        driving: &mut Driving,
+        stop: &AtomicBool,
+        progress: &mut dyn FnMut(&Run, &StepReport),
+    ) -> Result<Option<Outcome>> {
+        if let Some(done) = &driving.done {
+            return Ok(Some(done.clone()));
+        }
         if let Some(s) = &self.finished {
-            return Ok(Outcome::Finished(s.clone()));
+            driving.done = Some(Outcome::Finished(s.clone()));
+            return Ok(driving.done.clone());
         }
-        let cfg = self.run.config().clone();
-        let t0 = Instant::now();
-        let cpu0 = process::cpu_seconds();
-        let (step0, updates0) = (self.run.steps_done(), self.run.counters().updates);
-        while !self.run.finished() {
-            if stop.load(Ordering::SeqCst) {
-                self.checkpoint()?;
-                return Ok(Outcome::Interrupted(self.run.steps_done()));
-            }
-            let report = self.run.step();
-            self.record(&report)?;
-            if let Some(d) = report.diverged {
-                return Err(self.diverged(d)?);
-            }
-            progress(&self.run, &report);
-            let s = self.run.steps_done();
-            if cfg.tensorboard && s.is_multiple_of(cfg.tensorboard_frequency) {
-                self.run.before_save()?;
-                self.files.periodic(s, &self.run)?;
-            }
-            if cfg.snapshot_frequency > 0
-                && (s.is_multiple_of(cfg.snapshot_frequency) || s == cfg.train_steps)
-            {
-                self.run.before_save()?;
-                self.files.snapshot(&self.run.snapshot())?;
-            }
-            if cfg.checkpoint_frequency > 0
-                && s.is_multiple_of(cfg.checkpoint_frequency)
-                && s < cfg.train_steps
-            {
-                self.checkpoint()?;
-            }
+        if self.run.finished() {
+            let outcome = self.finish(driving)?;
+            driving.done = Some(outcome);
+            return Ok(driving.done.clone());
         }
+        if stop.load(Ordering::SeqCst) {
+            self.checkpoint()?;
+            driving.done = Some(Outcome::Interrupted(self.run.steps_done()));
+            return Ok(driving.done.clone());
+        }
+        let cfg = self.run.config();
+        let (tb, tb_every, snap_every, ckpt_every, total) = (
+            cfg.tensorboard,
+            cfg.tensorboard_frequency,
+            cfg.snapshot_frequency,
+            cfg.checkpoint_frequency,
+            cfg.train_steps,
+        );
+        let report = self.run.step();
+        self.record(&report)?;
+        if let Some(d) = report.diverged {
+            return Err(self.diverged(d)?);
+        }
+        progress(&self.run, &report);
+        let s = self.run.steps_done();
+        if tb && s.is_multiple_of(tb_every) {
+            self.run.before_save()?;
+            self.files.periodic(s, &self.run)?;
+        }
+        if snap_every > 0 && (s.is_multiple_of(snap_every) || s == total) {
+            self.run.before_save()?;
+            self.files.snapshot(&self.run.snapshot())?;
+        }
+        if ckpt_every > 0 && s.is_multiple_of(ckpt_every) && s < total {
+            self.checkpoint()?;
+        }
+        Ok(None)
+    }
+
+    /// The end of a run: the final evaluation, the summary, the last checkpoint.
+    fn finish(&mut self, d: &Driving) -> Result<Outcome> {
         let final_eval = self.run.final_eval();
         self.files.eval(&final_eval)?;
-        let wall = t0.elapsed().as_secs_f64();
-        let cpu = process::cpu_seconds() - cpu0;
-        let steps = (self.run.steps_done() - step0) as f64;
-        let updates = (self.run.counters().updates - updates0) as f64;
+        let wall = d.t0.elapsed().as_secs_f64();
+        let cpu = process::cpu_seconds() - d.cpu0;
+        let steps = (self.run.steps_done() - d.step0) as f64;
+        let updates = (self.run.counters().updates - d.updates0) as f64;
         let summary = Summary::of(
             &self.run,
             Timing {
