@@ -2,7 +2,8 @@
 //! a training tape, `agent::sac::tape`): the run says where each agent trains, two runs of
 //! one seed write the same bytes, and a run interrupted with Ctrl-C and resumed writes the
 //! bytes of an uninterrupted one (the checkpoint holds the device's targets and optimiser
-//! state, read back before it is written). R3L's backward agent, which learns a reward
+//! state, read back before it is written); `--seeds 1-2` batches two seeds in one process,
+//! each writing the bytes of its run alone. R3L's backward agent, which learns a reward
 //! model, stays on the CPU and says so.
 //!
 //! Needs a GPU adapter, software ones included. Without one the tests print why and pass —
@@ -38,13 +39,18 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn train(dir: &Path, method: &str) -> Command {
+    train_seeds(dir, method, &["--seed", "2"])
+}
+
+fn train_seeds(dir: &Path, method: &str, seeds: &[&str]) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_risc"));
     c.stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .env("RUST_LOG", "info")
         .args(["train", "--env", "point-mass", "--method", method])
-        .args(["--seed", "2", "--steps", "600", "--device", "gpu", "--out"])
+        .args(seeds)
+        .args(["--steps", "600", "--device", "gpu", "--out"])
         .arg(dir)
         .args(SMALL);
     c
@@ -117,7 +123,18 @@ fn a_gpu_run_is_reproducible_and_resumes_to_the_same_bytes() {
         .arg(&c);
     run(resume);
     same_files(&a, &c);
-    for d in [a, b, c] {
+
+    // Seeds 1 and 2 batched in one process: seed 2 writes the bytes of its run alone.
+    let m = scratch("seeds");
+    let out = run(train_seeds(&m, "risc", &["--seeds", "1-2"])).unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        log.contains("the forward agents of the 2 seeds train on gpu"),
+        "{log}"
+    );
+    same_files(&a, &m.join("point-mass-risc-s2"));
+    assert!(m.join("point-mass-risc-s1/summary.json").exists());
+    for d in [a, b, c, m] {
         let _ = std::fs::remove_dir_all(d);
     }
 }

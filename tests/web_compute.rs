@@ -139,3 +139,106 @@ async fn webgpu_matches_the_cpu_reference() {
         }
     }
 }
+
+/// The SAC update as a training tape (`agent::sac::tape`) on the browser's WebGPU: one update
+/// equals `SacAgent::update` within the tolerance `tests/tape_parity.rs` states for lavapipe
+/// (1e-4 relative above a 1e-3 floor), for every parameter, target, Adam moment and loss.
+#[wasm_bindgen_test]
+async fn a_sac_update_on_webgpu_matches_the_cpu_update() {
+    use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTape, SacTransition};
+    use risc::compute::{CpuTape, GpuTape, TapeRunner};
+    let dims = SacDims {
+        obs: 5,
+        goal: 3,
+        action: 3,
+    };
+    let config = SacConfig {
+        hidden_units: vec![80, 70],
+        trunk_dim: 20,
+        batch_size: 96,
+        min_replay_history: 0,
+        replay_capacity: 400,
+        ..SacConfig::default()
+    };
+    let mut cpu = SacAgent::new(&config, dims, &SeedStream::new(3), "forward").unwrap();
+    let mut x = 7u64;
+    let mut next = move || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((x >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+    };
+    let mut transition = |i: usize| SacTransition {
+        obs: (0..5).map(|_| next()).collect(),
+        goal: (0..3).map(|_| next()).collect(),
+        action: (0..3).map(|_| next()).collect(),
+        reward: next().max(0.0),
+        next_obs: (0..5).map(|_| next()).collect(),
+        terminated: i % 7 == 0,
+        truncated: i % 5 == 0,
+    };
+    for i in 0..300 {
+        cpu.add_demo(transition(i));
+    }
+    let mut dev = cpu.clone();
+    let tape = SacTape::new(&dev, 400).unwrap();
+    let mut gpu = GpuTape::new(
+        tape.tape.clone(),
+        1,
+        GpuOptions {
+            allow_software: true,
+            chunk_limit: None,
+        },
+    )
+    .await
+    .expect("a WebGPU adapter (Chromium needs --enable-unsafe-webgpu)");
+    web_sys::console::log_1(&format!("tape adapter: {}", gpu.name()).into());
+    tape.load(&dev, &mut gpu, 0).unwrap();
+    let tr = transition(1000);
+    cpu.update(tr.clone());
+    let mut steps = 0;
+    tape.update(&mut dev, tr, &mut gpu, 0, &mut steps).unwrap();
+    // Read the whole state back asynchronously, then hand it to the agent through a CPU tape.
+    let read = gpu.start_read(0, 0, tape.tape.state_len);
+    let mut state = None;
+    for _ in 0..3000 {
+        if let Some(r) = gpu.try_finish(&read) {
+            state = Some(r.unwrap());
+            break;
+        }
+        sleep(5).await;
+    }
+    let state = state.expect("no WebGPU readback after 15 s");
+    let mut holder = CpuTape::new(tape.tape.clone(), 1).unwrap();
+    holder.write_state(0, 0, &state);
+    tape.store(&mut holder, 0, &mut dev, steps).unwrap();
+    let pairs = [
+        (
+            "actor",
+            cpu.actor_params().to_vec(),
+            dev.actor_params().to_vec(),
+        ),
+        (
+            "critic",
+            cpu.critic_params().to_vec(),
+            dev.critic_params().to_vec(),
+        ),
+        (
+            "q target",
+            cpu.q_target_params().to_vec(),
+            dev.q_target_params().to_vec(),
+        ),
+        ("moments", cpu.optimiser_moments(), dev.optimiser_moments()),
+        ("alpha", vec![cpu.alpha()], vec![dev.alpha()]),
+    ];
+    for (name, want, got) in pairs {
+        assert_eq!(want.len(), got.len(), "{name}");
+        let rel = want
+            .iter()
+            .zip(&got)
+            .map(|(a, b)| (a - b).abs() / (1e-3 + a.abs()))
+            .fold(0.0, f32::max);
+        web_sys::console::log_1(&format!("{name}: max relative difference {rel:.3e}").into());
+        assert!(rel < 1e-4, "{name}: max relative difference {rel}");
+    }
+}

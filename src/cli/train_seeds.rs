@@ -87,10 +87,7 @@ fn share_gpu(runs: &mut [RunDir]) -> Result<()> {
         let names = c.train_on_tapes(&slots)?;
         if k == 0 {
             for (agent, name) in ["forward", "backward"].iter().zip(&names) {
-                tracing::info!(
-                    "the {agent} agents of the {} seeds train on {name}",
-                    n
-                );
+                tracing::info!("the {agent} agents of the {} seeds train on {name}", n);
             }
         }
     }

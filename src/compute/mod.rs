@@ -37,7 +37,7 @@ pub use program::{Act, InputKind, Op, Program, ProgramBuilder, Slice};
 pub use slice::StateSlice;
 pub use tape::{Tape, TapeBuilder, TapeOp};
 pub use tape_cpu::CpuTape;
-pub use tape_gpu::GpuTape;
+pub use tape_gpu::{GpuTape, PendingRead};
 pub use tape_shared::SharedTape;
 
 use serde::{Deserialize, Serialize};

@@ -207,11 +207,36 @@ impl TapeRunner for GpuTape {
         offset: usize,
         len: usize,
     ) -> Result<Vec<f32>, ComputeError> {
+        let read = self.start_read(seed, offset, len);
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| ComputeError::Gpu(format!("wait failed: {e}")))?;
+        self.try_finish(&read)
+            .unwrap_or(Err(ComputeError::NotReady))
+    }
+}
+
+/// A readback started by [`GpuTape::start_read`]; finish it with [`GpuTape::try_finish`].
+#[derive(Debug)]
+pub struct PendingRead {
+    staging: wgpu::Buffer,
+    len: usize,
+    done: Arc<Mutex<Option<Result<(), String>>>>,
+}
+
+impl GpuTape {
+    /// Starts reading `len` floats of seed `seed`'s state from `offset`, after every step
+    /// submitted so far; never blocks (what the browser needs: finish it from a later turn
+    /// of its event loop).
+    ///
+    /// # Panics
+    /// If the range leaves the state or `seed` is out of range.
+    pub fn start_read(&self, seed: usize, offset: usize, len: usize) -> PendingRead {
         assert!(seed < self.seeds && offset + len <= self.tape.state_len);
-        let bytes = (4 * len as u64).max(4).next_multiple_of(4);
+        let bytes = (4 * len as u64).max(4);
         let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("tape readback"),
-            size: bytes,
+            size: bytes.next_multiple_of(4),
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -232,23 +257,27 @@ impl TapeRunner for GpuTape {
                 }
             });
         }
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| ComputeError::Gpu(format!("wait failed: {e}")))?;
-        take_error(&self.error)?;
-        match done.lock().map(|mut d| d.take()) {
-            Ok(Some(Ok(()))) => {}
-            Ok(Some(Err(e))) => return Err(ComputeError::Gpu(format!("readback: {e}"))),
-            _ => return Err(ComputeError::NotReady),
+        PendingRead { staging, len, done }
+    }
+
+    /// The floats of `read`, if the device has delivered them; never blocks.
+    pub fn try_finish(&self, read: &PendingRead) -> Option<Result<Vec<f32>, ComputeError>> {
+        let _ = self.device.poll(wgpu::PollType::Poll);
+        if let Err(e) = take_error(&self.error) {
+            return Some(Err(e));
         }
-        let out = {
-            let view = staging
-                .get_mapped_range(..)
-                .map_err(|e| ComputeError::Gpu(format!("mapped range: {e}")))?;
-            bytemuck::cast_slice::<u8, f32>(&view)[..len].to_vec()
-        };
-        staging.unmap();
-        Ok(out)
+        let state = read.done.lock().ok()?.clone()?;
+        Some(match state {
+            Err(e) => Err(ComputeError::Gpu(format!("readback: {e}"))),
+            Ok(()) => {
+                let out = match read.staging.get_mapped_range(..) {
+                    Ok(view) => Ok(bytemuck::cast_slice::<u8, f32>(&view)[..read.len].to_vec()),
+                    Err(e) => Err(ComputeError::Gpu(format!("mapped range: {e}"))),
+                };
+                read.staging.unmap();
+                out
+            }
+        })
     }
 }
 

@@ -30,6 +30,22 @@ impl GpuTape {
     }
 }
 
+/// A readback of the absent GPU path: no values.
+#[derive(Debug)]
+pub enum PendingRead {}
+
+impl GpuTape {
+    /// Never called: there is no value to call it on.
+    pub fn start_read(&self, _seed: usize, _offset: usize, _len: usize) -> PendingRead {
+        match *self {}
+    }
+
+    /// Never called: there is no value to call it on.
+    pub fn try_finish(&self, _read: &PendingRead) -> Option<Result<Vec<f32>, ComputeError>> {
+        match *self {}
+    }
+}
+
 impl TapeRunner for GpuTape {
     fn name(&self) -> String {
         match *self {}
