@@ -126,7 +126,8 @@ fn a_gpu_run_is_reproducible_and_resumes_to_the_same_bytes() {
 
     // Seeds 1 and 2 batched in one process: seed 2 writes the bytes of its run alone.
     let m = scratch("seeds");
-    let out = run(train_seeds(&m, "risc", &["--seeds", "1-2"])).unwrap();
+    let out =
+        run(train_seeds(&m, "risc", &["--seeds", "1-2"])).expect("the adapter of the first run");
     let log = String::from_utf8_lossy(&out.stderr);
     assert!(
         log.contains("the forward agents of the 2 seeds train on gpu"),

@@ -59,8 +59,8 @@ fn transition(rng: &mut Lcg, i: usize) -> SacTransition {
         action: rng.vec(DIMS.action),
         reward: rng.next().max(0.0),
         next_obs: rng.vec(DIMS.obs),
-        terminated: i % 7 == 0,
-        truncated: i % 5 == 0,
+        terminated: i.is_multiple_of(7),
+        truncated: i.is_multiple_of(5),
     }
 }
 

@@ -174,8 +174,8 @@ async fn a_sac_update_on_webgpu_matches_the_cpu_update() {
         action: (0..3).map(|_| next()).collect(),
         reward: next().max(0.0),
         next_obs: (0..5).map(|_| next()).collect(),
-        terminated: i % 7 == 0,
-        truncated: i % 5 == 0,
+        terminated: i.is_multiple_of(7),
+        truncated: i.is_multiple_of(5),
     };
     for i in 0..300 {
         cpu.add_demo(transition(i));

@@ -133,6 +133,7 @@ impl ReplayRow {
     }
 
     /// `obs | goal | action | reward | next_obs | terminated | truncated` as one row.
+    #[allow(clippy::too_many_arguments)]
     pub fn encode(
         &self,
         obs: &[f32],

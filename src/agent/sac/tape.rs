@@ -212,7 +212,7 @@ impl SacAgent {
         let at = (self.replay.num_added() % self.replay.capacity() as u64) as usize;
         d.shared.write_replay(d.slot, at, &d.tape.encode(&tr))?;
         self.replay.add(tr);
-        if !(self.learn.update() && !self.replay.is_empty()) {
+        if !self.learn.update() || self.replay.is_empty() {
             return Ok(false);
         }
         d.steps += 1;
@@ -1209,7 +1209,7 @@ impl SacTape {
         let at = (agent.replay.num_added() % agent.replay.capacity() as u64) as usize;
         runner.write_replay(seed, at, &self.encode(&tr));
         agent.replay.add(tr);
-        if !(agent.learn.update() && !agent.replay.is_empty()) {
+        if !agent.learn.update() || agent.replay.is_empty() {
             return Ok(false);
         }
         *steps += 1;
