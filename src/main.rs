@@ -194,6 +194,9 @@ enum Command {
         /// Seconds of repetitions per measurement for `gpu`.
         #[arg(long, default_value_t = 0.5)]
         budget: f64,
+        /// Most seeds batched in the SAC-update table of `gpu` (K = 1, 8, 64 up to it).
+        #[arg(long, default_value_t = 64, value_parser = cli::count_parser())]
+        max_seeds: usize,
         /// sgemm engines: `auto` (per product the faster of rten-gemm and matrixmultiply)
         /// or `matrixmultiply` alone. `sac` compares several, e.g. `--gemm
         /// auto,matrixmultiply`; the others take one.
@@ -320,6 +323,7 @@ fn main() -> Result<()> {
             device,
             max_batch,
             budget,
+            max_seeds,
             gemm_engines,
         } => {
             let train = cli::bench_train::TrainBench {
@@ -331,7 +335,12 @@ fn main() -> Result<()> {
                 csv,
                 sets,
             };
-            cli::bench::command(what, &train, (device, max_batch, budget), &gemm_engines)
+            cli::bench::command(
+                what,
+                &train,
+                (device, max_batch, budget, max_seeds),
+                &gemm_engines,
+            )
         }
     }
 }

@@ -26,7 +26,17 @@ fn bench(args: &[&str]) -> (bool, String, String) {
 
 #[test]
 fn both_tables_name_the_adapter_and_every_batch_of_the_plan() {
-    let (ok, out, err) = bench(&["--device", "gpu", "--max-batch", "16", "--budget", "0.01"]);
+    let args = [
+        "--device",
+        "gpu",
+        "--max-batch",
+        "16",
+        "--budget",
+        "0.01",
+        "--max-seeds",
+        "1",
+    ];
+    let (ok, out, err) = bench(&args);
     if !ok && err.contains("no usable GPU adapter") {
         assert!(
             std::env::var("RISC_REQUIRE_GPU").as_deref() != Ok("1"),
@@ -57,6 +67,43 @@ fn both_tables_name_the_adapter_and_every_batch_of_the_plan() {
             }
         }
     }
+}
+
+#[test]
+fn the_sac_update_table_of_the_same_run() {
+    let args = [
+        "--device",
+        "gpu",
+        "--max-batch",
+        "1",
+        "--budget",
+        "0.01",
+        "--max-seeds",
+        "1",
+    ];
+    let (ok, out, err) = bench(&args);
+    if !ok && err.contains("no usable GPU adapter") {
+        return; // the other test says whether that is allowed
+    }
+    assert!(ok, "{err}");
+    let rest = out
+        .split("## SAC update as a training tape")
+        .nth(1)
+        .expect("the SAC update table");
+    assert!(rest.contains("updates/s on 1 core"), "{rest}");
+    let row = rest
+        .lines()
+        .find(|l| l.starts_with("| 1 |"))
+        .expect("the K = 1 row");
+    let rate: f64 = row
+        .split('|')
+        .nth(2)
+        .unwrap_or("")
+        .trim()
+        .parse()
+        .unwrap_or(-1.0);
+    assert!(rate > 0.0, "{row}");
+    assert!(rest.contains("tape adapter: gpu: "), "{rest}");
 }
 
 #[test]

@@ -627,11 +627,13 @@ fn trainer_maps_through_the_gpu_match_its_cpu_networks() {
     });
 }
 
-/// `risc train --device gpu` on tabletop runs the evaluation episodes' policy through the
-/// GPU: training (phases.csv) is byte for byte the CPU run's, evaluation success the same
-/// and returns within the parity tolerance accumulated over the episodes.
+/// `risc train --device gpu` on tabletop trains its SAC agent and runs the evaluation
+/// episodes' policy on the GPU; over 800 steps it follows its CPU twin: the same phases
+/// (steps, directions, lengths, ends), the switcher's success probabilities within 1e-5
+/// relative, evaluation success the same and returns within 1 % (the two policies differ by
+/// 500 updates' rounding: 8.7e-4 seen on lavapipe).
 #[test]
-fn a_sac_run_evaluates_on_the_gpu_like_on_the_cpu() {
+fn a_sac_run_trains_and_evaluates_on_the_gpu_like_on_the_cpu() {
     let run = |device: &str| {
         let dir =
             std::env::temp_dir().join(format!("risc-gpu-eval-{}-{device}", std::process::id()));
@@ -673,7 +675,21 @@ fn a_sac_run_evaluates_on_the_gpu_like_on_the_cpu() {
     }
     assert!(gpu.status.success(), "{err}");
     let read = |d: &std::path::Path, f: &str| std::fs::read_to_string(d.join(f)).expect("read");
-    assert_eq!(read(&cpu_dir, "phases.csv"), read(&gpu_dir, "phases.csv"));
+    let (p, q) = (read(&cpu_dir, "phases.csv"), read(&gpu_dir, "phases.csv"));
+    assert_eq!(p.lines().count(), q.lines().count(), "{p}\n{q}");
+    for (x, y) in p.lines().zip(q.lines()).skip(1) {
+        let (x, y): (Vec<&str>, Vec<&str>) = (x.split(',').collect(), y.split(',').collect());
+        assert_eq!(
+            x[..4],
+            y[..4],
+            "the phase's step, direction, length and end"
+        );
+        let (a, b): (f64, f64) = (x[4].parse().expect("p"), y[4].parse().expect("p"));
+        assert!(
+            (a - b).abs() <= 1e-5 * a.abs().max(1e-3),
+            "success_prob {a} vs {b}"
+        );
+    }
     let rows = |d: &std::path::Path| -> Vec<(u64, f64, f64)> {
         read(d, "eval.csv")
             .lines()
@@ -694,7 +710,7 @@ fn a_sac_run_evaluates_on_the_gpu_like_on_the_cpu() {
     for (x, y) in a.iter().zip(&b) {
         assert_eq!((x.0, x.1), (y.0, y.1), "step and success");
         assert!(
-            (x.2 - y.2).abs() <= 1e-4 * x.2.abs().max(1.0),
+            (x.2 - y.2).abs() <= 1e-2 * x.2.abs().max(1.0),
             "return {} on the CPU, {} on the GPU",
             x.2,
             y.2

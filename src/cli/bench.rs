@@ -365,10 +365,10 @@ pub enum BenchWhat {
 pub fn command(
     what: BenchWhat,
     train: &super::bench_train::TrainBench,
-    gpu: (risc::compute::DevicePref, usize, f64),
+    gpu: (risc::compute::DevicePref, usize, f64, usize),
     gemm_engines: &[Engines],
 ) -> anyhow::Result<()> {
-    let (device, max_batch, budget) = gpu;
+    let (device, max_batch, budget, max_seeds) = gpu;
     match (what, gemm_engines) {
         (_, []) => anyhow::bail!("--gemm: expected at least one engine"),
         (BenchWhat::Sac | BenchWhat::Gemm, _) | (_, [_]) => {}
@@ -381,7 +381,7 @@ pub fn command(
     }
     set_engines(gemm_engines[0]);
     if matches!(what, BenchWhat::Gpu) {
-        return super::bench_gpu::run(device, max_batch, budget);
+        return super::bench_gpu::run(device, max_batch, budget, max_seeds);
     }
     let needs_peak = matches!(what, BenchWhat::All | BenchWhat::Gemm | BenchWhat::Dqn);
     let peak = if needs_peak {

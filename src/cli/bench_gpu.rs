@@ -197,7 +197,7 @@ fn table(
 
 /// Runs the benchmark on the adapter `device` selects: `auto` hardware adapters only (a
 /// machine without one fails, naming what it found), `gpu` software ones too.
-pub fn run(device: DevicePref, max_batch: usize, budget: f64) -> Result<()> {
+pub fn run(device: DevicePref, max_batch: usize, budget: f64, max_seeds: usize) -> Result<()> {
     let allow_software = match device {
         DevicePref::Auto => false,
         DevicePref::Gpu => true,
@@ -223,5 +223,5 @@ pub fn run(device: DevicePref, max_batch: usize, budget: f64) -> Result<()> {
     table(&rooms, &mut gpu, Some(&mut dqn), max_batch, budget)?;
     let sac = sac_critic()?;
     table(&sac, &mut gpu, None, max_batch, budget)?;
-    super::bench_sac_gpu::table(allow_software, budget)
+    super::bench_sac_gpu::table(allow_software, budget, max_seeds)
 }

@@ -129,8 +129,9 @@ fn gpu_rate(k: usize, allow_software: bool, budget: f64) -> Result<(f64, f64, St
     Ok((k as f64 / secs, secs, gpu.name()))
 }
 
-/// Prints the table: K = 1, 8, 64 (stopping early on a slow, software adapter).
-pub fn table(allow_software: bool, budget: f64) -> Result<()> {
+/// Prints the table: K = 1, 8, 64 up to `max_seeds` (stopping early on a slow, software
+/// adapter).
+pub fn table(allow_software: bool, budget: f64, max_seeds: usize) -> Result<()> {
     let (base, _) = agent(0)?;
     let gflop = 2.0 * base.macs_per_update() as f64 / 1e9;
     let cores = std::thread::available_parallelism().map_or(1, usize::from);
@@ -148,7 +149,7 @@ pub fn table(allow_software: bool, budget: f64) -> Result<()> {
     );
     println!("|---|---|---|---|---|---|");
     let mut adapter = String::new();
-    for k in [1, 8, 64] {
+    for k in [1, 8, 64].into_iter().filter(|&k| k <= max_seeds) {
         let (rate, secs, name) = gpu_rate(k, allow_software, budget)?;
         adapter = name;
         println!(

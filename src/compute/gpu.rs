@@ -149,13 +149,7 @@ impl GpuEvaluator {
     }
 
     fn check_error(&self) -> Result<(), ComputeError> {
-        match self.error.lock() {
-            Ok(mut e) => match e.take() {
-                Some(msg) => Err(ComputeError::Gpu(msg)),
-                None => Ok(()),
-            },
-            Err(_) => Err(ComputeError::Gpu("error handler poisoned".into())),
-        }
+        take_error(&self.error)
     }
 
     /// The weight buffer holding `data`, uploading it if it is not cached.
@@ -553,12 +547,13 @@ fn read_back(staging: &wgpu::Buffer, bytes: u64) -> Arc<Mutex<Option<Result<(), 
     done
 }
 
-fn entry(binding: u32, resource: wgpu::BindingResource<'_>) -> wgpu::BindGroupEntry<'_> {
+pub(super) fn entry(binding: u32, resource: wgpu::BindingResource<'_>) -> wgpu::BindGroupEntry<'_> {
     wgpu::BindGroupEntry { binding, resource }
 }
 
-fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
+/// A compute-stage storage binding.
+pub(super) fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
         ty: wgpu::BindingType::Buffer {
@@ -567,24 +562,32 @@ fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
             min_binding_size: None,
         },
         count: None,
-    };
+    }
+}
+
+/// A compute-stage uniform binding of `size` bytes read at dynamic offsets.
+pub(super) fn uniform_entry(binding: u32, size: usize) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: true,
+            min_binding_size: wgpu::BufferSize::new(size as u64),
+        },
+        count: None,
+    }
+}
+
+fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("risc compute"),
         entries: &[
-            storage(0, true),
-            storage(1, false),
-            wgpu::BindGroupLayoutEntry {
-                binding: 2,
-                visibility: wgpu::ShaderStages::COMPUTE,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: true,
-                    min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<OpParams>() as u64),
-                },
-                count: None,
-            },
-            storage(3, true),
-            storage(4, false),
+            storage_entry(0, true),
+            storage_entry(1, false),
+            uniform_entry(2, std::mem::size_of::<OpParams>()),
+            storage_entry(3, true),
+            storage_entry(4, false),
         ],
     })
 }
@@ -799,7 +802,7 @@ pub(super) async fn open_device(options: GpuOptions) -> Result<Opened, ComputeEr
     })
 }
 
-/// `Some(message)` of the first uncaptured device error, taken.
+/// The first uncaptured device error, taken, as an error.
 pub(super) fn take_error(error: &Mutex<Option<String>>) -> Result<(), ComputeError> {
     match error.lock() {
         Ok(mut e) => match e.take() {

@@ -4,7 +4,7 @@
 //! of every dispatch; the host's writes between steps (the upload region, a replay row) are
 //! queued before it, so nothing is read back until asked.
 
-use super::gpu::{Opened, open_device, take_error};
+use super::gpu::{Opened, entry, open_device, storage_entry, take_error, uniform_entry};
 use super::program::Act;
 use super::shaders::{
     self, GRID_X, LINEAR_TILE, SHADERS, TRAIN_SHADER, TapeParams, TrainKernel, WORKGROUP,
@@ -312,38 +312,13 @@ fn pipelines(
         .collect()
 }
 
-fn entry(binding: u32, resource: wgpu::BindingResource<'_>) -> wgpu::BindGroupEntry<'_> {
-    wgpu::BindGroupEntry { binding, resource }
-}
-
 fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only },
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    };
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("tape"),
         entries: &[
-            storage(0, false),
-            storage(1, true),
-            wgpu::BindGroupLayoutEntry {
-                binding: 2,
-                visibility: wgpu::ShaderStages::COMPUTE,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: true,
-                    min_binding_size: wgpu::BufferSize::new(
-                        std::mem::size_of::<TapeParams>() as u64
-                    ),
-                },
-                count: None,
-            },
+            storage_entry(0, false),
+            storage_entry(1, true),
+            uniform_entry(2, std::mem::size_of::<TapeParams>()),
         ],
     })
 }
