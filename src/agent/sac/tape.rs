@@ -1258,3 +1258,38 @@ impl SacTape {
         up
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::sac::{SacConfig, SacDims};
+    use crate::seed::SeedStream;
+
+    /// The paper-size update (batch 256, [256, 256], tabletop's 6 + 6 → 3): its state is
+    /// the three stepped networks' parameters, moments and gradients plus the largest pass's
+    /// scratch, so 8 seeds fit the 128 MiB storage binding many adapters (lavapipe) offer.
+    #[test]
+    fn the_paper_size_tape_fits_eight_seeds_in_128_mib() {
+        let dims = SacDims {
+            obs: 6,
+            goal: 6,
+            action: 3,
+        };
+        let agent =
+            SacAgent::new(&SacConfig::default(), dims, &SeedStream::new(0), "f").expect("an agent");
+        let tape = SacTape::new(&agent, 1).expect("a tape");
+        let [a, q, s, c] = tape.layout.lens;
+        let networks = 4 * a + c + 3 * q + 3 * s + q + s;
+        let scratch = tape.tape.state_len - networks;
+        eprintln!(
+            "state {} floats: networks, moments, gradients and targets {networks}, the rest {scratch}",
+            tape.tape.state_len
+        );
+        assert!(
+            8 * 4 * tape.tape.state_len <= 128 << 20,
+            "{}",
+            tape.tape.state_len
+        );
+        assert!(scratch < networks, "scratch {scratch} against {networks}");
+    }
+}
