@@ -170,7 +170,7 @@ impl SacAgent {
     /// Writes a transition stored without an update call to the device's replay too.
     pub(super) fn device_store(&mut self, tr: &super::SacTransition) {
         if let Some(d) = self.device.0.as_ref() {
-            let at = (self.replay.num_added() % self.replay.capacity() as u64) as usize;
+            let at = next_row(self);
             if let Err(e) = d.shared.write_replay(d.slot, at, &d.tape.encode(tr)) {
                 tracing::error!("GPU replay write failed: {e}");
                 self.last_update.device_failed = true;
@@ -209,14 +209,11 @@ impl SacAgent {
     }
 
     fn device_submit(&mut self, d: &mut Device, tr: super::SacTransition) -> Result<bool> {
-        let at = (self.replay.num_added() % self.replay.capacity() as u64) as usize;
-        d.shared.write_replay(d.slot, at, &d.tape.encode(&tr))?;
-        self.replay.add(tr);
-        if !self.learn.update() || self.replay.is_empty() {
+        let (shared, slot) = (&d.shared, d.slot);
+        let write = |row: usize, data: &[f32]| shared.write_replay(slot, row, data);
+        let Some(upload) = d.tape.next_upload(self, tr, &mut d.steps, write)? else {
             return Ok(false);
-        }
-        d.steps += 1;
-        let upload = d.tape.step_inputs(self, d.steps);
+        };
         d.shared.submit(d.slot, &upload)?;
         d.stale = true;
         Ok(true)
@@ -737,6 +734,11 @@ impl Lower {
     }
 }
 
+/// The row of the replay the agent's next stored transition goes to (its storage index).
+fn next_row(agent: &SacAgent) -> usize {
+    (agent.replay.num_added() % agent.replay.capacity() as u64) as usize
+}
+
 /// `β₁, β₂, ε` of `adam`.
 fn betas(adam: &Adam) -> [f32; 3] {
     [adam.beta1, adam.beta2, adam.eps]
@@ -1206,16 +1208,34 @@ impl SacTape {
         seed: usize,
         steps: &mut u64,
     ) -> Result<bool> {
-        let at = (agent.replay.num_added() % agent.replay.capacity() as u64) as usize;
-        runner.write_replay(seed, at, &self.encode(&tr));
-        agent.replay.add(tr);
-        if !agent.learn.update() || agent.replay.is_empty() {
+        let write = |row: usize, data: &[f32]| {
+            runner.write_replay(seed, row, data);
+            Ok(())
+        };
+        let Some(upload) = self.next_upload(agent, tr, steps, write)? else {
             return Ok(false);
-        }
-        *steps += 1;
-        let upload = self.step_inputs(agent, *steps);
+        };
         runner.write_state(seed, self.tape.upload.start, &upload);
         Ok(true)
+    }
+
+    /// An update call's host side: `tr` into the device's replay (through `write_row`, at
+    /// the row the agent's replay stores it in) and the agent's; once learning, the upload
+    /// region of gradient step `*steps + 1`, counted in `steps`.
+    fn next_upload(
+        &self,
+        agent: &mut SacAgent,
+        tr: super::SacTransition,
+        steps: &mut u64,
+        write_row: impl FnOnce(usize, &[f32]) -> std::result::Result<(), ComputeError>,
+    ) -> Result<Option<Vec<f32>>> {
+        write_row(next_row(agent), &self.encode(&tr))?;
+        agent.replay.add(tr);
+        if !agent.learn.update() || agent.replay.is_empty() {
+            return Ok(None);
+        }
+        *steps += 1;
+        Ok(Some(self.step_inputs(agent, *steps)))
     }
 
     /// The upload region of gradient step `steps` (from 1 after [`SacTape::load`]): indices,
