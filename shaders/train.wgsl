@@ -362,14 +362,18 @@ fn mse(@builtin(global_invocation_id) gid: vec3<u32>) {
         state[s + p.c + idx] = (2.0 * p.f0 / f32(p.m)) * e;
     }
     if (idx == 0u) {
+        // One flat loop over heads × rows, each head's mean added at its last row: the
+        // order of the nested loops, which lavapipe (Mesa 22.3) leaks memory on every run of.
         var total = 0.0;
-        for (var j = 0u; j < p.n; j++) {
-            var sum = 0.0;
-            for (var i = 0u; i < p.m; i++) {
-                let e = state[s + p.a + j * p.m + i] - state[s + p.b + i];
-                sum += e * e;
+        var sum = 0.0;
+        for (var t = 0u; t < p.n * p.m; t++) {
+            let i = t % p.m;
+            let e = state[s + p.a + t] - state[s + p.b + i];
+            sum += e * e;
+            if (i + 1u == p.m) {
+                total += sum / f32(p.m);
+                sum = 0.0;
             }
-            total += sum / f32(p.m);
         }
         state[s + p.d] = p.f0 * total;
     }
