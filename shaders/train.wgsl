@@ -302,15 +302,20 @@ fn min_backward(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (inactive(s)) {
         return;
     }
+    // The minimum and its ties in one loop: a separate loop counting the ties costs lavapipe
+    // (Mesa 22.3) about 140 KB per dispatch that it never returns (tests/gpu_memory.rs).
     var v = state[s + p.a + i];
+    var ties = 1u;
     for (var j = 1u; j < p.n; j++) {
-        v = min(v, state[s + p.a + j * p.m + i]);
+        let x = state[s + p.a + j * p.m + i];
+        if (x < v) {
+            v = x;
+            ties = 1u;
+        } else if (x == v) {
+            ties += 1u;
+        }
     }
-    var ties = 0u;
-    for (var j = 0u; j < p.n; j++) {
-        ties += select(0u, 1u, state[s + p.a + j * p.m + i] == v);
-    }
-    let share = p.f0 / f32(max(ties, 1u));
+    let share = p.f0 / f32(ties);
     for (var j = 0u; j < p.n; j++) {
         let hit = state[s + p.a + j * p.m + i] == v;
         state[s + p.c + j * p.m + i] = select(0.0, share, hit);
