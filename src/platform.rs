@@ -42,6 +42,11 @@ static WAKER: Mutex<Option<egui::Context>> = Mutex::new(None);
 /// 50 ms (`web/worker.js`), so a frame per update and no more.
 pub const DATA_FRAME: std::time::Duration = std::time::Duration::from_millis(50);
 
+/// Whether a GPU readback may wait on this thread: natively yes (wgpu blocks until the
+/// device is done); in the browser never, since its GPU answers only between turns of the
+/// event loop, so a run training there polls ([`crate::run::Controller::poll_devices`]).
+pub const GPU_READS_BLOCK: bool = cfg!(not(target_arch = "wasm32"));
+
 /// Lets the training workers' messages wake `ctx` (the app calls this once).
 pub fn set_waker(ctx: &egui::Context) {
     if let Ok(mut w) = WAKER.lock() {

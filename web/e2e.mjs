@@ -3,6 +3,7 @@
 //
 //   node web/e2e.mjs [--dist target/dist] [--seconds 20] [--until-success 0.9 --timeout 300]
 //                    [--screenshot e2e.png] [--webgpu] [--train-in worker|page] [--device auto|cpu|gpu]
+//                    [--train-on cpu|auto|gpu]
 //                    [--env door|peg|minitaur|tabletop|…] [--preset NAME] [--compare] [--profile]
 //                    [--shot-at-success] [--alone]
 //
@@ -20,6 +21,11 @@
 // trains in its own worker and advances (--alone: one run, nothing beside it), that the
 // page reports its fps and the app's own ms per frame (frame_ms), and that the
 // page's URL hash opens the same setup in a fresh page.
+// --train-on picks where the SAC agents train (the `train_on` control): with `gpu` the test
+// asserts that the run (and the run beside it) trains on a GPU adapter and took gradient
+// steps there: each step's update read back from WebGPU between turns of the worker's event
+// loop before the next step acts (on SwiftShader about one update per 1–3 s, so CI runs the
+// point mass, whose learning starts at step 501).
 // --profile prints where the training thread spent its time once learning has begun: the
 // status's zone totals (the zones of `risc bench train`) differenced between the first poll
 // with a critic update and the last, as CPU-ms per env step, beside the wall time per step.
@@ -40,6 +46,7 @@ const timeout = Number(opt('timeout', '300'));
 const shot = opt('screenshot', 'e2e.png');
 const trainIn = opt('train-in', 'worker');
 const device = opt('device', null);
+const trainOn = opt('train-on', null);
 const env = opt('env', null);
 const preset = opt('preset', null);
 
@@ -59,6 +66,7 @@ try {
   const controls = {};
   if (trainIn !== 'worker') controls.train_in = trainIn;
   if (device) controls.device = device;
+  if (trainOn) controls.train_on = trainOn;
   if (env) { controls.env = env; controls.preset = preset || 'paper'; }
   else if (preset) controls.preset = preset;
   if (flag('alone')) controls.compare = null;
@@ -117,6 +125,13 @@ try {
     if (c.error) fail(`the run beside it: ${c.error}`);
   } else if (flag('compare')) fail('--compare: no run beside it');
   if (!(s.fps > 0)) fail(`the page reports no frames drawn: fps ${s.fps}`);
+  console.log(s.trains_on);
+  if (trainOn === 'gpu') {
+    for (const r of [s, s.compare].filter(Boolean)) {
+      if (!/^trains on: gpu: /.test(r.trains_on)) fail(`${r.method} does not train on a GPU: ${r.trains_on}`);
+      if (!(r.updates > 0)) fail(`${r.method} took no gradient step on the GPU: ${r.updates}`);
+    }
+  }
   if (flag('profile')) printProfile(learning, s);
   console.log(s.maps_source);
   if (device === 'gpu' && flag('webgpu') && /CPU/.test(s.maps_source)) fail(`maps not on the GPU: ${s.maps_source}`);

@@ -207,6 +207,67 @@ pub trait TapeRunner {
         offset: usize,
         len: usize,
     ) -> Result<Vec<f32>, ComputeError>;
+
+    /// Starts reading `len` floats of seed `seed`'s state from `offset`, after every step so
+    /// far, without waiting; finish it with [`TapeRunner::poll_read`] (what a browser needs,
+    /// whose GPU answers only between turns of its event loop). The default reads at once.
+    ///
+    /// # Panics
+    /// As [`TapeRunner::read_state`] where the range leaves the state.
+    fn begin_read(&mut self, seed: usize, offset: usize, len: usize) -> TapeRead {
+        TapeRead::ready(self.read_state(seed, offset, len))
+    }
+
+    /// The floats of `read`, once the device has delivered them; never blocks, and gives a
+    /// read's result once.
+    fn poll_read(&mut self, read: &mut TapeRead) -> Option<Result<Vec<f32>, ComputeError>> {
+        read.take_ready()
+    }
+}
+
+/// A read of a tape's state started by [`TapeRunner::begin_read`]: its result, or what the
+/// runner that started it needs to finish it.
+pub struct TapeRead {
+    ready: Option<Result<Vec<f32>, ComputeError>>,
+    pending: Option<Box<dyn std::any::Any + Send>>,
+}
+
+impl std::fmt::Debug for TapeRead {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (&self.ready, &self.pending) {
+            (Some(_), _) => write!(f, "TapeRead(ready)"),
+            (None, Some(_)) => write!(f, "TapeRead(pending)"),
+            (None, None) => write!(f, "TapeRead(taken)"),
+        }
+    }
+}
+
+impl TapeRead {
+    /// A read whose result is known.
+    pub fn ready(result: Result<Vec<f32>, ComputeError>) -> Self {
+        Self {
+            ready: Some(result),
+            pending: None,
+        }
+    }
+
+    /// A read the runner finishes later from `pending` (its own kind of handle).
+    pub fn pending(pending: Box<dyn std::any::Any + Send>) -> Self {
+        Self {
+            ready: None,
+            pending: Some(pending),
+        }
+    }
+
+    /// The result, if known (once).
+    pub fn take_ready(&mut self) -> Option<Result<Vec<f32>, ComputeError>> {
+        self.ready.take()
+    }
+
+    /// The runner's handle, if the read is still pending.
+    pub fn pending_handle(&self) -> Option<&(dyn std::any::Any + Send)> {
+        self.pending.as_deref()
+    }
 }
 
 /// How [`GpuEvaluator::new`] picks an adapter.

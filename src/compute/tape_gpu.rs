@@ -10,7 +10,7 @@ use super::shaders::{
     self, GRID_X, LINEAR_TILE, SHADERS, TRAIN_SHADER, TapeParams, TrainKernel, WORKGROUP,
 };
 use super::tape::{Mat, Tape, TapeOp};
-use super::{ComputeError, GpuOptions, TapeRunner};
+use super::{ComputeError, GpuOptions, TapeRead, TapeRunner};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
@@ -164,13 +164,17 @@ impl GpuTape {
 
 impl TapeRunner for GpuTape {
     fn name(&self) -> String {
+        let i = &self.info;
+        // A browser's WebGPU names no adapter or driver (fingerprinting).
+        if i.name.is_empty() && i.driver.is_empty() {
+            return format!(
+                "gpu: an unnamed adapter ({:?}, {:?})",
+                i.backend, i.device_type
+            );
+        }
         format!(
             "gpu: {} ({:?}, {:?}, driver {} {})",
-            self.info.name,
-            self.info.backend,
-            self.info.device_type,
-            self.info.driver,
-            self.info.driver_info
+            i.name, i.backend, i.device_type, i.driver, i.driver_info
         )
     }
 
@@ -213,6 +217,20 @@ impl TapeRunner for GpuTape {
             .map_err(|e| ComputeError::Gpu(format!("wait failed: {e}")))?;
         self.try_finish(&read)
             .unwrap_or(Err(ComputeError::NotReady))
+    }
+
+    fn begin_read(&mut self, seed: usize, offset: usize, len: usize) -> TapeRead {
+        TapeRead::pending(Box::new(self.start_read(seed, offset, len)))
+    }
+
+    fn poll_read(&mut self, read: &mut TapeRead) -> Option<Result<Vec<f32>, ComputeError>> {
+        let pending = read.pending_handle()?.downcast_ref::<PendingRead>();
+        let Some(pending) = pending else {
+            return Some(Err(ComputeError::Gpu("a read of another runner".into())));
+        };
+        let result = self.try_finish(pending)?;
+        read.pending = None;
+        Some(result)
     }
 }
 

@@ -8,7 +8,7 @@
 //! slot's steps run exactly once, in order, whatever the others do, and its results are
 //! those of the slot alone (`tests/tape_parity.rs`).
 
-use super::{ComputeError, Tape, TapeRunner};
+use super::{ComputeError, Tape, TapeRead, TapeRunner};
 use std::sync::{Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
@@ -111,7 +111,9 @@ impl SharedTape {
         if !g.pending[slot] {
             return Ok(g);
         }
-        if wait_for_others {
+        // No clock without a wait: a browser has no `std::time::Instant`, and one slot
+        // (its runs) waits for nobody.
+        if wait_for_others && !self.wait.is_zero() {
             let deadline = Instant::now() + self.wait;
             loop {
                 let all = g.pending.iter().zip(&g.live).all(|(&p, &l)| p || !l);
@@ -188,6 +190,29 @@ impl SharedTape {
         self.settled(slot, true)?
             .runner
             .read_state(slot, offset, len)
+    }
+
+    /// Starts reading `len` floats of slot `slot`'s state from `offset` after its pending
+    /// step (run as [`SharedTape::read_state`] runs it) without waiting for the read itself;
+    /// finish it with [`SharedTape::poll_read`].
+    ///
+    /// # Errors
+    /// A [`ComputeError`] from the step.
+    pub fn begin_read(
+        &self,
+        slot: usize,
+        offset: usize,
+        len: usize,
+    ) -> Result<TapeRead, ComputeError> {
+        Ok(self
+            .settled(slot, true)?
+            .runner
+            .begin_read(slot, offset, len))
+    }
+
+    /// The floats of `read` once delivered ([`TapeRunner::poll_read`]); never blocks.
+    pub fn poll_read(&self, read: &mut TapeRead) -> Option<Result<Vec<f32>, ComputeError>> {
+        self.lock().runner.poll_read(read)
     }
 
     /// Slot `slot`'s owner stops training: steps no longer wait for it.

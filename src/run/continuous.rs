@@ -174,6 +174,10 @@ impl Learner for SacAgent {
     fn refresh(&mut self) {
         SacAgent::refresh(self);
     }
+
+    fn poll_device(&mut self) -> bool {
+        SacAgent::poll_device(self)
+    }
 }
 
 fn sac_transition(tr: Transition<Vec<f32>, Vec<f32>, Vec<f32>>) -> SacTransition {

@@ -57,6 +57,21 @@ pub struct StepReport {
     pub diverged: Option<Divergence>,
 }
 
+/// A train step taken up to its update ([`Controller::begin_step`]), to be finished by
+/// [`Controller::finish_step`].
+#[derive(Debug)]
+#[must_use = "a begun step is finished by Controller::finish_step"]
+pub struct PendingStep {
+    report: StepReport,
+    direction: Direction,
+    phase_steps: u32,
+    terminated: bool,
+    truncated: bool,
+    horizon: bool,
+    failure: bool,
+    success_prob: Option<f32>,
+}
+
 /// Where and how training diverged: the step whose gradient step gave `quantity` as NaN
 /// or infinite, and the controller that took it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -453,8 +468,26 @@ impl<T: Task> Controller<T> {
         }
     }
 
-    /// Runs one train step (see the module docs).
+    /// Runs one train step (see the module docs): [`Controller::begin_step`], then
+    /// [`Controller::finish_step`].
     pub fn step(&mut self) -> StepReport {
+        let pending = self.begin_step();
+        self.finish_step(pending)
+    }
+
+    /// Whether every agent's networks are up to date, without waiting
+    /// ([`Learner::poll_device`]): what a browser checks before each part of a step, since
+    /// its GPU answers only between turns of its event loop. Always true on the CPU.
+    pub fn poll_devices(&mut self) -> bool {
+        let forward = self.forward.poll_device();
+        let backward = self.backward.as_mut().is_none_or(|b| b.poll_device());
+        forward && backward
+    }
+
+    /// The first part of a train step: acting, the env step, the switch decision and the
+    /// agent's update. Its agent acts with its networks as they are, so an agent on a device
+    /// must be up to date ([`Controller::poll_devices`]) where waiting is impossible.
+    pub fn begin_step(&mut self) -> PendingStep {
         let d = self.phase.direction;
         let goal = self.phase_goal();
         let s = self.task.state();
@@ -499,7 +532,7 @@ impl<T: Task> Controller<T> {
         let learned = update.unwrap_or(true);
         self.counters.updates += u64::from(learned);
         self.step += 1;
-        let mut report = StepReport {
+        let report = StepReport {
             learned,
             diverged: update.err().map(|NonFinite(quantity)| Divergence {
                 step: self.step,
@@ -508,6 +541,39 @@ impl<T: Task> Controller<T> {
             }),
             ..StepReport::default()
         };
+        PendingStep {
+            report,
+            direction: d,
+            phase_steps: t,
+            terminated,
+            truncated,
+            horizon,
+            failure,
+            success_prob: p,
+        }
+    }
+
+    /// Whether [`Controller::finish_step`] of the step begun last reads the networks (an
+    /// evaluation or Figure 3 is due after it): an agent on a device must then be up to
+    /// date with that step's update first.
+    pub fn finish_reads_networks(&self) -> bool {
+        self.step.is_multiple_of(self.config.test_frequency)
+            || self.step.is_multiple_of(self.config.vis_frequency)
+    }
+
+    /// The rest of the step `pending` began: the phase end, and the evaluation and Figure 3
+    /// maps when due ([`Controller::finish_reads_networks`]).
+    pub fn finish_step(&mut self, pending: PendingStep) -> StepReport {
+        let PendingStep {
+            mut report,
+            direction: d,
+            phase_steps: t,
+            terminated,
+            truncated,
+            horizon,
+            failure,
+            success_prob: p,
+        } = pending;
         if terminated || truncated {
             let end = if terminated {
                 EpisodeEnd::Terminated

@@ -29,7 +29,7 @@ pub use checkpoint::{
     BUILD, Checkpoint, Checkpointed, load_checkpoint, load_checkpoint_as, save_checkpoint,
 };
 pub use continuous::{ContinuousTrainer, SacTask};
-pub use controller::{Controller, Divergence, StepReport};
+pub use controller::{Controller, Divergence, PendingStep, StepReport};
 pub use counters::Counters;
 pub use deployment::Deployment;
 pub use evaluator::Evaluator;

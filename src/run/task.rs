@@ -98,6 +98,12 @@ pub trait Learner: Clone + Debug + Serialize + DeserializeOwned {
     /// Brings the networks the agent acts and evaluates with up to date (an agent whose
     /// device step is still in flight reads it back). Nothing for an agent on the CPU.
     fn refresh(&mut self) {}
+    /// Whether the networks are up to date, without waiting ([`Learner::refresh`] for a
+    /// browser: an agent whose device step is in flight begins or polls its readback).
+    /// Always true for an agent on the CPU.
+    fn poll_device(&mut self) -> bool {
+        true
+    }
 }
 
 /// The agents a task family builds for a run.

@@ -45,6 +45,12 @@ pub struct Controls {
     /// else the agents' CPU networks; `gpu` accepts software adapters such as SwiftShader).
     /// Does not change the run.
     pub device: DevicePref,
+    /// Where the SAC agents train (default `cpu`; `auto`: a hardware GPU if there is one,
+    /// else the CPU with the reason shown; `gpu`: any adapter, software ones too, an error
+    /// without one). A GPU's update agrees with the CPU's within float tolerance, so the
+    /// run drifts from its CPU twin by rounding: changing it starts a new run. The 4rooms
+    /// DQN always trains on the CPU.
+    pub train_on: DevicePref,
     /// Train steps per frame while playing (default 1000; the frame budget caps it). In a
     /// worker: per 1/60 s.
     pub speed: u32,
@@ -88,6 +94,7 @@ impl Default for Controls {
             bootstrap: Bootstrap::Nonterminal,
             speed: 1000,
             train_in: TrainIn::Worker,
+            train_on: DevicePref::Cpu,
             playing: false,
             device: DevicePref::Auto,
             tab: Tab::Train,
@@ -364,6 +371,29 @@ impl Controls {
                 ),
             ] {
                 ui.selectable_value(&mut self.device, d, name)
+                    .on_hover_text(tip);
+            }
+        });
+        ui.horizontal(|ui| {
+            ui.label("train on");
+            for (d, name, tip) in [
+                (
+                    DevicePref::Cpu,
+                    "cpu",
+                    "the agents' CPU update (the `risc train` default)",
+                ),
+                (
+                    DevicePref::Auto,
+                    "auto",
+                    "a hardware GPU if there is one (the whole SAC update in WebGPU), else the CPU",
+                ),
+                (
+                    DevicePref::Gpu,
+                    "gpu",
+                    "any GPU adapter (software ones too: slow, for checking)",
+                ),
+            ] {
+                ui.selectable_value(&mut self.train_on, d, name)
                     .on_hover_text(tip);
             }
         });

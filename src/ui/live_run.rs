@@ -135,6 +135,8 @@ pub struct LiveRun {
     /// The run generation a GPU map submission belongs to (`None`: nothing pending).
     maps_pending: Option<u64>,
     generation: u64,
+    /// Where the SAC agents train, as the last update said (`trains on: …`).
+    trains_on: String,
 }
 
 impl LiveRun {
@@ -160,6 +162,7 @@ impl LiveRun {
             layout: FourRoomsLayout::paper(),
             maps_pending: None,
             generation: 0,
+            trains_on: String::new(),
         };
         run.reset(controls);
         run
@@ -275,6 +278,7 @@ impl LiveRun {
             self.slice = u.slice;
         }
         self.error = u.error;
+        self.trains_on = u.trains_on;
         self.profile = u.profile;
         self.steps_rate.add(u.steps_taken as f64);
         self.updates_rate.add(u.updates_taken as f64);
@@ -478,6 +482,7 @@ impl LiveRun {
         if let Some(next) = self.next_eval_text() {
             ui.small(next);
         }
+        ui.small(&self.trains_on);
         ui.small(self.device_text(gpu));
     }
 
@@ -684,10 +689,12 @@ impl LiveRun {
             "maps_step": self.maps.step,
             "env_steps_per_s": self.steps_rate.per_second,
             "updates_per_s": self.updates_rate.per_second,
+            "updates": self.run.counters.updates,
             "error": self.error,
             "preset": self.sent.preset,
             "train_in": if self.in_worker() { "worker" } else { "page" },
             "maps_source": self.device_text(gpu),
+            "trains_on": self.trains_on,
             "task": self.sent.env.as_str(),
             "scene_shapes": self.scene.scene.as_ref().map(|s| s.shapes.len()),
             "scene_trail": self.scene.trail.steps().len(),

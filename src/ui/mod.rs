@@ -9,7 +9,7 @@
 //! * [`grid_maps`]: the per-cell maps and the one function that reads them off a run;
 //! * [`figure3`]: the paper's Figure 3 sheet and bottom plot;
 //! * [`session`]: the playground's run behind commands and updates, in the page or in a
-//!   web worker;
+//!   web worker; [`train_device`], where its SAC agents train (the CPU or a GPU tape);
 //! * [`run_charts`]: a run's learning charts (live, and per viewed run with the timeline's
 //!   marker);
 //! * [`gallery`], [`viewed_run`] and [`viewer`]: the "Watch a run" tab — runs opened from
@@ -33,5 +33,6 @@ pub mod scene_view;
 pub mod session;
 pub mod slice_map;
 pub mod trail;
+pub mod train_device;
 pub mod viewed_run;
 pub mod viewer;

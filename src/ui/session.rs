@@ -15,12 +15,13 @@ use super::env_view::EnvView;
 use super::grid_maps::GridMaps;
 use super::slice_map::SliceMap;
 use super::trail::Trail;
+use super::train_device::TrainDevice;
 use crate::env::Cell;
 use crate::env::scene::Scene;
 use crate::metrics::PhaseRecord;
 use crate::platform::Instant;
 use crate::profile::{Profile, Profiler, Zone, zone};
-use crate::run::{ContinuousTrainer, Counters, Phase, Run, StepReport, Trainer};
+use crate::run::{ContinuousTrainer, Counters, PendingStep, Phase, Run, StepReport, Trainer};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
@@ -116,6 +117,8 @@ pub struct Update {
     pub slice: Option<SliceMap>,
     /// Why there is no run (a config the controls cannot make).
     pub error: Option<String>,
+    /// Where the SAC agents train (`trains on: …`, [`TrainDevice::text`]).
+    pub trains_on: String,
     /// Where the session's thread spent its time since the run was made, zone by zone
     /// (running totals, the same zones as `risc bench train`).
     pub profile: Profile,
@@ -134,6 +137,46 @@ impl Update {
     pub fn decode(bytes: &[u8]) -> Result<Self, String> {
         bincode::deserialize(bytes).map_err(|e| format!("bad playground update: {e}"))
     }
+}
+
+/// One train step of a continuous run, recorded on `trail`. Where the device cannot be
+/// waited for (`!block`: the browser's GPU) it is taken in two parts, each once the agents' networks
+/// are up to date: `None` when it stopped to let the device answer, and the next call goes
+/// on from there (`pending`). Either way the run takes the steps [`ContinuousTrainer::step`]
+/// takes.
+fn continuous_step(
+    t: &mut ContinuousTrainer,
+    pending: &mut Option<(PendingStep, crate::env::Direction)>,
+    trail: &mut Trail<[f32; 2]>,
+    block: bool,
+) -> Option<StepReport> {
+    let report = if block {
+        let direction = t.phase().direction;
+        (t.step(), direction)
+    } else {
+        let (begun, direction) = match pending.take() {
+            Some(p) => p,
+            None => {
+                if !t.poll_devices() {
+                    return None;
+                }
+                let direction = t.phase().direction;
+                (t.begin_step(), direction)
+            }
+        };
+        if t.finish_reads_networks() && !t.poll_devices() {
+            *pending = Some((begun, direction));
+            return None;
+        }
+        (t.finish_step(begun), direction)
+    };
+    let (report, direction) = report;
+    let at = Scene::tracked_point(t.env());
+    trail.record_step(at, direction);
+    if let Some(p) = &report.phase_end {
+        trail.record_phase_end(at, p.end);
+    }
+    Some(report)
 }
 
 /// The phase as the counters show it (a continuous goal is not a cell).
@@ -173,6 +216,13 @@ pub struct Session {
     dirty: bool,
     /// How long the last worker tick trained, and whether it stopped before its budget.
     last_tick: (f64, bool),
+    /// Where the run's SAC agents train.
+    device: TrainDevice,
+    /// A step begun whose end waits for the device (an evaluation reads its update), with
+    /// the direction it was taken in.
+    pending: Option<(PendingStep, crate::env::Direction)>,
+    /// The last tick stopped to let the device answer (the browser's GPU).
+    waiting_for_device: bool,
 }
 
 impl Default for Session {
@@ -205,6 +255,9 @@ impl Session {
             sent_at: None,
             dirty: false,
             last_tick: (0.0, false),
+            device: TrainDevice::Cpu(None),
+            pending: None,
+            waiting_for_device: false,
         }
     }
 
@@ -230,6 +283,8 @@ impl Session {
                 self.sent_at = None;
                 self.maps = None;
                 self.slice = None;
+                self.pending = None;
+                self.waiting_for_device = false;
                 // The new run's zones from its first step (for the page's status).
                 Profiler::start();
                 let run = controls.to_config().and_then(|cfg| {
@@ -242,10 +297,12 @@ impl Session {
                 });
                 match run {
                     Ok(run) => {
+                        self.device = TrainDevice::request(controls.train_on, &run);
                         self.run = Some(run);
                         self.error = None;
                     }
                     Err(e) => {
+                        self.device = TrainDevice::Cpu(None);
                         self.run = None;
                         self.error = Some(e.to_string());
                     }
@@ -293,10 +350,20 @@ impl Session {
         self.run.is_none() || (!self.playing && self.pending_steps == 0)
     }
 
+    /// Where the run's SAC agents train.
+    pub fn device(&self) -> &TrainDevice {
+        &self.device
+    }
+
     /// Trains within `budget_ms` of wall time: up to `speed` steps while playing, then the
-    /// pending single steps. Returns the steps taken.
+    /// pending single steps. Returns the steps taken. Nothing trains while the adapter the
+    /// `train_on` control asked for has not answered.
     pub fn train(&mut self, budget_ms: f64) -> u64 {
         let start = Instant::now();
+        self.waiting_for_device = false;
+        if !self.settle_device() {
+            return 0;
+        }
         let mut done = 0;
         if self.playing {
             done += self.train_steps(u64::from(self.speed.max(1)), budget_ms, start);
@@ -307,6 +374,20 @@ impl Session {
             done += n;
         }
         done
+    }
+
+    /// Moves the run onto the device once its adapter answered; whether the run may train.
+    fn settle_device(&mut self) -> bool {
+        if let Some(Run::Continuous(t)) = self.run.as_mut() {
+            let was = self.device.requesting();
+            if let Err(e) = self.device.settle(t) {
+                self.error = Some(e);
+                self.playing = false;
+                self.pending_steps = 0;
+            }
+            self.dirty |= was && !self.device.requesting();
+        }
+        !self.device.requesting() && self.error.is_none()
     }
 
     fn train_steps(&mut self, max: u64, budget_ms: f64, start: Instant) -> u64 {
@@ -333,14 +414,14 @@ impl Session {
                     report
                 }
                 Run::Continuous(t) => {
-                    let direction = t.phase().direction;
-                    let report = t.step();
-                    let at = Scene::tracked_point(t.env());
-                    self.scene_trail.record_step(at, direction);
-                    if let Some(p) = &report.phase_end {
-                        self.scene_trail.record_phase_end(at, p.end);
+                    let block = crate::platform::GPU_READS_BLOCK;
+                    match continuous_step(t, &mut self.pending, &mut self.scene_trail, block) {
+                        Some(report) => report,
+                        None => {
+                            self.waiting_for_device = true;
+                            break;
+                        }
                     }
-                    report
                 }
             };
             if let Some(p) = report.phase_end {
@@ -371,7 +452,12 @@ impl Session {
             let _maps = zone(Zone::Fig3);
             match run {
                 Run::Grid(t) => self.maps = Some(GridMaps::from_trainer(t)),
-                Run::Continuous(t) => self.slice = SliceMap::from_trainer(t),
+                // Maps read the networks: in the browser only once the device delivered them.
+                Run::Continuous(t) => {
+                    if crate::platform::GPU_READS_BLOCK || t.poll_devices() {
+                        self.slice = SliceMap::from_trainer(t);
+                    }
+                }
             }
             self.maps_at = Some(at);
             self.maps_ms = at.elapsed().as_secs_f64() * 1000.0;
@@ -431,6 +517,7 @@ impl Session {
                 .map(|t| Scene::of(t.env(), t.phase().goal.as_deref())),
             slice: self.slice.take(),
             error: self.error.clone(),
+            trains_on: self.device.text(),
             profile: Profiler::snapshot(),
         })
     }
@@ -450,6 +537,7 @@ impl Session {
     pub fn wait_ms(&self) -> f64 {
         match self.last_tick {
             _ if self.idle() => 20.0,
+            _ if self.waiting_for_device => 0.0,
             (spent, true) if self.playing => (TICK_MS - spent).max(0.0),
             _ => 0.0,
         }
@@ -459,6 +547,7 @@ impl Session {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::compute::DevicePref;
 
     fn reset(generation: u64) -> Command {
         Command::Reset {
@@ -588,6 +677,143 @@ mod tests {
         });
         let u = s.take_update(true).expect("the reset is reported");
         assert!(u.slice.is_none() && u.scene.is_some());
+    }
+
+    /// A small point-mass RISC run of 250 steps that learns from step 50 and evaluates
+    /// every 100.
+    fn small_point_mass() -> ContinuousTrainer {
+        use crate::config::{ConfigSources, EnvName, ExperimentConfig, Method};
+        let sets = [
+            "sac.hidden_units=[32, 32]",
+            "sac.trunk_dim=8",
+            "sac.batch_size=32",
+            "sac.min_replay_history=50",
+            "test_frequency=100",
+            "checkpoint_frequency=0",
+            "snapshot_frequency=0",
+        ];
+        let cfg = ExperimentConfig::resolve(&ConfigSources {
+            env: Some(EnvName::PointMass),
+            method: Some(Method::Risc),
+            seed: Some(2),
+            train_steps: Some(250),
+            sets: sets.iter().map(|s| s.to_string()).collect(),
+            ..ConfigSources::default()
+        })
+        .expect("a config");
+        match Run::new(cfg).expect("a run") {
+            Run::Continuous(t) => *t,
+            Run::Grid(_) => panic!("the point mass is continuous"),
+        }
+    }
+
+    /// The browser's way through a GPU-trained step — each part once the device delivered
+    /// the networks, polling between — takes the run where the blocking way takes it, to
+    /// the bit: the same evaluations, phase ends, counters and networks.
+    #[test]
+    fn polling_the_gpu_between_parts_of_a_step_gives_the_blocking_run() {
+        let on_gpu = |t: &mut ContinuousTrainer| {
+            let options = crate::compute::GpuOptions {
+                allow_software: true,
+                chunk_limit: None,
+            };
+            match pollster::block_on(t.train_on_gpu(options)) {
+                Ok(names) => Some(names),
+                Err(e) => {
+                    assert!(
+                        std::env::var("RISC_REQUIRE_GPU").as_deref() != Ok("1"),
+                        "RISC_REQUIRE_GPU=1 but no GPU adapter: {e}"
+                    );
+                    eprintln!("no GPU adapter, the polled GPU step not checked: {e}");
+                    None
+                }
+            }
+        };
+        let mut blocking = small_point_mass();
+        let Some(names) = on_gpu(&mut blocking) else {
+            return;
+        };
+        eprintln!("trains on {names:?}");
+        let mut polled = small_point_mass();
+        on_gpu(&mut polled).expect("the adapter of the first run");
+        let run = |t: &mut ContinuousTrainer, block: bool| {
+            let (mut pending, mut trail) = (None, Trail::new(10, 10));
+            let (mut phases, mut waits) = (Vec::new(), 0u64);
+            while !t.finished() {
+                match continuous_step(t, &mut pending, &mut trail, block) {
+                    Some(report) => phases.extend(report.phase_end),
+                    None => waits += 1,
+                }
+            }
+            t.before_save().expect("read back");
+            (phases, waits)
+        };
+        let (phases_b, waits_b) = run(&mut blocking, true);
+        let (phases_p, waits_p) = run(&mut polled, false);
+        eprintln!("polled run: {waits_p} polls of the device over 250 steps");
+        assert_eq!(waits_b, 0);
+        assert!(waits_p > 0, "the device was never waited for");
+        assert_eq!(blocking.evals().len(), 2);
+        assert_eq!(blocking.evals(), polled.evals());
+        assert_eq!(phases_b, phases_p);
+        assert_eq!(blocking.counters(), polled.counters());
+        assert_eq!(
+            blocking.agent().actor_params(),
+            polled.agent().actor_params()
+        );
+        assert_eq!(
+            blocking.agent().critic_params(),
+            polled.agent().critic_params()
+        );
+    }
+
+    /// `train_on = gpu` puts a continuous run's agents on a GPU tape and says so in every
+    /// update; the 4rooms DQN stays on the CPU and says why.
+    #[test]
+    fn the_train_on_control_moves_the_agents_and_says_where() {
+        use crate::config::EnvName;
+        let mut s = Session::new();
+        s.handle(Command::Reset {
+            generation: 1,
+            controls: Controls {
+                train_on: DevicePref::Gpu,
+                ..Controls::default().with_env(EnvName::PointMass)
+            },
+        });
+        s.handle(Command::Steps(5));
+        let trained = s.train(1e9);
+        let u = s.take_update(true).expect("the reset is reported");
+        if let Some(e) = &u.error {
+            assert!(
+                std::env::var("RISC_REQUIRE_GPU").as_deref() != Ok("1"),
+                "RISC_REQUIRE_GPU=1 but: {e}"
+            );
+            assert!(e.starts_with("train on gpu: "), "{e}");
+            assert_eq!(
+                trained, 0,
+                "a run that asked for a GPU in vain does not train"
+            );
+            return;
+        }
+        assert_eq!(trained, 5);
+        assert!(
+            u.trains_on.starts_with("trains on: gpu: "),
+            "{}",
+            u.trains_on
+        );
+        let mut s = Session::new();
+        s.handle(Command::Reset {
+            generation: 1,
+            controls: Controls {
+                train_on: DevicePref::Gpu,
+                ..Controls::default()
+            },
+        });
+        let u = s.take_update(true).expect("the reset is reported");
+        assert_eq!(
+            u.trains_on,
+            "trains on: cpu (the 4rooms DQN trains on the CPU)"
+        );
     }
 
     #[test]

@@ -14,7 +14,7 @@ use super::gaussian::{GaussianActor, LOG_STD_MAX, LOG_STD_MIN};
 use super::mlp::{Mlp, Trunk};
 use crate::compute::program::Act;
 use crate::compute::tape::{MapFn, Mat, ReplayRow, TapeBuilder, TapeOp};
-use crate::compute::{ComputeError, SharedTape, Tape, TapeRunner};
+use crate::compute::{ComputeError, SharedTape, Tape, TapeRead, TapeRunner};
 use crate::error::{Error, Result};
 use crate::nn::{Adam, Linear};
 use crate::seed::fill_standard_normal;
@@ -36,6 +36,8 @@ pub(super) struct Device {
     slot: usize,
     steps: u64,
     stale: bool,
+    /// A read of the hot region started by [`SacAgent::poll_device`], not yet delivered.
+    read: Option<TapeRead>,
 }
 
 impl Clone for DeviceSlot {
@@ -89,6 +91,7 @@ impl SacAgent {
             slot,
             steps: 0,
             stale: false,
+            read: None,
         })));
         Ok(())
     }
@@ -109,29 +112,70 @@ impl SacAgent {
     }
 
     /// Reads the last submitted step's networks, α and losses back, if not yet (what
-    /// acting and evaluating read). A device error is logged; the next update reports it.
+    /// acting and evaluating read), waiting for the device. A device error is logged; the
+    /// next update reports it.
     pub fn refresh(&mut self) {
         let Some(mut d) = self.device.0.take() else {
             return;
         };
         if d.stale {
-            match self.read_hot(&d) {
-                Ok(()) => d.stale = false,
-                Err(e) => {
-                    tracing::error!("GPU training step failed: {e}");
-                    self.last_update.device_failed = true;
-                    d.stale = false;
-                }
-            }
+            // A read begun by `poll_device` holds the same floats; a blocking one is simpler
+            // than waiting for it.
+            d.read = None;
+            let (offset, len) = d.tape.layout.hot();
+            let hot = d.shared.read_state(d.slot, offset, len);
+            self.take_hot(&mut d, hot.map_err(Error::from));
         }
         self.device = DeviceSlot(Some(d));
     }
 
-    /// The actor, the critic vector, α and the losses of slot `d`.
-    fn read_hot(&mut self, d: &Device) -> Result<()> {
-        let l = &d.tape.layout;
+    /// Whether the agent's networks are those of its last submitted step, without waiting:
+    /// on the first call after a step it begins reading them back, and later calls finish
+    /// the read once the device has delivered it ([`SacAgent::refresh`] without blocking, for
+    /// a browser, whose GPU answers between turns of its event loop). Always true on the CPU.
+    pub fn poll_device(&mut self) -> bool {
+        let Some(mut d) = self.device.0.take() else {
+            return true;
+        };
+        if d.stale {
+            let (offset, len) = d.tape.layout.hot();
+            let polled = match d.read.as_mut() {
+                Some(read) => d.shared.poll_read(read),
+                None => match d.shared.begin_read(d.slot, offset, len) {
+                    Ok(mut read) => {
+                        let now = d.shared.poll_read(&mut read);
+                        d.read = Some(read);
+                        now
+                    }
+                    Err(e) => Some(Err(e)),
+                },
+            };
+            if let Some(hot) = polled {
+                d.read = None;
+                self.take_hot(&mut d, hot.map_err(Error::from));
+            }
+        }
+        let fresh = !d.stale;
+        self.device = DeviceSlot(Some(d));
+        fresh
+    }
+
+    /// Takes a read of the hot region into the agent (a failed one is logged and reported
+    /// by the next update): the agent is fresh again.
+    fn take_hot(&mut self, d: &mut Device, hot: Result<Vec<f32>>) {
+        d.stale = false;
+        match hot {
+            Ok(hot) => self.apply_hot(&d.tape.layout, &hot),
+            Err(e) => {
+                tracing::error!("GPU training step failed: {e}");
+                self.last_update.device_failed = true;
+            }
+        }
+    }
+
+    /// The actor, the critic vector, α and the losses from the hot region's floats.
+    fn apply_hot(&mut self, l: &SacLayout, hot: &[f32]) {
         let [a_len, _, _, c_len] = l.lens;
-        let hot = d.shared.read_state(d.slot, l.actor[0], a_len + c_len + 5)?;
         let (actor, rest) = hot.split_at(a_len);
         let (critic, rest) = rest.split_at(c_len);
         self.actor_params.copy_from_slice(actor);
@@ -146,7 +190,6 @@ impl SacAgent {
             mean_log_prob: rest[4],
             device_failed: false,
         };
-        Ok(())
     }
 
     /// Reads the device's targets, optimiser moments and step counts back into the agent,
@@ -249,6 +292,15 @@ pub struct SacLayout {
     pub hyper: usize,
     /// Lengths: actor, Q-critic, success critic (0 without), whole critic vector.
     pub lens: [usize; 4],
+}
+
+impl SacLayout {
+    /// Where the actor, the critic vector, α and the losses lie, one after the other (what
+    /// acting and the switcher read back after each step): offset and length.
+    pub fn hot(&self) -> (usize, usize) {
+        let [a_len, _, _, c_len] = self.lens;
+        (self.actor[0], a_len + c_len + 5)
+    }
 }
 
 /// A [`SacAgent`]'s update as a [`Tape`], and where its state lives.
