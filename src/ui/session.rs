@@ -41,6 +41,9 @@ pub const SCENE_TRAIL_STEPS: usize = 300;
 pub const SCENE_TRAIL_MARKERS: usize = 40;
 /// An update is produced at most this often while training (ms), however short the ticks.
 pub const UPDATE_EVERY_MS: f64 = 50.0;
+/// How long a worker polls a device that has not answered without pausing (ms), before it
+/// polls every millisecond ([`Session::wait_ms`]).
+pub const DEVICE_SPIN_MS: f64 = 2.0;
 /// The wall-clock length of one "frame" for the speed control when no frames pace the
 /// session (a worker): `speed` steps per 1/60 s at most.
 pub const TICK_MS: f64 = 1000.0 / 60.0;
@@ -221,8 +224,8 @@ pub struct Session {
     /// A step begun whose end waits for the device (an evaluation reads its update), with
     /// the direction it was taken in.
     pending: Option<(PendingStep, crate::env::Direction)>,
-    /// The last tick stopped to let the device answer (the browser's GPU).
-    waiting_for_device: bool,
+    /// Since when the run has waited for the device to answer (the browser's GPU).
+    waiting_for_device: Option<Instant>,
 }
 
 impl Default for Session {
@@ -257,7 +260,7 @@ impl Session {
             last_tick: (0.0, false),
             device: TrainDevice::Cpu(None),
             pending: None,
-            waiting_for_device: false,
+            waiting_for_device: None,
         }
     }
 
@@ -284,7 +287,7 @@ impl Session {
                 self.maps = None;
                 self.slice = None;
                 self.pending = None;
-                self.waiting_for_device = false;
+                self.waiting_for_device = None;
                 // The new run's zones from its first step (for the page's status).
                 Profiler::start();
                 let run = controls.to_config().and_then(|cfg| {
@@ -360,7 +363,6 @@ impl Session {
     /// `train_on` control asked for has not answered.
     pub fn train(&mut self, budget_ms: f64) -> u64 {
         let start = Instant::now();
-        self.waiting_for_device = false;
         if !self.settle_device() {
             return 0;
         }
@@ -416,9 +418,12 @@ impl Session {
                 Run::Continuous(t) => {
                     let block = crate::platform::GPU_READS_BLOCK;
                     match continuous_step(t, &mut self.pending, &mut self.scene_trail, block) {
-                        Some(report) => report,
+                        Some(report) => {
+                            self.waiting_for_device = None;
+                            report
+                        }
                         None => {
-                            self.waiting_for_device = true;
+                            self.waiting_for_device.get_or_insert_with(Instant::now);
                             break;
                         }
                     }
@@ -531,13 +536,24 @@ impl Session {
         self.take_update(false).map(|u| u.encode())
     }
 
+    /// While the device has not answered: poll again at once for the first
+    /// [`DEVICE_SPIN_MS`], then every millisecond, leaving the core to the browser's GPU
+    /// process (a software adapter runs on the same cores).
+    fn device_wait_ms(&self) -> f64 {
+        let waited = self
+            .waiting_for_device
+            .map_or(0.0, |at| at.elapsed().as_secs_f64() * 1000.0);
+        if waited < DEVICE_SPIN_MS { 0.0 } else { 1.0 }
+    }
+
     /// How long a worker should wait before its next tick (ms): nothing to do, 20 ms (the
-    /// commands arrive in between); a tick the speed control cut short, the rest of its
+    /// commands arrive in between); waiting for the device, none at first, then 1 ms
+    /// ([`DEVICE_SPIN_MS`]); a tick the speed control cut short, the rest of its
     /// [`TICK_MS`]; otherwise none.
     pub fn wait_ms(&self) -> f64 {
         match self.last_tick {
             _ if self.idle() => 20.0,
-            _ if self.waiting_for_device => 0.0,
+            _ if self.waiting_for_device.is_some() => self.device_wait_ms(),
             (spent, true) if self.playing => (TICK_MS - spent).max(0.0),
             _ => 0.0,
         }
