@@ -64,11 +64,11 @@ pub struct StepReport {
 pub struct PendingStep {
     report: StepReport,
     direction: Direction,
+    /// Steps of the phase so far, this one included.
     phase_steps: u32,
-    terminated: bool,
-    truncated: bool,
-    horizon: bool,
-    failure: bool,
+    /// How the phase ended at this step, if it did.
+    end: Option<EpisodeEnd>,
+    /// The success critic's `p` the switch rule read.
     success_prob: Option<f32>,
 }
 
@@ -541,14 +541,22 @@ impl<T: Task> Controller<T> {
             }),
             ..StepReport::default()
         };
+        let end = if terminated {
+            Some(EpisodeEnd::Terminated)
+        } else if horizon {
+            Some(EpisodeEnd::Truncated(Truncation::EnvHorizon))
+        } else if failure {
+            Some(EpisodeEnd::Truncated(Truncation::PhaseLimit))
+        } else if switch {
+            Some(EpisodeEnd::Truncated(Truncation::Switch))
+        } else {
+            None
+        };
         PendingStep {
             report,
             direction: d,
             phase_steps: t,
-            terminated,
-            truncated,
-            horizon,
-            failure,
+            end,
             success_prob: p,
         }
     }
@@ -564,26 +572,9 @@ impl<T: Task> Controller<T> {
     /// The rest of the step `pending` began: the phase end, and the evaluation and Figure 3
     /// maps when due ([`Controller::finish_reads_networks`]).
     pub fn finish_step(&mut self, pending: PendingStep) -> StepReport {
-        let PendingStep {
-            mut report,
-            direction: d,
-            phase_steps: t,
-            terminated,
-            truncated,
-            horizon,
-            failure,
-            success_prob: p,
-        } = pending;
-        if terminated || truncated {
-            let end = if terminated {
-                EpisodeEnd::Terminated
-            } else if horizon {
-                EpisodeEnd::Truncated(Truncation::EnvHorizon)
-            } else if failure {
-                EpisodeEnd::Truncated(Truncation::PhaseLimit)
-            } else {
-                EpisodeEnd::Truncated(Truncation::Switch)
-            };
+        let mut report = pending.report;
+        if let Some(end) = pending.end {
+            let (d, t, p) = (pending.direction, pending.phase_steps, pending.success_prob);
             report.phase_end = Some(self.end_phase(d, t, end, p));
         }
         if self.step.is_multiple_of(self.config.test_frequency) {
