@@ -134,7 +134,8 @@ try {
   }
   if (flag('profile')) printProfile(learning, s);
   console.log(s.maps_source);
-  if (device === 'gpu' && flag('webgpu') && /CPU/.test(s.maps_source)) fail(`maps not on the GPU: ${s.maps_source}`);
+  // The page's GPU draws 4rooms' maps; a continuous task's slice is the session's CPU one.
+  if (device === 'gpu' && flag('webgpu') && !env && /CPU/.test(s.maps_source)) fail(`maps not on the GPU: ${s.maps_source}`);
   if (untilSuccess) {
     if (reached === null) fail(`eval success ${untilSuccess} not reached within ${timeout} s (best ${s.best_eval_success})`);
     else console.log(`ACCEPTANCE: eval success >= ${untilSuccess} after ${reached} s of wall time, step ${s.step}` +

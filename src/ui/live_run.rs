@@ -295,7 +295,9 @@ impl LiveRun {
         }
         self.sent.playing = controls.playing;
         self.sent.speed = controls.speed;
-        let on_cpu = !(gpu_maps && matches!(self.engine, Engine::Page(_)));
+        // The page's GPU evaluates 4rooms' maps; a continuous task's slice stays the
+        // session's (on its CPU networks).
+        let on_cpu = !(gpu_maps && matches!(self.engine, Engine::Page(_)) && !self.continuous());
         if self.maps_on_cpu != Some(on_cpu) {
             self.engine.send(Command::MapsOnCpu(on_cpu));
             self.maps_on_cpu = Some(on_cpu);
@@ -402,12 +404,20 @@ impl LiveRun {
         if self.in_worker() {
             return "maps: CPU networks, in the training worker".into();
         }
+        if self.continuous() && !matches!(gpu, GpuState::Off) {
+            return "maps: CPU networks (the GPU draws 4rooms' maps only)".into();
+        }
         match gpu {
             GpuState::Off => "maps: CPU networks".into(),
             GpuState::Requesting(_) => "maps: asking for a GPU adapter…".into(),
             GpuState::Ready(_, g) => format!("maps: {}", QEvaluator::name(g.as_ref())),
             GpuState::Unavailable(_, why) => format!("maps: CPU networks ({why})"),
         }
+    }
+
+    /// Whether the run is a continuous task's (a success-critic slice, not grid maps).
+    fn continuous(&self) -> bool {
+        self.sent.env.task_kind().is_some()
     }
 
     /// Env steps per second over the last second.

@@ -224,6 +224,8 @@ pub struct Session {
     /// A step begun whose end waits for the device (an evaluation reads its update), with
     /// the direction it was taken in.
     pending: Option<(PendingStep, crate::env::Direction)>,
+    /// A slice refresh is due and waits for the device to deliver the networks.
+    slice_waits: bool,
     /// Since when the run has waited for the device to answer (the browser's GPU).
     waiting_for_device: Option<Instant>,
 }
@@ -260,6 +262,7 @@ impl Session {
             last_tick: (0.0, false),
             device: TrainDevice::Cpu(None),
             pending: None,
+            slice_waits: false,
             waiting_for_device: None,
         }
     }
@@ -287,6 +290,7 @@ impl Session {
                 self.maps = None;
                 self.slice = None;
                 self.pending = None;
+                self.slice_waits = false;
                 self.waiting_for_device = None;
                 // The new run's zones from its first step (for the page's status).
                 Profiler::start();
@@ -366,6 +370,7 @@ impl Session {
         if !self.settle_device() {
             return 0;
         }
+        self.refresh_waiting_slice();
         let mut done = 0;
         if self.playing {
             done += self.train_steps(u64::from(self.speed.max(1)), budget_ms, start);
@@ -453,22 +458,45 @@ impl Session {
             .maps_at
             .is_none_or(|at| at.elapsed().as_secs_f64() * 1000.0 > wait);
         if done > 0 && self.maps_on_cpu && stale {
-            let at = Instant::now();
-            let _maps = zone(Zone::Fig3);
             match run {
-                Run::Grid(t) => self.maps = Some(GridMaps::from_trainer(t)),
-                // Maps read the networks: in the browser only once the device delivered them.
-                Run::Continuous(t) => {
-                    if crate::platform::GPU_READS_BLOCK || t.poll_devices() {
-                        self.slice = SliceMap::from_trainer(t);
-                    }
-                }
+                Run::Grid(_) => self.refresh_maps(),
+                // The slice reads the networks: where the device cannot be waited for, at the
+                // start of a later tick, once it delivered them (`refresh_waiting_slice`).
+                Run::Continuous(_) if crate::platform::GPU_READS_BLOCK => self.refresh_maps(),
+                Run::Continuous(_) => self.slice_waits = true,
             }
-            self.maps_at = Some(at);
-            self.maps_ms = at.elapsed().as_secs_f64() * 1000.0;
         }
         self.dirty |= done > 0;
         done
+    }
+
+    /// Recomputes the grid maps or the success-critic slice from the run's networks.
+    fn refresh_maps(&mut self) {
+        let at = Instant::now();
+        let _maps = zone(Zone::Fig3);
+        match self.run.as_mut() {
+            Some(Run::Grid(t)) => self.maps = Some(GridMaps::from_trainer(t)),
+            Some(Run::Continuous(t)) => self.slice = SliceMap::from_trainer(t),
+            None => return,
+        }
+        self.maps_at = Some(at);
+        self.maps_ms = at.elapsed().as_secs_f64() * 1000.0;
+        self.dirty = true;
+    }
+
+    /// The slice that waited for the device, once the agents' networks are up to date (the
+    /// first thing a tick does, before a step submits the next update).
+    fn refresh_waiting_slice(&mut self) {
+        if !self.slice_waits {
+            return;
+        }
+        if let Some(Run::Continuous(t)) = self.run.as_mut()
+            && !t.poll_devices()
+        {
+            return;
+        }
+        self.slice_waits = false;
+        self.refresh_maps();
     }
 
     /// What changed since the previous update; `None` when nothing did, or when the
