@@ -137,23 +137,18 @@ impl SacAgent {
         let Some(mut d) = self.device.0.take() else {
             return true;
         };
-        if d.stale {
+        if d.stale && d.read.is_none() {
             let (offset, len) = d.tape.layout.hot();
-            let polled = match d.read.as_mut() {
-                Some(read) => d.shared.poll_read(read),
-                None => match d.shared.begin_read(d.slot, offset, len) {
-                    Ok(mut read) => {
-                        let now = d.shared.poll_read(&mut read);
-                        d.read = Some(read);
-                        now
-                    }
-                    Err(e) => Some(Err(e)),
-                },
-            };
-            if let Some(hot) = polled {
-                d.read = None;
-                self.take_hot(&mut d, hot.map_err(Error::from));
+            match d.shared.begin_read(d.slot, offset, len) {
+                Ok(read) => d.read = Some(read),
+                Err(e) => self.take_hot(&mut d, Err(e.into())),
             }
+        }
+        if let Some(read) = d.read.as_mut()
+            && let Some(hot) = d.shared.poll_read(read)
+        {
+            d.read = None;
+            self.take_hot(&mut d, hot.map_err(Error::from));
         }
         let fresh = !d.stale;
         self.device = DeviceSlot(Some(d));
