@@ -8,6 +8,9 @@
 
 #![cfg(not(target_arch = "wasm32"))]
 
+#[path = "common/gpu.rs"]
+mod gpu;
+
 use std::process::Command;
 
 fn bench(args: &[&str]) -> (bool, String, String) {
@@ -38,11 +41,7 @@ fn both_tables_name_the_adapter_and_every_batch_of_the_plan() {
     ];
     let (ok, out, err) = bench(&args);
     if !ok && err.contains("no usable GPU adapter") {
-        assert!(
-            std::env::var("RISC_REQUIRE_GPU").as_deref() != Ok("1"),
-            "RISC_REQUIRE_GPU=1 but: {err}"
-        );
-        eprintln!("no GPU adapter here, skipped: {err}");
+        gpu::no_adapter("the GPU benchmark", &err);
         return;
     }
     assert!(ok, "{err}");

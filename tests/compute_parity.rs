@@ -11,6 +11,9 @@
 #![cfg(not(target_arch = "wasm32"))] // blocks on adapters with pollster; the browser's parity test is web_compute.rs
 #![allow(clippy::unwrap_used)]
 
+#[path = "common/gpu.rs"]
+mod gpu;
+
 use risc::agent::sac::program::{CriticOutput, policy_value_program};
 use risc::agent::sac::{GaussianActor, HeadOutput, TrunkPlacement, TwinCritic};
 use risc::agent::{ConvQNet, ConvQNetConfig, GridInput, Head, QOutput};
@@ -41,11 +44,7 @@ fn with_gpu(f: impl FnOnce(&mut GpuEvaluator)) {
                 Some(g)
             }
             Err(e) => {
-                assert!(
-                    std::env::var("RISC_REQUIRE_GPU").as_deref() != Ok("1"),
-                    "RISC_REQUIRE_GPU=1 but no GPU adapter: {e}"
-                );
-                eprintln!("no GPU adapter, GPU parity not checked: {e}");
+                gpu::no_adapter("GPU parity", &e);
                 None
             }
         }
@@ -666,11 +665,7 @@ fn a_sac_run_trains_and_evaluates_on_the_gpu_like_on_the_cpu() {
     let (gpu, gpu_dir) = run("gpu");
     let err = String::from_utf8_lossy(&gpu.stderr);
     if !gpu.status.success() && err.contains("no usable GPU adapter") {
-        assert!(
-            std::env::var("RISC_REQUIRE_GPU").as_deref() != Ok("1"),
-            "RISC_REQUIRE_GPU=1 but no GPU adapter: {err}"
-        );
-        eprintln!("no GPU adapter, GPU evaluation not checked: {err}");
+        gpu::no_adapter("GPU evaluation", &err);
         return;
     }
     assert!(gpu.status.success(), "{err}");

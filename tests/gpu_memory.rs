@@ -13,6 +13,9 @@
 #![cfg(target_os = "linux")]
 #![allow(clippy::unwrap_used)]
 
+#[path = "common/gpu.rs"]
+mod gpu;
+
 use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTape, SacTransition};
 use risc::compute::{GpuOptions, GpuTape, TapeRunner};
 use risc::seed::SeedStream;
@@ -77,11 +80,7 @@ fn hundreds_of_gpu_updates_keep_the_process_size() {
     let mut gpu = match pollster::block_on(GpuTape::new(tape.tape.clone(), 1, options)) {
         Ok(g) => g,
         Err(e) => {
-            assert!(
-                std::env::var("RISC_REQUIRE_GPU").as_deref() != Ok("1"),
-                "RISC_REQUIRE_GPU=1 but no GPU adapter: {e}"
-            );
-            eprintln!("no GPU adapter, GPU memory not checked: {e}");
+            gpu::no_adapter("GPU memory", &e);
             return;
         }
     };

@@ -12,6 +12,9 @@
 
 #![cfg(not(target_arch = "wasm32"))]
 
+#[path = "common/gpu.rs"]
+mod gpu;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -61,11 +64,7 @@ fn run(mut c: Command) -> Option<Output> {
     let out = c.output().expect("risc runs");
     let err = String::from_utf8_lossy(&out.stderr);
     if !out.status.success() && err.contains("no usable GPU adapter") {
-        assert!(
-            std::env::var("RISC_REQUIRE_GPU").as_deref() != Ok("1"),
-            "RISC_REQUIRE_GPU=1 but: {err}"
-        );
-        eprintln!("no GPU adapter here, GPU training not checked: {err}");
+        gpu::no_adapter("GPU training", &err);
         return None;
     }
     assert!(out.status.success(), "{err}");

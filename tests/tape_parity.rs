@@ -11,6 +11,9 @@
 #![cfg(not(target_arch = "wasm32"))]
 #![allow(clippy::unwrap_used)]
 
+#[path = "common/gpu.rs"]
+mod gpu;
+
 use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTape, SacTransition};
 use risc::compute::{CpuTape, GpuOptions, GpuTape, SharedTape, TapeRunner};
 use risc::seed::SeedStream;
@@ -163,11 +166,7 @@ fn gpu(tape: &SacTape, seeds: usize) -> Option<GpuTape> {
             Some(g)
         }
         Err(e) => {
-            assert!(
-                std::env::var("RISC_REQUIRE_GPU").as_deref() != Ok("1"),
-                "RISC_REQUIRE_GPU=1 but no GPU adapter: {e}"
-            );
-            eprintln!("no GPU adapter, tape parity not checked: {e}");
+            gpu::no_adapter("tape parity", &e);
             None
         }
     }
