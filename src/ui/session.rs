@@ -394,7 +394,7 @@ impl Session {
             }
             self.dirty |= was && !self.device.requesting();
         }
-        !self.device.requesting() && self.error.is_none()
+        self.device.ready()
     }
 
     fn train_steps(&mut self, max: u64, budget_ms: f64, start: Instant) -> u64 {
@@ -836,6 +836,12 @@ mod tests {
             assert_eq!(
                 trained, 0,
                 "a run that asked for a GPU in vain does not train"
+            );
+            s.handle(Command::Play(true));
+            assert_eq!(s.train(1e9), 0, "nor later, on the CPU");
+            assert!(
+                u.trains_on
+                    .starts_with("trains on: nothing (train on gpu: ")
             );
             return;
         }

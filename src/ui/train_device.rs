@@ -21,6 +21,8 @@ pub enum TrainDevice {
     Requesting(DevicePref, Arrival),
     /// On the device named.
     Gpu(String),
+    /// `gpu` was asked for and no adapter works: the run does not train.
+    Failed(String),
 }
 
 impl std::fmt::Debug for TrainDevice {
@@ -29,6 +31,7 @@ impl std::fmt::Debug for TrainDevice {
             TrainDevice::Cpu(why) => write!(f, "Cpu({why:?})"),
             TrainDevice::Requesting(p, _) => write!(f, "Requesting({p:?})"),
             TrainDevice::Gpu(name) => write!(f, "Gpu({name})"),
+            TrainDevice::Failed(why) => write!(f, "Failed({why})"),
         }
     }
 }
@@ -77,6 +80,11 @@ impl TrainDevice {
         matches!(self, TrainDevice::Requesting(..))
     }
 
+    /// Whether the run may train: the adapter answered, and `gpu` did not fail.
+    pub fn ready(&self) -> bool {
+        matches!(self, TrainDevice::Cpu(_) | TrainDevice::Gpu(_))
+    }
+
     /// Moves `t`'s agents onto the tapes once they arrived. Returns an error for the run
     /// when `gpu` was asked for and no adapter works; `auto` falls back to the CPU.
     pub fn settle(&mut self, t: &mut ContinuousTrainer) -> Result<(), String> {
@@ -111,8 +119,9 @@ impl TrainDevice {
                 Ok(())
             }
             Err(why) => {
-                *self = TrainDevice::Cpu(None);
-                Err(format!("train on gpu: {why}"))
+                let message = format!("train on gpu: {why}");
+                *self = TrainDevice::Failed(message.clone());
+                Err(message)
             }
         }
     }
@@ -124,6 +133,7 @@ impl TrainDevice {
             TrainDevice::Cpu(Some(why)) => format!("trains on: cpu ({why})"),
             TrainDevice::Requesting(..) => "trains on: asking for a GPU adapter…".into(),
             TrainDevice::Gpu(name) => format!("trains on: {name}"),
+            TrainDevice::Failed(why) => format!("trains on: nothing ({why})"),
         }
     }
 }
