@@ -319,6 +319,21 @@ pub enum TrainIn {
     Page,
 }
 
+/// One row of device choices: `label`, then each `(value, name, tooltip)`.
+fn device_row(
+    ui: &mut egui::Ui,
+    label: &str,
+    pref: &mut DevicePref,
+    options: [(DevicePref, &str, &str); 3],
+) {
+    ui.horizontal(|ui| {
+        ui.label(label);
+        for (d, name, tip) in options {
+            ui.selectable_value(pref, d, name).on_hover_text(tip);
+        }
+    });
+}
+
 /// What the run buttons asked for in one frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ControlActions {
@@ -355,9 +370,11 @@ impl Controls {
                 .logarithmic(true)
                 .text("steps / frame"),
         );
-        ui.horizontal(|ui| {
-            ui.label("maps on");
-            for (d, name, tip) in [
+        device_row(
+            ui,
+            "maps on",
+            &mut self.device,
+            [
                 (
                     DevicePref::Auto,
                     "auto",
@@ -369,14 +386,13 @@ impl Controls {
                     "gpu",
                     "any GPU adapter (WebGPU; software ones too)",
                 ),
-            ] {
-                ui.selectable_value(&mut self.device, d, name)
-                    .on_hover_text(tip);
-            }
-        });
-        ui.horizontal(|ui| {
-            ui.label("train on");
-            for (d, name, tip) in [
+            ],
+        );
+        device_row(
+            ui,
+            "train on",
+            &mut self.train_on,
+            [
                 (
                     DevicePref::Cpu,
                     "cpu",
@@ -392,11 +408,8 @@ impl Controls {
                     "gpu",
                     "any GPU adapter (software ones too: slow, for checking)",
                 ),
-            ] {
-                ui.selectable_value(&mut self.train_on, d, name)
-                    .on_hover_text(tip);
-            }
-        });
+            ],
+        );
         if crate::platform::TrainingWorker::available() {
             ui.horizontal(|ui| {
                 ui.label("train in");
