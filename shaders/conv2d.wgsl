@@ -29,7 +29,10 @@ fn conv2d(
     let p = min(pos, positions - 1u);
     let x0 = op.src + n * op.src_stride + (p / ow) * op.w + p % ow;
     let w0 = op.w_off + oc0 * taps;
-    var acc: array<f32, CONV_OUT>;
+    // Channels 0–3 and 4–7 (CONV_OUT = 8): named vectors, not an indexed array, so that
+    // the compilers keep them in registers.
+    var lo = vec4(0.0);
+    var hi = vec4(0.0);
     // The tap (c, ky, kx) the next staged block starts at, and its input offset.
     var c = 0u;
     var ky = 0u;
@@ -46,9 +49,9 @@ fn conv2d(
         workgroupBarrier();
         for (var r = 0u; r < len; r++) {
             let xv = arena[x0 + c * op.h * op.w + ky * op.w + kx];
-            for (var q = 0u; q < CONV_OUT; q++) {
-                acc[q] += cw[r * CONV_OUT + q] * xv;
-            }
+            let b = r * CONV_OUT;
+            lo += vec4(cw[b], cw[b + 1u], cw[b + 2u], cw[b + 3u]) * xv;
+            hi += vec4(cw[b + 4u], cw[b + 5u], cw[b + 6u], cw[b + 7u]) * xv;
             kx += 1u;
             if (kx == k) {
                 kx = 0u;
@@ -64,10 +67,11 @@ fn conv2d(
     if (pos >= positions) {
         return;
     }
+    let acc = array(lo, hi);
     let bias = op.w_off + op.out_dim * taps;
     for (var q = 0u; q < chans; q++) {
         let oc = oc0 + q;
         arena[op.dst + n * op.dst_stride + oc * positions + pos] =
-            activate(acc[q] + weights[bias + oc], op.act);
+            activate(acc[q / 4u][q % 4u] + weights[bias + oc], op.act);
     }
 }

@@ -4,7 +4,8 @@
 // A register-tiled GEMM: each workgroup computes a block of LIN_TILE samples × LIN_TILE
 // outputs; its WG = 8 × 8 invocations each hold LIN_REG × LIN_REG accumulators, for samples
 // `ty + 8i` and outputs `tx + 8j` (strided, so reads of the staged tiles broadcast and the
-// final writes of neighbouring invocations are neighbouring floats). The input rows and the
+// final writes of neighbouring invocations are neighbouring floats), as four 4 × 4 matrices
+// that each k step adds an `outer` product to (the prelude's). The input rows and the
 // weight rows are staged through workgroup memory LIN_K columns at a time, each element read
 // from the arena or the weights once per workgroup, eight neighbouring invocations reading
 // eight neighbouring floats. Every output sums its products in input order, then adds the
@@ -46,27 +47,31 @@ fn linear(
     let outs = min(LIN_TILE, op.out_dim - o0);
     let x0 = op.src + n0 * op.src_stride;
     let w0 = op.w_off + o0 * op.in_dim;
-    var acc: array<f32, LIN_REG * LIN_REG>;
+    // Samples ty + 8i (i < 4 in m0*, else m1*) × outputs tx + 8j (j < 4 in m*0, else m*1).
+    var m00 = mat4x4<f32>();
+    var m01 = m00;
+    var m10 = m00;
+    var m11 = m00;
     for (var t = 0u; t < op.in_dim; t += LIN_K) {
         stage_rows(0u, li, x0, op.src_stride, samples, op.in_dim, t);
         stage_rows(1u, li, w0, op.in_dim, outs, op.in_dim, t);
         workgroupBarrier();
         let len = min(LIN_K, op.in_dim - t);
         for (var kk = 0u; kk < len; kk++) {
-            var a: array<f32, LIN_REG>;
-            var b: array<f32, LIN_REG>;
-            for (var i = 0u; i < LIN_REG; i++) {
-                a[i] = xs[kk * LIN_PITCH + ty + LIN_REG * i];
-                b[i] = ws[kk * LIN_PITCH + tx + LIN_REG * i];
-            }
-            for (var i = 0u; i < LIN_REG; i++) {
-                for (var j = 0u; j < LIN_REG; j++) {
-                    acc[i * LIN_REG + j] += a[i] * b[j];
-                }
-            }
+            let ar = kk * LIN_PITCH + ty;
+            let br = kk * LIN_PITCH + tx;
+            let a0 = vec4(xs[ar], xs[ar + 8u], xs[ar + 16u], xs[ar + 24u]);
+            let a1 = vec4(xs[ar + 32u], xs[ar + 40u], xs[ar + 48u], xs[ar + 56u]);
+            let b0 = vec4(ws[br], ws[br + 8u], ws[br + 16u], ws[br + 24u]);
+            let b1 = vec4(ws[br + 32u], ws[br + 40u], ws[br + 48u], ws[br + 56u]);
+            m00 += outer(a0, b0);
+            m01 += outer(a0, b1);
+            m10 += outer(a1, b0);
+            m11 += outer(a1, b1);
         }
         workgroupBarrier();
     }
+    var acc = array(m00, m01, m10, m11);
     let bias = op.w_off + op.out_dim * op.in_dim;
     for (var j = 0u; j < LIN_REG; j++) {
         let o = tx + LIN_REG * j;
@@ -78,7 +83,7 @@ fn linear(
             let n = ty + LIN_REG * i;
             if (n < samples) {
                 arena[op.dst + (n0 + n) * op.dst_stride + o0 + o] =
-                    activate(acc[i * LIN_REG + j] + b, op.act);
+                    activate(acc[2u * (i / 4u) + j / 4u][i % 4u][j % 4u] + b, op.act);
             }
         }
     }

@@ -7,8 +7,9 @@
 
 // --- gemm: C[m×n] = act(A[m×k]·B[k×n] + bias) or C += A·B (flags bit 0), A at a with
 // strides a_rs/a_cs, B at b with b_rs/b_cs, C row-major at c, bias at d (flags bit 1), act
-// code in `code`. The register tiling of `linear.wgsl` (8 × 8 invocations of 8 × 8 outputs),
-// with general strides: each output sums its products in k order, then adds the bias.
+// code in `code`. The register tiling of `linear.wgsl` (8 × 8 invocations of 8 × 8 outputs,
+// held as four 4 × 4 `outer`-product sums), with general strides: each output sums its
+// products in k order, then adds the bias.
 const G_REG: u32 = 8u;
 const G_K: u32 = 8u;
 const G_PITCH: u32 = 65u;
@@ -32,7 +33,10 @@ fn gemm(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     let ty = li / G_REG;
     let rows = min(TILE, p.m - m0);
     let cols = min(TILE, p.n - n0);
-    var acc: array<f32, G_REG * G_REG>;
+    var m00 = mat4x4<f32>();
+    var m01 = m00;
+    var m10 = m00;
+    var m11 = m00;
     for (var t = 0u; t < p.k; t += G_K) {
         for (var e = li; e < TILE * G_K; e += WG) {
             let r = e / G_K;
@@ -46,20 +50,20 @@ fn gemm(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
         workgroupBarrier();
         let len = min(G_K, p.k - t);
         for (var kk = 0u; kk < len; kk++) {
-            var av: array<f32, G_REG>;
-            var bv: array<f32, G_REG>;
-            for (var i = 0u; i < G_REG; i++) {
-                av[i] = ga[kk * G_PITCH + ty + G_REG * i];
-                bv[i] = gb[kk * G_PITCH + tx + G_REG * i];
-            }
-            for (var i = 0u; i < G_REG; i++) {
-                for (var j = 0u; j < G_REG; j++) {
-                    acc[i * G_REG + j] += av[i] * bv[j];
-                }
-            }
+            let ar = kk * G_PITCH + ty;
+            let br = kk * G_PITCH + tx;
+            let a0 = vec4(ga[ar], ga[ar + 8u], ga[ar + 16u], ga[ar + 24u]);
+            let a1 = vec4(ga[ar + 32u], ga[ar + 40u], ga[ar + 48u], ga[ar + 56u]);
+            let b0 = vec4(gb[br], gb[br + 8u], gb[br + 16u], gb[br + 24u]);
+            let b1 = vec4(gb[br + 32u], gb[br + 40u], gb[br + 48u], gb[br + 56u]);
+            m00 += outer(a0, b0);
+            m01 += outer(a0, b1);
+            m10 += outer(a1, b0);
+            m11 += outer(a1, b1);
         }
         workgroupBarrier();
     }
+    var acc = array(m00, m01, m10, m11);
     let accumulate = (p.flags & 1u) != 0u;
     let has_bias = (p.flags & 2u) != 0u;
     for (var j = 0u; j < G_REG; j++) {
@@ -75,12 +79,13 @@ fn gemm(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
             let r = ty + G_REG * i;
             if (r < rows) {
                 let at = s + p.c + (m0 + r) * p.n + n0 + o;
+                let v = acc[2u * (i / 4u) + j / 4u][i % 4u][j % 4u];
                 if (accumulate) {
-                    state[at] = acc[i * G_REG + j] + state[at];
+                    state[at] = v + state[at];
                 } else if (has_bias) {
-                    state[at] = activate(acc[i * G_REG + j] + bias, p.code);
+                    state[at] = activate(v + bias, p.code);
                 } else {
-                    state[at] = activate(acc[i * G_REG + j], p.code);
+                    state[at] = activate(v, p.code);
                 }
             }
         }

@@ -16,8 +16,9 @@ pub const LINEAR_ROWS_MAX: u32 = 16;
 /// Output channels per workgroup of `conv2d.wgsl` (each invocation holds one position's).
 pub const CONV_CHANNELS: u32 = 8;
 
-// `linear.wgsl` lays its workgroup out as 8 × 8 invocations of 8 × 8 outputs.
-const _: () = assert!(WORKGROUP == 64 && LINEAR_TILE == 64);
+// `linear.wgsl` lays its workgroup out as 8 × 8 invocations of 8 × 8 outputs; `conv2d.wgsl`
+// holds its channels as two `vec4`s.
+const _: () = assert!(WORKGROUP == 64 && LINEAR_TILE == 64 && CONV_CHANNELS == 8);
 
 /// The agent-cell word meaning "no agent" (the background map of the local evaluation).
 pub const NO_CELL: u32 = u32::MAX;
@@ -232,7 +233,7 @@ pub fn prelude() -> String {
          @group(0) @binding(2) var<uniform> op: Op;\n\
          @group(0) @binding(3) var<storage, read> inputs: array<u32>;\n\
          @group(0) @binding(4) var<storage, read_write> outputs: array<f32>;\n\
-         {MATH}\
+         {MATH}{TILE_MATH}\
          fn activate(x: f32, act: u32) -> f32 {{\n\
          \x20   switch act {{\n\
          \x20       case {relu}u: {{ return max(x, 0.0); }}\n\
@@ -275,6 +276,16 @@ fn tanh_accurate(x: f32) -> f32 {
     }
     let e = exp(-2.0 * min(a, 20.0));
     return sign(x) * (1.0 - e) / (1.0 + e);
+}
+";
+
+/// The outer product `a ⊗ b` as a matrix whose column `i` is `a[i]·b`: the register tiles of
+/// `linear.wgsl` and `train.wgsl` keep their 8 × 8 accumulators as four of these and add one
+/// per k step. Every element is `a[i]·b[j]` added to its accumulator, as the scalar loops
+/// it replaced computed it; named matrices rather than an indexed array let the compilers
+/// keep the accumulators in registers (twice the speed on lavapipe).
+const TILE_MATH: &str = "fn outer(a: vec4<f32>, b: vec4<f32>) -> mat4x4<f32> {
+    return mat4x4(a.x * b, a.y * b, a.z * b, a.w * b);
 }
 ";
 
@@ -519,7 +530,7 @@ pub fn train_prelude() -> String {
          @group(0) @binding(0) var<storage, read_write> state: array<f32>;\n\
          @group(0) @binding(1) var<storage, read> replay: array<f32>;\n\
          @group(0) @binding(2) var<uniform> p: TapeParams;\n\
-         {MATH}{TRAIN_MATH}\
+         {MATH}{TILE_MATH}{TRAIN_MATH}\
          fn inactive(s: u32) -> bool {{\n\
          \x20   return p.active_at != 0u && state[s + p.active_at - 1u] == 0.0;\n\
          }}\n\
