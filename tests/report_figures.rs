@@ -194,6 +194,47 @@ fn report_writes_figures_auc_and_iqm_progress() {
 
 /// The walker is scored by its eval return, as the paper scores Minitaur: the per-task table,
 /// the ranks and the curves read the `return` column, not the success fraction.
+/// The lines of `text` that belong to `method` (its score and aggregate rows in `runs.md`,
+/// its IQM-progress rows in `iqm_progress.csv`).
+fn rows_of(text: &str, method: &str) -> Vec<String> {
+    text.lines()
+        .filter(|l| l.contains(&format!("| {method} |")) || l.starts_with(&format!("{method},")))
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn a_methods_intervals_do_not_move_when_another_methods_runs_join() {
+    let root = std::env::temp_dir().join(format!("risc-report-streams-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let runs = root.join("runs");
+    let mut dirs = vec![
+        run_dir(&runs, "risc", 0, [0.0, 0.5, 1.0, 1.0], &[]),
+        run_dir(&runs, "risc", 1, [0.0, 0.2, 0.6, 0.9], &[]),
+        run_dir(&runs, "risc", 2, [0.1, 0.3, 0.4, 0.8], &[]),
+        run_dir(&runs, "rc", 0, [0.0, 0.0, 0.0, 0.2], &[]),
+        run_dir(&runs, "rc", 1, [0.0, 0.1, 0.1, 0.1], &[]),
+    ];
+    let read = |out: &Path| {
+        let md = std::fs::read_to_string(out.join("runs.md")).unwrap();
+        let csv = std::fs::read_to_string(out.join("iqm_progress.csv")).unwrap();
+        (md, csv)
+    };
+    report(&dirs, &root.join("before"), None);
+    dirs.push(run_dir(&runs, "rc", 2, [0.0, 0.3, 0.2, 0.4], &[]));
+    report(&dirs, &root.join("after"), None);
+    let ((md0, csv0), (md1, csv1)) = (read(&root.join("before")), read(&root.join("after")));
+    let risc = |md: &str, csv: &str| [rows_of(md, "risc"), rows_of(csv, "risc")].concat();
+    let before = risc(&md0, &csv0);
+    // The score, aggregate and area rows, and a progress row per fraction with evaluations.
+    assert!(before.len() >= 18, "{md0}\n{csv0}");
+    assert!(before[0].contains('['), "{}", before[0]);
+    assert_eq!(before, risc(&md1, &csv1));
+    // The joining method's own rows did change (the report did read the new run).
+    assert_ne!(rows_of(&md0, "rc"), rows_of(&md1, "rc"));
+    std::fs::remove_dir_all(&root).unwrap();
+}
+
 #[test]
 fn the_walker_is_scored_by_its_return() {
     let root = std::env::temp_dir().join(format!("risc-report-walker-{}", std::process::id()));

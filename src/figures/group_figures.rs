@@ -22,7 +22,8 @@ pub const PROGRESS_POINTS: usize = 20;
 /// Stratified-bootstrap resamples per IQM-progress point (fewer than the 2 000 of the
 /// aggregate table: 20 points × every method, and the band is a guide, not a headline).
 pub const PROGRESS_REPS: usize = 500;
-/// Master seed of the report's bootstrap streams (stream `report/iqm-progress`).
+/// Master seed of the report's bootstrap streams (`report/iqm-progress/<method>`, and the
+/// score and aggregate tables' `report/score/<task>/<method>`, `report/aggregate/<method>`).
 pub const PROGRESS_SEED: u64 = 0;
 /// Evaluations averaged for a score (the paper's `num_to_average`).
 const LAST_N: usize = 5;
@@ -438,8 +439,8 @@ fn progress(
          every task's step limit ({}), each run's value is its last evaluation at or before that \
          step (runs that stopped earlier keep their last value, as the paper pads them); values are \
          min–max normalised per task over every evaluation on it and aggregated by IQM over tasks × \
-         runs. 95 % stratified-bootstrap intervals, {PROGRESS_REPS} resamples (seeded stream \
-         `report/iqm-progress` of master seed {PROGRESS_SEED}). Only methods with runs on every task \
+         runs. 95 % stratified-bootstrap intervals, {PROGRESS_REPS} resamples (each method from its \
+         own seeded stream, `report/iqm-progress/<method>` of master seed {PROGRESS_SEED}). Only methods with runs on every task \
          are shown; every number is in `iqm_progress.csv`.",
         limits_text.join(", ")
     );
@@ -460,7 +461,6 @@ fn progress_rows<'a>(
     let mut labels: Vec<&str> = groups.iter().map(|g| g.label.as_str()).collect();
     labels.sort_unstable();
     labels.dedup();
-    let mut rng = SeedStream::new(PROGRESS_SEED).rng("report/iqm-progress");
     let mut rows = Vec::new();
     for &label in &labels {
         let per_task: Option<Vec<ProgressTask<'_>>> = tasks
@@ -476,6 +476,8 @@ fn progress_rows<'a>(
             .collect();
         // Only methods with runs on every task are aggregated (as in the IQM table).
         let Some(per_task) = per_task else { continue };
+        // Each method its own stream: its intervals do not move when another method joins.
+        let mut rng = SeedStream::new(PROGRESS_SEED).rng(&format!("report/iqm-progress/{label}"));
         rows.push((
             label,
             iqm_progress(&per_task, fractions, PROGRESS_REPS, 0.95, &mut rng)?,

@@ -9,7 +9,7 @@ use crate::error::Result;
 use crate::report::{
     ConfidenceInterval, CurveMetric, PaperReport, mean, percentile_bootstrap_ci, standard_error,
 };
-use rand::SeedableRng;
+use crate::seed::SeedStream;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -161,9 +161,8 @@ pub fn write_runs_report(
         let key = (r.config.env.as_str().to_string(), label(r));
         groups.entry(key).or_default().push(r);
     }
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    let mut md = score_table(&groups, gap_step, upto, &mut rng);
-    md.push_str(&aggregate_table(&groups, &mut rng, upto, base));
+    let mut md = score_table(&groups, gap_step, upto);
+    md.push_str(&aggregate_table(&groups, upto, base));
     let figure_groups = figure_groups(&groups, upto);
     let figures = group_figures::write(
         &figure_groups,
@@ -188,6 +187,14 @@ pub fn write_runs_report(
 /// The runs grouped by (task, label), each group's runs in the order given.
 type Groups<'a> = BTreeMap<(String, String), Vec<&'a RunData>>;
 
+/// The bootstrap stream of one table cell group (`score/<task>/<method>`,
+/// `aggregate/<method>`): stream `report/<name>` of [`group_figures::PROGRESS_SEED`]. Each group draws from its
+/// own, so a group's interval does not change when runs of another method join the report
+/// (rliable's `get_interval_estimates` with a fixed `random_state` behaves the same way).
+fn bootstrap_rng(name: &str) -> crate::seed::Rng {
+    SeedStream::new(group_figures::PROGRESS_SEED).rng(&format!("report/{name}"))
+}
+
 /// The long CSV's header and every run's evaluation and optimal-Q gap rows.
 fn long_rows(runs: &[RunData]) -> String {
     let mut long = String::from("task,method,preset_dir,seed,step,metric,value\n");
@@ -207,14 +214,9 @@ fn long_rows(runs: &[RunData]) -> String {
 }
 
 /// The per task × label table: seeds, rank in task, last-5 score with its bootstrap CI
-/// (drawn from `rng` group by group), per-seed scores, first step at ≥ 0.9 and the
-/// optimal-Q gap over `(gap_step − 10k, gap_step]`.
-fn score_table(
-    groups: &Groups<'_>,
-    gap_step: u64,
-    upto: u64,
-    rng: &mut rand_chacha::ChaCha8Rng,
-) -> String {
+/// (each group's from its own [`bootstrap_rng`] stream), per-seed scores, first step at
+/// ≥ 0.9 and the optimal-Q gap over `(gap_step − 10k, gap_step]`.
+fn score_table(groups: &Groups<'_>, gap_step: u64, upto: u64) -> String {
     let mut md = String::new();
     let _ = writeln!(
         md,
@@ -227,6 +229,7 @@ fn score_table(
     for ((task, method), rs) in groups {
         let scores: Vec<f64> = rs.iter().filter_map(|r| last5(r, upto)).collect();
         let m = mean(&scores).unwrap_or(f64::NAN);
+        let rng = &mut bootstrap_rng(&format!("score/{task}/{method}"));
         let ci = percentile_bootstrap_ci(&scores, |v| mean(v).unwrap_or(f64::NAN), 2000, 0.95, rng)
             .map_or_else(|_| String::new(), |c| ci_text(c, 2));
         let per_seed: Vec<String> = rs
@@ -350,13 +353,9 @@ fn task_ranks(groups: &Groups<'_>, upto: u64) -> BTreeMap<(String, String), usiz
 }
 
 /// Per-task min–max normalised last-5 scores aggregated over tasks: IQM and mean with
-/// stratified-bootstrap 95 % CIs (2 000 resamples, seeded), and P(first method > other).
-fn aggregate_table(
-    groups: &Groups<'_>,
-    rng: &mut rand_chacha::ChaCha8Rng,
-    upto: u64,
-    base: Option<&str>,
-) -> String {
+/// stratified-bootstrap 95 % CIs (2 000 resamples, each method's from its own
+/// [`bootstrap_rng`] stream), and P(first method > other).
+fn aggregate_table(groups: &Groups<'_>, upto: u64, base: Option<&str>) -> String {
     use crate::report::{
         aggregate_iqm, aggregate_mean, probability_of_improvement, stratified_bootstrap_ci,
     };
@@ -377,6 +376,7 @@ fn aggregate_table(
         let mean = aggregate_mean(&x).unwrap_or(f64::NAN);
         let iqm_of = |s: &[Vec<f64>]| aggregate_iqm(s).unwrap_or(f64::NAN);
         let mean_of = |s: &[Vec<f64>]| aggregate_mean(s).unwrap_or(f64::NAN);
+        let rng = &mut bootstrap_rng(&format!("aggregate/{m}"));
         let ci_i = stratified_bootstrap_ci(&x, iqm_of, 2000, 0.95, rng);
         let ci_m = stratified_bootstrap_ci(&x, mean_of, 2000, 0.95, rng);
         let _ = writeln!(
