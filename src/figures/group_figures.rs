@@ -25,6 +25,14 @@ pub const PROGRESS_REPS: usize = 500;
 /// Master seed of the report's bootstrap streams (`report/iqm-progress/<method>`, and the
 /// score and aggregate tables' `report/score/<task>/<method>`, `report/aggregate/<method>`).
 pub const PROGRESS_SEED: u64 = 0;
+
+/// The bootstrap stream `report/<name>` of [`PROGRESS_SEED`] for one group of intervals
+/// (`iqm-progress/<method>`, `score/<task>/<method>`, `aggregate/<method>`). Each group draws
+/// from its own, so its intervals do not move when another method's runs join the report
+/// (as rliable's `get_interval_estimates` with a fixed `random_state`).
+pub(super) fn bootstrap_rng(name: &str) -> crate::seed::Rng {
+    SeedStream::new(PROGRESS_SEED).rng(&format!("report/{name}"))
+}
 /// Evaluations averaged for a score (the paper's `num_to_average`).
 const LAST_N: usize = 5;
 /// The optimal-Q gap windows `(label, low, high)` compared with the paper, steps in
@@ -476,8 +484,7 @@ fn progress_rows<'a>(
             .collect();
         // Only methods with runs on every task are aggregated (as in the IQM table).
         let Some(per_task) = per_task else { continue };
-        // Each method its own stream: its intervals do not move when another method joins.
-        let mut rng = SeedStream::new(PROGRESS_SEED).rng(&format!("report/iqm-progress/{label}"));
+        let mut rng = bootstrap_rng(&format!("iqm-progress/{label}"));
         rows.push((
             label,
             iqm_progress(&per_task, fractions, PROGRESS_REPS, 0.95, &mut rng)?,

@@ -9,7 +9,6 @@ use crate::error::Result;
 use crate::report::{
     ConfidenceInterval, CurveMetric, PaperReport, mean, percentile_bootstrap_ci, standard_error,
 };
-use crate::seed::SeedStream;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -187,14 +186,6 @@ pub fn write_runs_report(
 /// The runs grouped by (task, label), each group's runs in the order given.
 type Groups<'a> = BTreeMap<(String, String), Vec<&'a RunData>>;
 
-/// The bootstrap stream of one table cell group (`score/<task>/<method>`,
-/// `aggregate/<method>`): stream `report/<name>` of [`group_figures::PROGRESS_SEED`]. Each group draws from its
-/// own, so a group's interval does not change when runs of another method join the report
-/// (rliable's `get_interval_estimates` with a fixed `random_state` behaves the same way).
-fn bootstrap_rng(name: &str) -> crate::seed::Rng {
-    SeedStream::new(group_figures::PROGRESS_SEED).rng(&format!("report/{name}"))
-}
-
 /// The long CSV's header and every run's evaluation and optimal-Q gap rows.
 fn long_rows(runs: &[RunData]) -> String {
     let mut long = String::from("task,method,preset_dir,seed,step,metric,value\n");
@@ -214,8 +205,8 @@ fn long_rows(runs: &[RunData]) -> String {
 }
 
 /// The per task × label table: seeds, rank in task, last-5 score with its bootstrap CI
-/// (each group's from its own [`bootstrap_rng`] stream), per-seed scores, first step at
-/// ≥ 0.9 and the optimal-Q gap over `(gap_step − 10k, gap_step]`.
+/// (each group's from its own [`group_figures::bootstrap_rng`] stream), per-seed scores,
+/// first step at ≥ 0.9 and the optimal-Q gap over `(gap_step − 10k, gap_step]`.
 fn score_table(groups: &Groups<'_>, gap_step: u64, upto: u64) -> String {
     let mut md = String::new();
     let _ = writeln!(
@@ -229,7 +220,7 @@ fn score_table(groups: &Groups<'_>, gap_step: u64, upto: u64) -> String {
     for ((task, method), rs) in groups {
         let scores: Vec<f64> = rs.iter().filter_map(|r| last5(r, upto)).collect();
         let m = mean(&scores).unwrap_or(f64::NAN);
-        let rng = &mut bootstrap_rng(&format!("score/{task}/{method}"));
+        let rng = &mut group_figures::bootstrap_rng(&format!("score/{task}/{method}"));
         let ci = percentile_bootstrap_ci(&scores, |v| mean(v).unwrap_or(f64::NAN), 2000, 0.95, rng)
             .map_or_else(|_| String::new(), |c| ci_text(c, 2));
         let per_seed: Vec<String> = rs
@@ -354,7 +345,7 @@ fn task_ranks(groups: &Groups<'_>, upto: u64) -> BTreeMap<(String, String), usiz
 
 /// Per-task min–max normalised last-5 scores aggregated over tasks: IQM and mean with
 /// stratified-bootstrap 95 % CIs (2 000 resamples, each method's from its own
-/// [`bootstrap_rng`] stream), and P(first method > other).
+/// [`group_figures::bootstrap_rng`] stream), and P(first method > other).
 fn aggregate_table(groups: &Groups<'_>, upto: u64, base: Option<&str>) -> String {
     use crate::report::{
         aggregate_iqm, aggregate_mean, probability_of_improvement, stratified_bootstrap_ci,
@@ -376,7 +367,7 @@ fn aggregate_table(groups: &Groups<'_>, upto: u64, base: Option<&str>) -> String
         let mean = aggregate_mean(&x).unwrap_or(f64::NAN);
         let iqm_of = |s: &[Vec<f64>]| aggregate_iqm(s).unwrap_or(f64::NAN);
         let mean_of = |s: &[Vec<f64>]| aggregate_mean(s).unwrap_or(f64::NAN);
-        let rng = &mut bootstrap_rng(&format!("aggregate/{m}"));
+        let rng = &mut group_figures::bootstrap_rng(&format!("aggregate/{m}"));
         let ci_i = stratified_bootstrap_ci(&x, iqm_of, 2000, 0.95, rng);
         let ci_m = stratified_bootstrap_ci(&x, mean_of, 2000, 0.95, rng);
         let _ = writeln!(
