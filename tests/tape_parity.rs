@@ -2,7 +2,8 @@
 //! bit for bit on the CPU lowering (`compute::CpuTape`, the same `nn` functions), and within
 //! stated tolerances on the WGSL lowering (`compute::GpuTape`, lavapipe in CI), for every
 //! parameter, every target, every Adam moment, `log α` and the losses, after one update and
-//! after many; `K` seeds batched in one tape give the same bits as each seed alone.
+//! after many; `K` seeds batched in one tape give the same bits as each seed alone; and a
+//! live point-mass run on the GPU parts from the CPU's no further than a 1-ulp change does.
 //!
 //! Needs a GPU adapter for the GPU half, software ones included. Without one the GPU tests
 //! print why and pass — unless `RISC_REQUIRE_GPU=1` (the README's test command sets it after
@@ -234,6 +235,132 @@ fn three_hundred_gpu_updates_track_the_cpu_losses() {
     eprintln!("worst relative differences (critic, success, actor, α): {worst:?}");
     assert!(worst[..3].iter().all(|&w| w < 1e-3), "{worst:?}");
     assert!(worst[3] < 1e-4, "{worst:?}");
+}
+
+/// A point-mass run on the tape's replay and its transitions: the CPU agent acts and learns,
+/// and each transition goes to every `(agent, runner)` pair too. Returns, per pair, the worst
+/// relative difference from the CPU's (critic, success, actor, α) over `updates` gradient
+/// steps, sampled every 100.
+fn point_mass_drift(
+    mut cpu: SacAgent,
+    tape: &SacTape,
+    pairs: &mut [(SacAgent, &mut dyn TapeRunner)],
+    updates: usize,
+) -> Vec<[f32; 4]> {
+    use risc::env::point_mass::{self, PointMass};
+    const HORIZON: usize = 50;
+    let seeds = SeedStream::new(9);
+    let d = PointMass::default();
+    let mut env = PointMass::new(d.start(), d.goals().to_vec(), 1.0);
+    let (mut env_rng, mut goal_rng) = (seeds.rng("env"), seeds.rng("goals"));
+    let (mut goal, mut t, mut done) = ([0.0; 2], HORIZON, 0);
+    let mut steps = vec![0; pairs.len()];
+    let mut worst = vec![[0.0f32; 4]; pairs.len()];
+    while done < updates {
+        if t == HORIZON {
+            goal = env.sample_goal(&mut goal_rng);
+            env.reset(&mut env_rng);
+            t = 0;
+        }
+        let obs = env.position();
+        let action = cpu.act(&obs, &goal);
+        let next = env.step(&action);
+        t += 1;
+        let terminated = point_mass::success(&next, &goal);
+        let tr = SacTransition {
+            obs: obs.to_vec(),
+            goal: goal.to_vec(),
+            action,
+            reward: point_mass::reward(&next, &goal),
+            next_obs: next.to_vec(),
+            terminated,
+            truncated: !terminated && t == HORIZON,
+        };
+        if terminated {
+            t = HORIZON;
+        }
+        let u = cpu.update(tr.clone());
+        for ((agent, runner), n) in pairs.iter_mut().zip(&mut steps) {
+            tape.update(agent, tr.clone(), &mut **runner, 0, n).unwrap();
+        }
+        done += usize::from(u.learned);
+        if !u.learned || done % 100 != 0 {
+            continue;
+        }
+        for (((agent, runner), n), w) in pairs.iter_mut().zip(&mut steps).zip(&mut worst) {
+            tape.store(&mut **runner, 0, agent, *n).unwrap();
+            *n = 0;
+            let d = agent.last_update();
+            let rel = |a: f32, b: f32| (a - b).abs() / (1e-2 + a.abs());
+            let now = [
+                rel(u.critic_loss, d.critic_loss),
+                rel(u.success_loss, d.success_loss),
+                rel(u.actor_loss, d.actor_loss),
+                rel(u.alpha, d.alpha),
+            ];
+            for (w, n) in w.iter_mut().zip(now) {
+                *w = w.max(n);
+            }
+        }
+    }
+    worst
+}
+
+/// 1 000 updates of a point-mass run (the config of `tests/sac_learns_point_mass.rs`, the
+/// replay ring wrapping): the GPU run leaves the CPU run's losses no further than the CPU
+/// run itself does when one critic weight moves by 1 ulp. Near-zero early gradients make
+/// Adam turn rounding into full-size steps, so two such runs part within a few hundred
+/// updates (the critic loss by up to ~10 %): the tolerance is that yardstick, not a fixed
+/// number. Seen on lavapipe: the GPU's worst difference at most 1.8× the twin's (critic
+/// 8.7 % against 4.9 %, α 5·10⁻⁵ against 1.1·10⁻⁴).
+#[test]
+fn a_thousand_point_mass_updates_on_the_gpu_part_from_the_cpu_as_a_1_ulp_change_does() {
+    let config = SacConfig {
+        hidden_units: vec![64, 64],
+        batch_size: 64,
+        min_replay_history: 100,
+        replay_capacity: 600,
+        discount_rate: 0.95,
+        actor_lr: 1e-3,
+        critic_lr: 1e-3,
+        success_critic_lr: 1e-3,
+        alpha_lr: 1e-3,
+        ..SacConfig::default()
+    };
+    let dims = SacDims {
+        obs: 2,
+        goal: 2,
+        action: 2,
+    };
+    let cpu = SacAgent::new(&config, dims, &SeedStream::new(4), "forward").unwrap();
+    let tape = SacTape::new(&cpu, config.replay_capacity).unwrap();
+    let Some(mut g) = gpu(&tape, 1) else { return };
+    tape.load(&cpu, &mut g, 0).unwrap();
+    // The twin: the same agent on the CPU lowering (bit for bit the CPU update), one
+    // critic weight moved by 1 ulp.
+    let mut twin_runner = CpuTape::new(tape.tape.clone(), 1).unwrap();
+    tape.load(&cpu, &mut twin_runner, 0).unwrap();
+    let (critic, _) = tape.tape.region("critic").unwrap();
+    let w = twin_runner.read_state(0, critic + 100, 1).unwrap()[0];
+    twin_runner.write_state(0, critic + 100, &[f32::from_bits(w.to_bits() + 1)]);
+    let mut pairs: [(SacAgent, &mut dyn TapeRunner); 2] =
+        [(cpu.clone(), &mut g), (cpu.clone(), &mut twin_runner)];
+    let worst = point_mass_drift(cpu, &tape, &mut pairs, 1_000);
+    let (gpu, twin) = (worst[0], worst[1]);
+    eprintln!("worst (critic, success, actor, α): GPU {gpu:?}, 1-ulp CPU twin {twin:?}");
+    // The yardstick is real: the twin did part from the CPU run.
+    assert!(
+        twin[0] > 1e-3,
+        "the 1-ulp twin stayed on the CPU's trajectory: {twin:?}"
+    );
+    for (k, name) in ["critic", "success", "actor", "alpha"].iter().enumerate() {
+        assert!(
+            gpu[k] <= 10.0 * twin[k] + 1e-6,
+            "{name}: GPU {} against the 1-ulp twin's {}",
+            gpu[k],
+            twin[k]
+        );
+    }
 }
 
 /// The bits seed `seed`'s agent ends with after updates on transitions 3000..3004 (but
