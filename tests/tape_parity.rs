@@ -15,7 +15,7 @@
 #[path = "common/gpu.rs"]
 mod gpu;
 
-use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTape, SacTransition};
+use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTape, SacTransition, SacUpdateStats};
 use risc::compute::{CpuTape, GpuOptions, GpuTape, SharedTape, TapeRunner};
 use risc::seed::SeedStream;
 use std::sync::Arc;
@@ -199,6 +199,21 @@ fn one_gpu_update_without_a_success_critic_matches() {
     }
 }
 
+/// Raises `worst` to the relative differences (critic, success, actor, α) of update `d`
+/// from the reference update `u` (relative above a 1e-2 floor), where they are larger.
+fn keep_worst(worst: &mut [f32; 4], u: &SacUpdateStats, d: &SacUpdateStats) {
+    let rel = |a: f32, b: f32| (a - b).abs() / (1e-2 + a.abs());
+    let now = [
+        rel(u.critic_loss, d.critic_loss),
+        rel(u.success_loss, d.success_loss),
+        rel(u.actor_loss, d.actor_loss),
+        rel(u.alpha, d.alpha),
+    ];
+    for (w, n) in worst.iter_mut().zip(now) {
+        *w = w.max(n);
+    }
+}
+
 /// 300 updates (each drawing its batch from the live replay the new transitions join): the
 /// GPU run's losses stay within 0.1 % of the CPU run's (their parameters drift apart by
 /// rounding, as two CPU builds would) and α within 1e-4 relative (lavapipe: 2.3e-7 at most).
@@ -219,16 +234,7 @@ fn three_hundred_gpu_updates_track_the_cpu_losses() {
             tape.store(&mut g, 0, &mut dev, steps).unwrap();
             steps = 0;
             let d = dev.last_update();
-            let rel = |a: f32, b: f32| (a - b).abs() / (1e-2 + a.abs());
-            let now = [
-                rel(u.critic_loss, d.critic_loss),
-                rel(u.success_loss, d.success_loss),
-                rel(u.actor_loss, d.actor_loss),
-                rel(u.alpha, d.alpha),
-            ];
-            for (w, n) in worst.iter_mut().zip(now) {
-                *w = w.max(n);
-            }
+            keep_worst(&mut worst, &u, &d);
             eprintln!("update {}: {u:?} vs {d:?}", i + 1);
         }
     }
@@ -290,17 +296,7 @@ fn point_mass_drift(
         for (((agent, runner), n), w) in pairs.iter_mut().zip(&mut steps).zip(&mut worst) {
             tape.store(&mut **runner, 0, agent, *n).unwrap();
             *n = 0;
-            let d = agent.last_update();
-            let rel = |a: f32, b: f32| (a - b).abs() / (1e-2 + a.abs());
-            let now = [
-                rel(u.critic_loss, d.critic_loss),
-                rel(u.success_loss, d.success_loss),
-                rel(u.actor_loss, d.actor_loss),
-                rel(u.alpha, d.alpha),
-            ];
-            for (w, n) in w.iter_mut().zip(now) {
-                *w = w.max(n);
-            }
+            keep_worst(w, &u, &agent.last_update());
         }
     }
     worst
