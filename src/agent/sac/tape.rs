@@ -137,14 +137,15 @@ impl SacAgent {
         let Some(mut d) = self.device.0.take() else {
             return true;
         };
+        // A read begun by this call is finished by a later one, even where the device has
+        // already answered (lavapipe often has): the browser's order, whatever the device.
         if d.stale && d.read.is_none() {
             let (offset, len) = d.tape.layout.hot();
             match d.shared.begin_read(d.slot, offset, len) {
                 Ok(read) => d.read = Some(read),
                 Err(e) => self.take_hot(&mut d, Err(e.into())),
             }
-        }
-        if let Some(read) = d.read.as_mut()
+        } else if let Some(read) = d.read.as_mut()
             && let Some(hot) = d.shared.poll_read(read)
         {
             d.read = None;
