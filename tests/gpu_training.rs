@@ -3,8 +3,8 @@
 //! one seed write the same bytes, and a run interrupted with Ctrl-C and resumed writes the
 //! bytes of an uninterrupted one (the checkpoint holds the device's targets and optimiser
 //! state, read back before it is written); `--seeds 1-2` batches two seeds in one process,
-//! each writing the bytes of its run alone. R3L's backward agent, which learns a reward
-//! model, stays on the CPU and says so.
+//! each writing the bytes of its run alone, interrupted and resumed or not. R3L's backward
+//! agent, which learns a reward model, stays on the CPU and says so.
 //!
 //! Needs a GPU adapter, software ones included. Without one the tests print why and pass —
 //! unless `RISC_REQUIRE_GPU=1` (the README's test command sets it after installing
@@ -98,21 +98,7 @@ fn a_gpu_run_is_reproducible_and_resumes_to_the_same_bytes() {
 
     // Ctrl-C after the first checkpoint, then resume.
     let c = scratch("c");
-    let mut child = train(&c, "risc").spawn().expect("spawns");
-    let t0 = Instant::now();
-    while !c.join("checkpoint.bin").exists() {
-        assert!(
-            t0.elapsed() < Duration::from_secs(120),
-            "no checkpoint appeared"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .expect("kill -INT");
-    assert!(status.success());
-    let _ = child.wait();
+    interrupt_after_checkpoints(train(&c, "risc"), &[c.clone()]);
     let mut resume = Command::new(env!("CARGO_BIN_EXE_risc"));
     resume
         .stdin(Stdio::null())
@@ -134,9 +120,39 @@ fn a_gpu_run_is_reproducible_and_resumes_to_the_same_bytes() {
     );
     same_files(&a, &m.join("point-mass-risc-s2"));
     assert!(m.join("point-mass-risc-s1/summary.json").exists());
-    for d in [a, b, c, m] {
+
+    // The batched seeds, Ctrl-C after their first checkpoints and the command rerun: each
+    // seed's replay now holds what its own phases gave each agent, yet they share tapes.
+    let r = scratch("seeds-resumed");
+    let seeds = ["point-mass-risc-s1", "point-mass-risc-s2"].map(|s| r.join(s));
+    interrupt_after_checkpoints(train_seeds(&r, "risc", &["--seeds", "1-2"]), &seeds);
+    let out = run(train_seeds(&r, "risc", &["--seeds", "1-2"])).expect("the adapter");
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(log.contains("resuming from its checkpoint"), "{log}");
+    same_files(&a, &seeds[1]);
+    same_files(&m.join("point-mass-risc-s1"), &seeds[0]);
+    for d in [a, b, c, m, r] {
         let _ = std::fs::remove_dir_all(d);
     }
+}
+
+/// Spawns `c` and sends it Ctrl-C once every run directory of `dirs` holds a checkpoint.
+fn interrupt_after_checkpoints(mut c: Command, dirs: &[PathBuf]) {
+    let mut child = c.spawn().expect("spawns");
+    let t0 = Instant::now();
+    while !dirs.iter().all(|d| d.join("checkpoint.bin").exists()) {
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no checkpoint appeared"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill -INT");
+    assert!(status.success());
+    let _ = child.wait();
 }
 
 #[test]

@@ -523,8 +523,10 @@ impl Controller<SacTask> {
     /// The training tape of each agent (forward, then backward) that can train on a device,
     /// `None` for one that stays on the CPU (the agents of MEDAL's and R3L's backward
     /// direction, which learn a reward model). The device's replay holds every transition
-    /// the run can store, as the CPU's does. Runs of one config but their seeds have the
-    /// same tapes, so `K` of them can share one runner of `K` slots per agent.
+    /// the run can store, as the CPU's does: every demonstration and every train step, so
+    /// that runs of one config but their seeds have the same tapes at any step (a resumed
+    /// seed's replay holds what its own phases gave each agent), and `K` of them can share
+    /// one runner of `K` slots per agent.
     ///
     /// # Errors
     /// [`Error::Config`] for an agent a tape does not cover.
@@ -533,7 +535,7 @@ impl Controller<SacTask> {
             Relabel::None => 0,
             Relabel::Hindsight => self.config().vaprl.relabel_goals as u64,
         };
-        let steps = self.config().train_steps;
+        let transitions = self.demo_transitions() + self.config().train_steps;
         let agents = std::iter::once(self.forward_agent()).chain(self.backward_agent());
         agents
             .map(|agent| {
@@ -541,7 +543,7 @@ impl Controller<SacTask> {
                     return Ok(None);
                 }
                 let capacity = agent.replay().capacity() as u64;
-                let rows = capacity.min((agent.replay().len() as u64 + steps) * copies);
+                let rows = capacity.min(transitions * copies);
                 SacTape::new(agent, rows as usize).map(Some)
             })
             .collect()
