@@ -98,7 +98,7 @@ fn a_gpu_run_is_reproducible_and_resumes_to_the_same_bytes() {
 
     // Ctrl-C after the first checkpoint, then resume.
     let c = scratch("c");
-    interrupt_after_checkpoints(train(&c, "risc"), &[c.clone()]);
+    interrupt_after_checkpoints(train(&c, "risc"), std::slice::from_ref(&c));
     let mut resume = Command::new(env!("CARGO_BIN_EXE_risc"));
     resume
         .stdin(Stdio::null())
