@@ -10,11 +10,13 @@
 //! the reward is sparse), evaluation starts at the task's start state.
 #![allow(clippy::unwrap_used)]
 
+#[path = "common/point_mass.rs"]
+mod episodes;
+
+use episodes::{Episodes, HORIZON};
 use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTransition};
 use risc::env::point_mass::{self, PointMass};
-use risc::seed::{Rng, SeedStream};
-
-const HORIZON: usize = 50;
+use risc::seed::SeedStream;
 
 fn config() -> SacConfig {
     SacConfig {
@@ -40,57 +42,11 @@ fn new_agent(seeds: &SeedStream) -> SacAgent {
     SacAgent::new(&config(), dims, seeds, "forward").unwrap()
 }
 
-/// The episodic loop: a goal drawn per episode, a start drawn uniformly in the box;
-/// an episode ends on success (terminated) or after `HORIZON` steps (truncated).
-struct Episodes {
-    env: PointMass,
-    env_rng: Rng,
-    goal_rng: Rng,
-    goal: [f32; 2],
-    step_in_episode: usize,
-    episodes: usize,
-}
-
-impl Episodes {
-    fn new(seeds: &SeedStream) -> Self {
-        let d = PointMass::default();
-        Self {
-            env: PointMass::new(d.start(), d.goals().to_vec(), 1.0),
-            env_rng: seeds.rng("env"),
-            goal_rng: seeds.rng("goals"),
-            goal: [0.0; 2],
-            step_in_episode: HORIZON,
-            episodes: 0,
-        }
-    }
-
-    fn run(&mut self, agent: &mut SacAgent, steps: usize) {
-        for _ in 0..steps {
-            if self.step_in_episode == HORIZON {
-                self.goal = self.env.sample_goal(&mut self.goal_rng);
-                self.env.reset(&mut self.env_rng);
-                self.step_in_episode = 0;
-                self.episodes += 1;
-            }
-            let (obs, goal) = (self.env.position(), self.goal);
-            let action = agent.act(&obs, &goal);
-            let next = self.env.step(&action);
-            self.step_in_episode += 1;
-            let terminated = point_mass::success(&next, &goal);
-            let truncated = !terminated && self.step_in_episode == HORIZON;
-            agent.update(SacTransition {
-                obs: obs.to_vec(),
-                goal: goal.to_vec(),
-                action,
-                reward: point_mass::reward(&next, &goal),
-                next_obs: next.to_vec(),
-                terminated,
-                truncated,
-            });
-            if terminated {
-                self.step_in_episode = HORIZON;
-            }
-        }
+/// Trains `agent` on `steps` steps of the episodic loop.
+fn run(episodes: &mut Episodes, agent: &mut SacAgent, steps: usize) {
+    for _ in 0..steps {
+        let tr = episodes.step(|obs, goal| agent.act(obs, goal));
+        agent.update(tr);
     }
 }
 
@@ -132,7 +88,7 @@ fn sac_reaches_every_goal_and_its_success_critic_tracks_discounted_success() {
     let mut agent = new_agent(&seeds);
     let mut episodes = Episodes::new(&seeds);
     let t0 = std::time::Instant::now();
-    episodes.run(&mut agent, 16_000);
+    run(&mut episodes, &mut agent, 16_000);
     println!(
         "16000 steps ({} episodes) in {:.1}s, α = {:.3}",
         episodes.episodes,
@@ -185,7 +141,7 @@ fn same_seed_same_parameters_also_through_a_checkpoint() {
         let mut agent = new_agent(&seeds);
         let mut episodes = Episodes::new(&seeds);
         for &n in steps {
-            episodes.run(&mut agent, n);
+            run(&mut episodes, &mut agent, n);
             // A checkpoint round trip between the legs.
             let bytes = bincode::serialize(&agent).unwrap();
             agent = bincode::deserialize(&bytes).unwrap();
@@ -249,10 +205,10 @@ fn random_actions_until_learning_then_policy_samples() {
     let seeds = SeedStream::new(8);
     let mut agent = new_agent(&seeds);
     let mut episodes = Episodes::new(&seeds);
-    episodes.run(&mut agent, 500);
+    run(&mut episodes, &mut agent, 500);
     assert!(!agent.is_learning());
     let before = agent.actor_params().to_vec();
-    episodes.run(&mut agent, 1);
+    run(&mut episodes, &mut agent, 1);
     // Update call 501 is the first gradient step.
     assert!(agent.is_learning());
     assert_ne!(agent.actor_params(), &before[..]);
@@ -276,7 +232,7 @@ fn macs_per_update_counts_every_gemm_of_an_update() {
     let seeds = SeedStream::new(9);
     let mut agent = new_agent(&seeds);
     let mut episodes = Episodes::new(&seeds);
-    episodes.run(&mut agent, 501);
+    run(&mut episodes, &mut agent, 501);
     assert!(agent.is_learning());
     let tr = agent.replay().items()[0].clone();
     let before = risc::nn::gemm::macs_done();

@@ -12,9 +12,12 @@
 #![cfg(not(target_arch = "wasm32"))]
 #![allow(clippy::unwrap_used)]
 
+#[path = "common/point_mass.rs"]
+mod episodes;
 #[path = "common/gpu.rs"]
 mod gpu;
 
+use episodes::Episodes;
 use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTape, SacTransition, SacUpdateStats};
 use risc::compute::{CpuTape, GpuOptions, GpuTape, SharedTape, TapeRunner};
 use risc::seed::SeedStream;
@@ -253,38 +256,11 @@ fn point_mass_drift(
     pairs: &mut [(SacAgent, &mut dyn TapeRunner)],
     updates: usize,
 ) -> Vec<[f32; 4]> {
-    use risc::env::point_mass::{self, PointMass};
-    const HORIZON: usize = 50;
-    let seeds = SeedStream::new(9);
-    let d = PointMass::default();
-    let mut env = PointMass::new(d.start(), d.goals().to_vec(), 1.0);
-    let (mut env_rng, mut goal_rng) = (seeds.rng("env"), seeds.rng("goals"));
-    let (mut goal, mut t, mut done) = ([0.0; 2], HORIZON, 0);
-    let mut steps = vec![0; pairs.len()];
+    let mut episodes = Episodes::new(&SeedStream::new(9));
+    let (mut steps, mut done) = (vec![0; pairs.len()], 0);
     let mut worst = vec![[0.0f32; 4]; pairs.len()];
     while done < updates {
-        if t == HORIZON {
-            goal = env.sample_goal(&mut goal_rng);
-            env.reset(&mut env_rng);
-            t = 0;
-        }
-        let obs = env.position();
-        let action = cpu.act(&obs, &goal);
-        let next = env.step(&action);
-        t += 1;
-        let terminated = point_mass::success(&next, &goal);
-        let tr = SacTransition {
-            obs: obs.to_vec(),
-            goal: goal.to_vec(),
-            action,
-            reward: point_mass::reward(&next, &goal),
-            next_obs: next.to_vec(),
-            terminated,
-            truncated: !terminated && t == HORIZON,
-        };
-        if terminated {
-            t = HORIZON;
-        }
+        let tr = episodes.step(|obs, goal| cpu.act(obs, goal));
         let u = cpu.update(tr.clone());
         for ((agent, runner), n) in pairs.iter_mut().zip(&mut steps) {
             tape.update(agent, tr.clone(), &mut **runner, 0, n).unwrap();
