@@ -13,33 +13,13 @@
 #[path = "common/point_mass.rs"]
 mod episodes;
 
-use episodes::{Episodes, HORIZON};
+use episodes::{DIMS, Episodes, HORIZON, sac_config};
 use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTransition};
 use risc::env::point_mass::{self, PointMass};
 use risc::seed::SeedStream;
 
-fn config() -> SacConfig {
-    SacConfig {
-        hidden_units: vec![64, 64],
-        batch_size: 64,
-        min_replay_history: 500,
-        replay_capacity: 100_000,
-        discount_rate: 0.95,
-        actor_lr: 1e-3,
-        critic_lr: 1e-3,
-        success_critic_lr: 1e-3,
-        alpha_lr: 1e-3,
-        ..SacConfig::default()
-    }
-}
-
 fn new_agent(seeds: &SeedStream) -> SacAgent {
-    let dims = SacDims {
-        obs: 2,
-        goal: 2,
-        action: 2,
-    };
-    SacAgent::new(&config(), dims, seeds, "forward").unwrap()
+    SacAgent::new(&sac_config(), DIMS, seeds, "forward").unwrap()
 }
 
 /// Trains `agent` on `steps` steps of the episodic loop.

@@ -288,23 +288,11 @@ fn point_mass_drift(
 #[test]
 fn a_thousand_point_mass_updates_on_the_gpu_part_from_the_cpu_as_a_1_ulp_change_does() {
     let config = SacConfig {
-        hidden_units: vec![64, 64],
-        batch_size: 64,
         min_replay_history: 100,
         replay_capacity: 600,
-        discount_rate: 0.95,
-        actor_lr: 1e-3,
-        critic_lr: 1e-3,
-        success_critic_lr: 1e-3,
-        alpha_lr: 1e-3,
-        ..SacConfig::default()
+        ..episodes::sac_config()
     };
-    let dims = SacDims {
-        obs: 2,
-        goal: 2,
-        action: 2,
-    };
-    let cpu = SacAgent::new(&config, dims, &SeedStream::new(4), "forward").unwrap();
+    let cpu = SacAgent::new(&config, episodes::DIMS, &SeedStream::new(4), "forward").unwrap();
     let tape = SacTape::new(&cpu, config.replay_capacity).unwrap();
     let Some(mut g) = gpu(&tape, 1) else { return };
     tape.load(&cpu, &mut g, 0).unwrap();

@@ -2,12 +2,36 @@
 //! episodes;` in each): a goal drawn per episode and a start drawn uniformly in the box;
 //! an episode ends on success (terminated) or after [`HORIZON`] steps (truncated).
 
-use risc::agent::sac::SacTransition;
+use risc::agent::sac::{SacConfig, SacDims, SacTransition};
 use risc::env::point_mass::{self, PointMass};
 use risc::seed::{Rng, SeedStream};
 
 /// The most steps of an episode.
 pub const HORIZON: usize = 50;
+
+/// The task's SAC shapes: a 2-D position, a 2-D goal, a 2-D action.
+pub const DIMS: SacDims = SacDims {
+    obs: 2,
+    goal: 2,
+    action: 2,
+};
+
+/// The SAC config that learns the task within seconds (`tests/sac_learns_point_mass.rs`
+/// says why each value departs from the paper's).
+pub fn sac_config() -> SacConfig {
+    SacConfig {
+        hidden_units: vec![64, 64],
+        batch_size: 64,
+        min_replay_history: 500,
+        replay_capacity: 100_000,
+        discount_rate: 0.95,
+        actor_lr: 1e-3,
+        critic_lr: 1e-3,
+        success_critic_lr: 1e-3,
+        alpha_lr: 1e-3,
+        ..SacConfig::default()
+    }
+}
 
 /// The loop's env, its two streams (`env`, `goals` of the seed) and where it stands.
 pub struct Episodes {
