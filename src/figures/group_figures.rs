@@ -33,6 +33,7 @@ pub const PROGRESS_SEED: u64 = 0;
 pub(super) fn bootstrap_rng(name: &str) -> crate::seed::Rng {
     SeedStream::new(PROGRESS_SEED).rng(&format!("report/{name}"))
 }
+
 /// Evaluations averaged for a score (the paper's `num_to_average`).
 const LAST_N: usize = 5;
 /// The optimal-Q gap windows `(label, low, high)` compared with the paper, steps in
