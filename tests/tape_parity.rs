@@ -2,7 +2,8 @@
 //! bit for bit on the CPU lowering (`compute::CpuTape`, the same `nn` functions), and within
 //! stated tolerances on the WGSL lowering (`compute::GpuTape`, lavapipe in CI), for every
 //! parameter, every target, every Adam moment, `log α` and the losses, after one update and
-//! after many; `K` seeds batched in one tape give the same bits as each seed alone; and a
+//! after many; `K` seeds batched in one tape give the same bits as each seed alone; a whole
+//! tabletop run through the device path on the CPU lowering is the CPU run bit for bit; and a
 //! live point-mass run on the GPU parts from the CPU's no further than a 1-ulp change does.
 //!
 //! Needs a GPU adapter for the GPU half, software ones included. Without one the GPU tests
@@ -20,6 +21,8 @@ mod gpu;
 use episodes::Episodes;
 use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTape, SacTransition, SacUpdateStats};
 use risc::compute::{CpuTape, GpuOptions, GpuTape, SharedTape, TapeRunner};
+use risc::config::{ConfigSources, EnvName, ExperimentConfig};
+use risc::run::ContinuousTrainer;
 use risc::seed::SeedStream;
 use std::sync::Arc;
 use std::time::Duration;
@@ -149,6 +152,81 @@ fn the_cpu_tape_is_the_cpu_update_bit_for_bit() {
 }
 
 /// The largest `|gpu − cpu| / (ABS_FLOOR + |cpu|)` over `want`.
+/// A small tabletop run (the EARL demos in its replay, one agent for both directions,
+/// the success critic switching): [`the_device_path_on_the_cpu_tape_is_the_cpu_run_bit_for_bit`].
+fn small_tabletop(steps: u64) -> ExperimentConfig {
+    ExperimentConfig::resolve(&ConfigSources {
+        env: Some(EnvName::Tabletop),
+        train_steps: Some(steps),
+        sets: vec![
+            "sac.min_replay_history=200".into(),
+            "sac.hidden_units=[16, 16]".into(),
+            "sac.batch_size=16".into(),
+            "sac.trunk_dim=8".into(),
+            "test_frequency=250".into(),
+            "test_episodes=3".into(),
+            "test_max_steps=40".into(),
+            "train_horizon=300".into(),
+        ],
+        ..Default::default()
+    })
+    .unwrap()
+}
+
+/// Every phase end and evaluation of `t` up to step `until`, as their CSV lines.
+fn transcript(t: &mut ContinuousTrainer, until: u64) -> String {
+    let mut out = String::new();
+    while t.steps_done() < until {
+        let r = t.step();
+        if let Some(p) = r.phase_end {
+            out.push_str(&p.csv());
+        }
+        if let Some(e) = r.eval {
+            out.push_str(&e.csv());
+        }
+    }
+    out
+}
+
+/// A whole run whose agents train through the device path (`Controller::training_tapes`,
+/// `SacAgent::train_on`: the device replay and its row count, deferred steps, read-backs
+/// before acting, switching and evaluating) on the CPU lowering writes the plain CPU
+/// run's phases and evaluations bit for bit. So a GPU run differs from its CPU twin only
+/// by the WGSL lowering's rounding, never by the host's bookkeeping.
+#[test]
+fn the_device_path_on_the_cpu_tape_is_the_cpu_run_bit_for_bit() {
+    let cfg = small_tabletop(1_200);
+    let cpu = transcript(&mut ContinuousTrainer::new(cfg.clone()).unwrap(), 1_200);
+    let mut dev = ContinuousTrainer::new(cfg).unwrap();
+    let tapes: Vec<_> = dev
+        .training_tapes()
+        .unwrap()
+        .into_iter()
+        .map(|t| {
+            let runner = CpuTape::new(t.unwrap().tape, 1).unwrap();
+            let shared = SharedTape::new(Box::new(runner), Duration::ZERO).unwrap();
+            Some((Arc::new(shared), 0))
+        })
+        .collect();
+    assert_eq!(
+        tapes.len(),
+        1,
+        "RISC's one agent, shared by both directions"
+    );
+    dev.train_on_tapes(&tapes).unwrap();
+    let on_tape = transcript(&mut dev, 1_200);
+    assert!(
+        cpu.lines().filter(|l| l.contains("forward")).count() > 2,
+        "a run of several phases: {cpu}"
+    );
+    assert_eq!(
+        cpu.lines().filter(|l| !l.contains("ward")).count(),
+        4,
+        "evaluations at 250, 500, 750 and 1 000: {cpu}"
+    );
+    assert_eq!(cpu, on_tape, "the device path on the CPU tape");
+}
+
 fn max_rel(want: &[f32], got: &[f32]) -> f32 {
     want.iter()
         .zip(got)
