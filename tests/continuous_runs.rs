@@ -4,45 +4,16 @@
 //! EARL demos in the replay; and RISC learns the point mass within seconds.
 #![allow(clippy::unwrap_used)]
 
+#[path = "common/continuous.rs"]
+mod continuous;
+
+use continuous::{small, transcript};
 use risc::config::{ConfigSources, EnvName, ExperimentConfig};
 use risc::metrics::FileOffsets;
 use risc::run::{ContinuousTrainer, load_checkpoint_as, save_checkpoint};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn small(env: EnvName, steps: u64) -> ExperimentConfig {
-    ExperimentConfig::resolve(&ConfigSources {
-        env: Some(env),
-        train_steps: Some(steps),
-        sets: vec![
-            "sac.min_replay_history=200".into(),
-            "sac.hidden_units=[16, 16]".into(),
-            "sac.batch_size=16".into(),
-            "sac.trunk_dim=8".into(),
-            "test_frequency=250".into(),
-            "test_episodes=3".into(),
-            "test_max_steps=40".into(),
-            "train_horizon=400".into(),
-        ],
-        ..Default::default()
-    })
-    .unwrap()
-}
-
-fn transcript(t: &mut ContinuousTrainer, until: u64) -> String {
-    let mut out = String::new();
-    while t.steps_done() < until {
-        let r = t.step();
-        if let Some(p) = r.phase_end {
-            out.push_str(&p.csv());
-        }
-        if let Some(e) = r.eval {
-            out.push_str(&e.csv());
-        }
-    }
-    out
-}
 
 #[test]
 fn same_seed_same_bytes_also_across_a_checkpoint() {

@@ -13,15 +13,18 @@
 #![cfg(not(target_arch = "wasm32"))]
 #![allow(clippy::unwrap_used)]
 
+#[path = "common/continuous.rs"]
+mod continuous;
 #[path = "common/point_mass.rs"]
 mod episodes;
 #[path = "common/gpu.rs"]
 mod gpu;
 
+use continuous::{small, transcript};
 use episodes::Episodes;
 use risc::agent::sac::{SacAgent, SacConfig, SacDims, SacTape, SacTransition, SacUpdateStats};
 use risc::compute::{CpuTape, GpuOptions, GpuTape, SharedTape, TapeRunner};
-use risc::config::{ConfigSources, EnvName, ExperimentConfig};
+use risc::config::EnvName;
 use risc::run::ContinuousTrainer;
 use risc::seed::SeedStream;
 use std::sync::Arc;
@@ -152,42 +155,6 @@ fn the_cpu_tape_is_the_cpu_update_bit_for_bit() {
 }
 
 /// The largest `|gpu − cpu| / (ABS_FLOOR + |cpu|)` over `want`.
-/// A small tabletop run (the EARL demos in its replay, one agent for both directions,
-/// the success critic switching): [`the_device_path_on_the_cpu_tape_is_the_cpu_run_bit_for_bit`].
-fn small_tabletop(steps: u64) -> ExperimentConfig {
-    ExperimentConfig::resolve(&ConfigSources {
-        env: Some(EnvName::Tabletop),
-        train_steps: Some(steps),
-        sets: vec![
-            "sac.min_replay_history=200".into(),
-            "sac.hidden_units=[16, 16]".into(),
-            "sac.batch_size=16".into(),
-            "sac.trunk_dim=8".into(),
-            "test_frequency=250".into(),
-            "test_episodes=3".into(),
-            "test_max_steps=40".into(),
-            "train_horizon=300".into(),
-        ],
-        ..Default::default()
-    })
-    .unwrap()
-}
-
-/// Every phase end and evaluation of `t` up to step `until`, as their CSV lines.
-fn transcript(t: &mut ContinuousTrainer, until: u64) -> String {
-    let mut out = String::new();
-    while t.steps_done() < until {
-        let r = t.step();
-        if let Some(p) = r.phase_end {
-            out.push_str(&p.csv());
-        }
-        if let Some(e) = r.eval {
-            out.push_str(&e.csv());
-        }
-    }
-    out
-}
-
 /// A whole run whose agents train through the device path (`Controller::training_tapes`,
 /// `SacAgent::train_on`: the device replay and its row count, deferred steps, read-backs
 /// before acting, switching and evaluating) on the CPU lowering writes the plain CPU
@@ -195,7 +162,9 @@ fn transcript(t: &mut ContinuousTrainer, until: u64) -> String {
 /// by the WGSL lowering's rounding, never by the host's bookkeeping.
 #[test]
 fn the_device_path_on_the_cpu_tape_is_the_cpu_run_bit_for_bit() {
-    let cfg = small_tabletop(1_200);
+    // A small tabletop run: the EARL demos in its replay, one agent for both directions,
+    // the success critic switching.
+    let cfg = small(EnvName::Tabletop, 1_200);
     let cpu = transcript(&mut ContinuousTrainer::new(cfg.clone()).unwrap(), 1_200);
     let mut dev = ContinuousTrainer::new(cfg).unwrap();
     let tapes: Vec<_> = dev
