@@ -154,7 +154,6 @@ fn the_cpu_tape_is_the_cpu_update_bit_for_bit() {
     }
 }
 
-/// The largest `|gpu − cpu| / (ABS_FLOOR + |cpu|)` over `want`.
 /// A whole run whose agents train through the device path (`Controller::training_tapes`,
 /// `SacAgent::train_on`: the device replay and its row count, deferred steps, read-backs
 /// before acting, switching and evaluating) on the CPU lowering writes the plain CPU
@@ -196,6 +195,7 @@ fn the_device_path_on_the_cpu_tape_is_the_cpu_run_bit_for_bit() {
     assert_eq!(cpu, on_tape, "the device path on the CPU tape");
 }
 
+/// The largest `|gpu − cpu| / (ABS_FLOOR + |cpu|)` over `want`.
 fn max_rel(want: &[f32], got: &[f32]) -> f32 {
     want.iter()
         .zip(got)
