@@ -2,7 +2,8 @@
 //! a training tape, `agent::sac::tape`): the run says where each agent trains, two runs of
 //! one seed write the same bytes, and a run interrupted with Ctrl-C and resumed writes the
 //! bytes of an uninterrupted one (the checkpoint holds the device's targets and optimiser
-//! state, read back before it is written); `--seeds 1-2` batches two seeds in one process,
+//! state, read back before it is written), on the GPU without being told again
+//! (`devices.toml`), or on the CPU when told, which is recorded; `--seeds 1-2` batches two seeds in one process,
 //! each writing the bytes of its run alone, interrupted and resumed or not. R3L's backward
 //! agent, which learns a reward model, stays on the CPU and says so.
 //!
@@ -42,9 +43,10 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn train(dir: &Path, method: &str) -> Command {
-    train_seeds(dir, method, &["--seed", "2"])
+    train_seeds(dir, method, &["--seed", "2", "--device", "gpu"])
 }
 
+/// `risc train` of the point-mass with `seeds` (and any other arguments) into `dir`.
 fn train_seeds(dir: &Path, method: &str, seeds: &[&str]) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_risc"));
     c.stdin(Stdio::null())
@@ -53,7 +55,7 @@ fn train_seeds(dir: &Path, method: &str, seeds: &[&str]) -> Command {
         .env("RUST_LOG", "info")
         .args(["train", "--env", "point-mass", "--method", method])
         .args(seeds)
-        .args(["--steps", "600", "--device", "gpu", "--out"])
+        .args(["--steps", "600", "--out"])
         .arg(dir)
         .args(SMALL);
     c
@@ -96,23 +98,36 @@ fn a_gpu_run_is_reproducible_and_resumes_to_the_same_bytes() {
     run(train(&b, "risc"));
     same_files(&a, &b);
 
-    // Ctrl-C after the first checkpoint, then resume.
+    // Ctrl-C after the first checkpoint, then the command the interrupted run prints
+    // (no `--device`): it continues on the GPU, as its devices.toml says.
     let c = scratch("c");
     interrupt_after_checkpoints(train(&c, "risc"), std::slice::from_ref(&c));
-    let mut resume = Command::new(env!("CARGO_BIN_EXE_risc"));
-    resume
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .args(["train", "--device", "gpu", "--resume"])
-        .arg(&c);
-    run(resume);
+    let out = run(resume(&c, &[])).expect("the adapter of the first run");
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(log.contains("continuing on the GPU"), "{log}");
     same_files(&a, &c);
+    let devices = std::fs::read_to_string(c.join("devices.toml")).expect("devices.toml");
+    assert_eq!(devices.matches("[[segment]]").count(), 1, "{devices}");
+    assert!(devices.contains("step = 0\nagents = [\"gpu"), "{devices}");
+
+    // Moved to the CPU on request: warned about, and recorded from the checkpoint's step.
+    let d = scratch("d");
+    interrupt_after_checkpoints(train(&d, "risc"), std::slice::from_ref(&d));
+    let out = run(resume(&d, &["--device", "cpu"])).expect("the adapter");
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(log.contains("continues it on the CPU"), "{log}");
+    let devices = std::fs::read_to_string(d.join("devices.toml")).expect("devices.toml");
+    assert_eq!(devices.matches("[[segment]]").count(), 2, "{devices}");
+    assert!(devices.ends_with("agents = [\"cpu\"]\n"), "{devices}");
 
     // Seeds 1 and 2 batched in one process: seed 2 writes the bytes of its run alone.
     let m = scratch("seeds");
-    let out =
-        run(train_seeds(&m, "risc", &["--seeds", "1-2"])).expect("the adapter of the first run");
+    let out = run(train_seeds(
+        &m,
+        "risc",
+        &["--seeds", "1-2", "--device", "gpu"],
+    ))
+    .expect("the adapter of the first run");
     let log = String::from_utf8_lossy(&out.stderr);
     assert!(
         log.contains("the forward agents of the 2 seeds train on gpu"),
@@ -125,15 +140,31 @@ fn a_gpu_run_is_reproducible_and_resumes_to_the_same_bytes() {
     // seed's replay now holds what its own phases gave each agent, yet they share tapes.
     let r = scratch("seeds-resumed");
     let seeds = ["point-mass-risc-s1", "point-mass-risc-s2"].map(|s| r.join(s));
-    interrupt_after_checkpoints(train_seeds(&r, "risc", &["--seeds", "1-2"]), &seeds);
-    let out = run(train_seeds(&r, "risc", &["--seeds", "1-2"])).expect("the adapter");
+    let batched = ["--seeds", "1-2", "--device", "gpu"];
+    interrupt_after_checkpoints(train_seeds(&r, "risc", &batched), &seeds);
+    // Rerun without `--device`: both seeds' devices.toml say the GPU.
+    let out = run(train_seeds(&r, "risc", &batched[..2])).expect("the adapter");
     let log = String::from_utf8_lossy(&out.stderr);
     assert!(log.contains("resuming from its checkpoint"), "{log}");
+    assert!(log.contains("continuing on the GPU"), "{log}");
     same_files(&a, &seeds[1]);
     same_files(&m.join("point-mass-risc-s1"), &seeds[0]);
-    for d in [a, b, c, m, r] {
-        let _ = std::fs::remove_dir_all(d);
+    for x in [a, b, c, d, m, r] {
+        let _ = std::fs::remove_dir_all(x);
     }
+}
+
+/// `risc train --resume dir` with `args`, logging at `info`.
+fn resume(dir: &Path, args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_risc"));
+    c.stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .env("RUST_LOG", "info")
+        .args(["train", "--resume"])
+        .arg(dir)
+        .args(args);
+    c
 }
 
 /// Spawns `c` and sends it Ctrl-C once every run directory of `dirs` holds a checkpoint.

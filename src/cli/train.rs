@@ -4,7 +4,7 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use risc::compute::{DevicePref, GpuEvaluator, GpuOptions, QEvaluator};
 use risc::config::{ConfigSources, EnvName, ExperimentConfig, Method};
-use risc::metrics::{Outcome, RunDir};
+use risc::metrics::{DEVICES_FILE, Outcome, RunDir, TrainingDevices};
 use risc::run::Run;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -61,8 +61,10 @@ pub struct TrainArgs {
     /// a hardware GPU when one exists, `gpu` any adapter (software ones included), `cpu`
     /// the agents' own networks. With `gpu`, a continuous task's SAC agents also train
     /// there (their update as one WGSL program); `auto` and `cpu` train on the CPU.
-    #[arg(long, value_parser = super::device_parser(), default_value = "auto")]
-    pub device: DevicePref,
+    /// Default: `auto`, except that a resumed run whose `devices.toml` says it trained on
+    /// the GPU continues there.
+    #[arg(long, value_parser = super::device_parser())]
+    pub device: Option<DevicePref>,
     /// Several seeds in one process (`0-7`, `0,3,5`), each its own ordinary run directory
     /// `<out>/<env>-<method>-s<seed>` (default out: `runs`), run side by side in threads;
     /// with `--device gpu` their SAC updates run batched, one dispatch per operation for
@@ -109,6 +111,7 @@ pub fn command(args: TrainArgs) -> Result<()> {
         return super::train_seeds::command(&src, &seeds, out, stop, threads, device);
     }
     let (outcome, dir) = if let Some(dir) = resume_dir {
+        let device = resumed_device(&dir, device)?;
         (resume(&dir, stop, threads, device)?, dir)
     } else {
         let file = read_config(config.as_deref())?;
@@ -128,6 +131,7 @@ pub fn command(args: TrainArgs) -> Result<()> {
             return Ok(());
         }
         let dir = out.unwrap_or_else(|| default_dir(&cfg));
+        let device = device.unwrap_or_default();
         (start(cfg, &dir, stop, threads, device)?, dir)
     };
     match outcome {
@@ -182,6 +186,39 @@ pub fn resume(
         eprintln!("{} is already finished", dir.display());
     }
     drive(run_dir, &stop, threads, device)
+}
+
+/// The device a resumed run in `dir` continues on: `asked`, else the GPU when its
+/// `devices.toml` says it was training there, else `auto` (see [`TrainingDevices`]).
+/// Moving a GPU run to the CPU on request is allowed and warned about.
+///
+/// # Errors
+/// A `devices.toml` that is not a record.
+pub fn resumed_device(dir: &Path, asked: Option<DevicePref>) -> Result<DevicePref> {
+    let record = TrainingDevices::read(dir)?;
+    let Some(gpu) = record.last().filter(|s| s.on_gpu()) else {
+        return Ok(asked.unwrap_or_default());
+    };
+    let (step, name) = (gpu.step, gpu.agents.join(", "));
+    match asked {
+        None => {
+            tracing::info!(
+                "{}: continuing on the GPU, where it has trained since step {step} \
+                 ({name}; {DEVICES_FILE}); `--device cpu` moves it to the CPU",
+                dir.display()
+            );
+            Ok(DevicePref::Gpu)
+        }
+        Some(DevicePref::Gpu) => Ok(DevicePref::Gpu),
+        Some(other) => {
+            tracing::warn!(
+                "{}: it has trained on the GPU since step {step} ({name}); `--device {other}` \
+                 continues it on the CPU, and {DEVICES_FILE} records the move",
+                dir.display()
+            );
+            Ok(other)
+        }
+    }
 }
 
 /// Exits with [`EXIT_BUSY`] when another live process holds the directory (the sweep

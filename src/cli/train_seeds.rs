@@ -5,7 +5,7 @@
 //! on the CPU. A seed's results do not depend on the others'
 //! (`tests/tape_parity.rs`: a slot's bits are its single-seed bits).
 
-use super::train::{Shown, busy_exits, prepare};
+use super::train::{Shown, busy_exits, prepare, resumed_device};
 use anyhow::{Context, Result};
 use indicatif::{MultiProgress, ProgressBar};
 use risc::compute::{DevicePref, GpuOptions, GpuTape, SharedTape};
@@ -94,6 +94,28 @@ fn share_gpu(runs: &mut [RunDir]) -> Result<()> {
     Ok(())
 }
 
+/// The device the seeds' runs train on: `asked`, else where the resumed ones were
+/// training ([`resumed_device`]; new runs follow them).
+///
+/// # Errors
+/// Resumed runs that were training on different devices, with none asked for.
+fn seeds_device(runs: &[RunDir], asked: Option<DevicePref>) -> Result<DevicePref> {
+    let mut found: Option<(DevicePref, &Path)> = None;
+    for r in runs.iter().filter(|r| r.run().steps_done() > 0) {
+        let d = resumed_device(r.dir(), asked)?;
+        match found {
+            Some((f, other)) if f != d => anyhow::bail!(
+                "{} continues on {d} and {} on {f} (each run's devices.toml): pass \
+                 `--device gpu` or `--device cpu` to choose for all the seeds",
+                r.dir().display(),
+                other.display()
+            ),
+            _ => found = Some((d, r.dir())),
+        }
+    }
+    Ok(found.map_or(asked.unwrap_or_default(), |(d, _)| d))
+}
+
 /// `risc train --seeds`: opens every seed's run, shares the GPU when asked, then drives the
 /// runs step by step in turn; fails if any run fails (after the others finish).
 ///
@@ -105,13 +127,14 @@ pub fn command(
     out: Option<PathBuf>,
     stop: Arc<AtomicBool>,
     threads: usize,
-    device: DevicePref,
+    device: Option<DevicePref>,
 ) -> Result<()> {
     let out = out.unwrap_or_else(|| PathBuf::from("runs"));
     let mut runs = seeds
         .iter()
         .map(|&s| open(src, s, &out))
         .collect::<Result<Vec<_>>>()?;
+    let device = seeds_device(&runs, device)?;
     if device == DevicePref::Gpu {
         for r in &mut runs {
             r.run_mut().set_threads(threads);

@@ -293,6 +293,17 @@ pub enum DevicePref {
     Gpu,
 }
 
+impl std::fmt::Display for DevicePref {
+    /// The name `--device` takes.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Auto => "auto",
+            Self::Cpu => "cpu",
+            Self::Gpu => "gpu",
+        })
+    }
+}
+
 impl std::str::FromStr for DevicePref {
     type Err = String;
 

@@ -5,11 +5,13 @@
 //! it), the metric files of [`RunFiles`], `checkpoint.bin` (every `checkpoint_frequency`
 //! steps, on a stop request, and at the end), the policy snapshots under `snapshots/`
 //! ([`crate::run::Snapshot`], every `snapshot_frequency` steps), `summary.json` once
-//! finished, and `run.lock` (the owner's PID) while a process drives it.
+//! finished, `devices.toml` once a GPU trained it ([`TrainingDevices`]), and `run.lock`
+//! (the owner's PID) while a process drives it.
 
 use super::process;
 use super::records::{Summary, Timing};
 use super::run_files::RunFiles;
+use super::training_devices::{DEVICES_FILE, TrainingDevices};
 use crate::config::ExperimentConfig;
 use crate::error::{Error, Result};
 use crate::run::{BUILD, Divergence, Run, StepReport, load_checkpoint, save_checkpoint};
@@ -36,6 +38,8 @@ pub struct Driving {
     cpu0: f64,
     step0: u64,
     updates0: u64,
+    /// Whether `devices.toml` has been brought up to date (`RunDir::note_devices`).
+    devices_noted: bool,
     done: Option<Outcome>,
 }
 
@@ -258,6 +262,7 @@ impl RunDir {
             cpu0: process::cpu_seconds(),
             step0: self.run.steps_done(),
             updates0: self.run.counters().updates,
+            devices_noted: false,
             done: None,
         }
     }
@@ -285,6 +290,10 @@ impl RunDir {
             let outcome = self.finish(driving)?;
             driving.done = Some(outcome);
             return Ok(driving.done.clone());
+        }
+        if !driving.devices_noted {
+            self.note_devices()?;
+            driving.devices_noted = true;
         }
         if stop.load(Ordering::SeqCst) {
             self.checkpoint()?;
@@ -318,6 +327,25 @@ impl RunDir {
             self.checkpoint()?;
         }
         Ok(None)
+    }
+
+    /// Brings `devices.toml` up to date with what the agents train on from this step on
+    /// ([`TrainingDevices`]); a run leaving the GPU for the CPU is warned about.
+    fn note_devices(&mut self) -> Result<()> {
+        let mut record = TrainingDevices::read(&self.dir)?;
+        let was_on_gpu = record.last().is_some_and(|s| s.on_gpu());
+        let step = self.run.steps_done();
+        if !record.note(step, self.run.trains_on()) {
+            return Ok(());
+        }
+        if was_on_gpu && !record.last().is_some_and(|s| s.on_gpu()) {
+            tracing::warn!(
+                dir = %self.dir.display(),
+                "its gradient steps ran on the GPU until now; from step {step} they run on \
+                 the CPU (recorded in {DEVICES_FILE})"
+            );
+        }
+        record.write(&self.dir)
     }
 
     /// The end of a run: the final evaluation, the summary, the last checkpoint.

@@ -47,6 +47,21 @@ impl Run {
         })
     }
 
+    /// What each agent's gradient steps run on (forward, then backward when separate): a
+    /// GPU tape's name, or [`crate::metrics::CPU`].
+    pub fn trains_on(&self) -> Vec<String> {
+        match self {
+            Run::Grid(_) => vec![crate::metrics::CPU.into()],
+            Run::Continuous(c) => std::iter::once(c.forward_agent())
+                .chain(c.backward_agent())
+                .map(|a| {
+                    a.device_name()
+                        .unwrap_or_else(|| crate::metrics::CPU.into())
+                })
+                .collect(),
+        }
+    }
+
     /// The family's name as checkpoints record it (`"four-rooms"`, `"continuous"`).
     pub fn kind(&self) -> &'static str {
         fn kind<T: Task>(_: &Controller<T>) -> &'static str {
