@@ -115,7 +115,7 @@ fn a_gpu_run_is_reproducible_and_resumes_to_the_same_bytes() {
     interrupt_after_checkpoints(train(&d, "risc"), std::slice::from_ref(&d));
     let out = run(resume(&d, &["--device", "cpu"])).expect("the adapter");
     let log = String::from_utf8_lossy(&out.stderr);
-    assert!(log.contains("continues it on the CPU"), "{log}");
+    assert!(log.contains("they run on the CPU"), "{log}");
     let devices = std::fs::read_to_string(d.join("devices.toml")).expect("devices.toml");
     assert_eq!(devices.matches("[[segment]]").count(), 2, "{devices}");
     assert!(devices.ends_with("agents = [\"cpu\"]\n"), "{devices}");

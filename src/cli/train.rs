@@ -189,36 +189,27 @@ pub fn resume(
 }
 
 /// The device a resumed run in `dir` continues on: `asked`, else the GPU when its
-/// `devices.toml` says it was training there, else `auto` (see [`TrainingDevices`]).
-/// Moving a GPU run to the CPU on request is allowed and warned about.
+/// `devices.toml` says it was training there, else `auto` (see [`TrainingDevices`]). A run
+/// that `asked` moves off the GPU is warned about, and recorded, when it starts driving.
 ///
 /// # Errors
 /// A `devices.toml` that is not a record.
 pub fn resumed_device(dir: &Path, asked: Option<DevicePref>) -> Result<DevicePref> {
+    if let Some(d) = asked {
+        return Ok(d);
+    }
     let record = TrainingDevices::read(dir)?;
     let Some(gpu) = record.last().filter(|s| s.on_gpu()) else {
-        return Ok(asked.unwrap_or_default());
+        return Ok(DevicePref::Auto);
     };
-    let (step, name) = (gpu.step, gpu.agents.join(", "));
-    match asked {
-        None => {
-            tracing::info!(
-                "{}: continuing on the GPU, where it has trained since step {step} \
-                 ({name}; {DEVICES_FILE}); `--device cpu` moves it to the CPU",
-                dir.display()
-            );
-            Ok(DevicePref::Gpu)
-        }
-        Some(DevicePref::Gpu) => Ok(DevicePref::Gpu),
-        Some(other) => {
-            tracing::warn!(
-                "{}: it has trained on the GPU since step {step} ({name}); `--device {other}` \
-                 continues it on the CPU, and {DEVICES_FILE} records the move",
-                dir.display()
-            );
-            Ok(other)
-        }
-    }
+    tracing::info!(
+        "{}: continuing on the GPU, where it has trained since step {} ({}; {DEVICES_FILE}); \
+         `--device cpu` moves it to the CPU",
+        dir.display(),
+        gpu.step,
+        gpu.agents.join(", ")
+    );
+    Ok(DevicePref::Gpu)
 }
 
 /// Exits with [`EXIT_BUSY`] when another live process holds the directory (the sweep

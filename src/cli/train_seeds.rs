@@ -100,9 +100,12 @@ fn share_gpu(runs: &mut [RunDir]) -> Result<()> {
 /// # Errors
 /// Resumed runs that were training on different devices, with none asked for.
 fn seeds_device(runs: &[RunDir], asked: Option<DevicePref>) -> Result<DevicePref> {
+    if let Some(d) = asked {
+        return Ok(d);
+    }
     let mut found: Option<(DevicePref, &Path)> = None;
     for r in runs.iter().filter(|r| r.run().steps_done() > 0) {
-        let d = resumed_device(r.dir(), asked)?;
+        let d = resumed_device(r.dir(), None)?;
         match found {
             Some((f, other)) if f != d => anyhow::bail!(
                 "{} continues on {d} and {} on {f} (each run's devices.toml): pass \
@@ -113,7 +116,7 @@ fn seeds_device(runs: &[RunDir], asked: Option<DevicePref>) -> Result<DevicePref
             _ => found = Some((d, r.dir())),
         }
     }
-    Ok(found.map_or(asked.unwrap_or_default(), |(d, _)| d))
+    Ok(found.map_or(DevicePref::Auto, |(d, _)| d))
 }
 
 /// `risc train --seeds`: opens every seed's run, shares the GPU when asked, then drives the

@@ -95,10 +95,7 @@ impl TrainingDevices {
              # `risc train`; `--resume` continues on the GPU when the last segment is there).\n\n\
              {body}"
         );
-        let path = dir.join(DEVICES_FILE);
-        let tmp = path.with_extension("tmp");
-        std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
-        std::fs::rename(&tmp, &path).map_err(|e| Error::io(&path, e))
+        super::run_dir::write_atomic(&dir.join(DEVICES_FILE), &text)
     }
 }
 
