@@ -8,13 +8,15 @@ each group), Welch's t-test and the two-sided Mann-Whitney U test.
 
     python compare.py --a tabletop-k4/gpu/* --b tabletop-k4/cpu/* [--upto 200001]
 
-Needs numpy and scipy. The bootstrap draws 100 000 resamples from a fixed seed (0), so the
+Needs numpy and scipy. Runs are taken in natural order (s2 before s10), whatever order the
+shell gives them, and the bootstrap draws 100 000 resamples from a fixed seed (0), so the
 output is the same on every run.
 """
 
 import argparse
 import csv
 import pathlib
+import re
 
 import numpy as np
 from scipy import stats
@@ -31,6 +33,11 @@ def last5(run: pathlib.Path, upto: int) -> float:
     return float(np.mean([float(r["success"]) for r in rows[-5:]]))
 
 
+def natural(run: pathlib.Path) -> list:
+    """Sort key that puts s2 before s10."""
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", run.name)]
+
+
 def ci(samples: np.ndarray) -> str:
     lo, hi = np.percentile(samples, [2.5, 97.5])
     return f"[{lo:.2f}, {hi:.2f}]"
@@ -45,6 +52,7 @@ def main() -> None:
     rng = np.random.default_rng(0)
     groups = {}
     for name, runs in (("a", args.a), ("b", args.b)):
+        runs = sorted(runs, key=natural)
         scores = np.array([last5(r, args.upto) for r in runs])
         groups[name] = scores
         boot = rng.choice(scores, (RESAMPLES, len(scores))).mean(axis=1)
