@@ -3,9 +3,9 @@
 //! one seed write the same bytes, and a run interrupted with Ctrl-C and resumed writes the
 //! bytes of an uninterrupted one (the checkpoint holds the device's targets and optimiser
 //! state, read back before it is written), on the GPU without being told again
-//! (`devices.toml`), or on the CPU when told, which is recorded; `--seeds 1-2` batches two seeds in one process,
-//! each writing the bytes of its run alone, interrupted and resumed or not. R3L's backward
-//! agent, which learns a reward model, stays on the CPU and says so.
+//! (`devices.toml`), or on the CPU when told, which is recorded; `--seeds 1-2` batches two
+//! seeds in one process, each writing the bytes of its run alone, interrupted and resumed
+//! or not. R3L's backward agent, which learns a reward model, stays on the CPU and says so.
 //!
 //! Needs a GPU adapter, software ones included. Without one the tests print why and pass —
 //! unless `RISC_REQUIRE_GPU=1` (the README's test command sets it after installing
